@@ -1,0 +1,42 @@
+# MuscleBench: two commands do everything.
+#   make run    set up .venv and open the workbench (the phantom study when there is none)
+#   make test   set up .venv and run the whole suite (GUI tests under Xvfb when there is no display)
+#   make bench  run the benchmarks and print their figures
+
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+# Run under Xvfb when there is no display.
+ifeq ($(strip $(DISPLAY)),)
+XRUN := xvfb-run -a -s "-screen 0 1600x1000x24"
+else
+XRUN :=
+endif
+
+.PHONY: run test bench lint sysdeps clean
+
+sysdeps:
+	@bash scripts/sysdeps.sh
+
+$(STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test]'
+	@touch $(STAMP)
+
+run: sysdeps $(STAMP)
+	$(XRUN) $(BIN)/musclebench gui $(STUDY)
+
+lint: $(STAMP)
+	$(BIN)/lint-imports
+
+test: sysdeps $(STAMP) lint
+	QT_API=pyside6 $(XRUN) $(BIN)/python -m pytest -q -p no:cacheprovider $(PYTEST_ARGS)
+
+bench: sysdeps $(STAMP)
+	QT_API=pyside6 $(XRUN) $(BIN)/musclebench bench all
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache

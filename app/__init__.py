@@ -1,0 +1,1 @@
+"""The MuscleBench application: main window, workspaces, undo commands, CLI."""

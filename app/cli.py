@@ -1,0 +1,106 @@
+"""The ``musclebench`` command line.
+
+Every sub-command lives in its own module of :mod:`app.commands` with a
+``register(subparsers)`` function that adds its parser and sets ``func``.
+With ``--json`` a command prints exactly one JSON object on stdout. Bad input
+(any :class:`pipeline.errors.MuscleBenchError`, or ``ValueError``/``OSError``)
+prints the message on stderr and exits 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from typing import Any, Callable, Sequence
+
+from pipeline.errors import MuscleBenchError
+
+#: The modules of :mod:`app.commands`, in the order ``--help`` lists them.
+COMMAND_MODULES = [
+    "gui",
+    "phantom",
+    "import_",
+    "points",
+    "model",
+    "bench",
+]
+
+
+class UsageError(MuscleBenchError):
+    """A command line that cannot be carried out."""
+
+
+def emit(args: argparse.Namespace, obj: dict[str, Any], text: str | Callable[[], str] | None = None) -> None:
+    """Print ``obj`` as one JSON object with ``--json``, else ``text``."""
+    if getattr(args, "json", False):
+        print(json.dumps(obj, default=_json_default))
+    elif text is not None:
+        print(text() if callable(text) else text)
+    else:
+        print(json.dumps(obj, indent=2, default=_json_default))
+
+
+def _json_default(value: Any) -> Any:
+    try:
+        import numpy as np
+
+        if isinstance(value, np.generic):
+            return value.item()
+        if isinstance(value, np.ndarray):
+            return value.tolist()
+    except ImportError:  # pragma: no cover
+        pass
+    return str(value)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors exit 2 with the message."""
+
+    def error(self, message: str) -> None:  # noqa: D401 - argparse API
+        self.print_usage(sys.stderr)
+        print(f"musclebench: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the parser of every sub-command."""
+    parser = _Parser(
+        prog="musclebench",
+        description="Turn colour cryosection photographs into measured, dynamic muscle models.",
+    )
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    for name in COMMAND_MODULES:
+        module = importlib.import_module(f"app.commands.{name}")
+        module.register(sub)
+    return parser
+
+
+def add_json_flag(parser: argparse.ArgumentParser) -> None:
+    """Add the ``--json`` flag every sub-command takes."""
+    parser.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``musclebench`` with ``argv`` (default: ``sys.argv[1:]``)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    if not argv or (argv[0] not in parser._subparsers._group_actions[0].choices and not argv[0].startswith("-")):
+        argv = ["gui", *argv]
+    args = parser.parse_args(argv)
+    if args.command is None:
+        argv = ["gui"]
+        args = parser.parse_args(argv)
+    try:
+        result = args.func(args)
+    except (MuscleBenchError, ValueError, OSError) as exc:
+        print(f"musclebench {args.command}: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    return int(result or 0)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Sub-commands of ``musclebench``; each module has ``register(subparsers)``."""

@@ -1,0 +1,55 @@
+"""``musclebench bench [model|outline|reconstruct|slice|timeline|all]``: the benchmarks.
+
+Each benchmark is a module of :mod:`app.bench` with ``run(quick=False) -> dict``;
+it measures its baseline in the same run and returns figures and ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+
+from app.cli import UsageError, add_json_flag, emit
+
+#: Benchmark name -> module of :mod:`app.bench`.
+BENCHMARKS = {
+    "model": "app.bench.model",
+    "outline": "app.bench.outline",
+    "reconstruct": "app.bench.reconstruct",
+    "slice": "app.bench.slice",
+    "timeline": "app.bench.timeline",
+    "memory": "app.bench.memory",
+}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("bench", help="run benchmarks and print their figures")
+    p.add_argument("name", nargs="?", default="all", choices=[*BENCHMARKS, "all"])
+    p.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def _available() -> dict[str, object]:
+    found = {}
+    for name, module in BENCHMARKS.items():
+        try:
+            found[name] = importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name != module:
+                raise
+    return found
+
+
+def run(args: argparse.Namespace) -> int:
+    available = _available()
+    if args.name == "all":
+        results = {name: mod.run(quick=args.quick) for name, mod in available.items()}
+        emit(args, results, lambda: "\n".join(f"{k}: {json.dumps(v, indent=2)}" for k, v in results.items()))
+        return 0
+    if args.name not in available:
+        raise UsageError(f"benchmark {args.name!r} is not built yet")
+    result = available[args.name].run(quick=args.quick)
+    emit(args, result)
+    return 0

@@ -1,0 +1,2 @@
+"""Reusable Qt widgets; they show state, emit intent signals and call
+``pipeline``, never ``app``."""
