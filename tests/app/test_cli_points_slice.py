@@ -1,0 +1,52 @@
+"""``musclebench points info`` and ``musclebench slice`` through ``app.cli.main``."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from app.cli import main
+from pipeline.points_format import Plane, PointsMuscle, write_points
+
+
+def _square_muscle(tmp_path, name="teres minor"):
+    planes = []
+    for k, side in enumerate((2.0, 4.0)):
+        pts = np.array([[0, 0, -5 * k], [side, 0, -5 * k], [side, side, -5 * k], [0, side, -5 * k], [0, 0, -5 * k]], float)
+        c = np.array([side / 2, side / 2, -5.0 * k])
+        planes.append(Plane(points=pts, offset=pts[:4].mean(axis=0), matrix=np.eye(4), centroid=c, tendon=0.5 * k))
+    return write_points(tmp_path / f"{name}.points", PointsMuscle(name, planes))
+
+
+def test_points_info_json(tmp_path, capsys):
+    path = _square_muscle(tmp_path)
+    assert main(["points", "info", str(path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    (f,) = out["files"]
+    assert f["name"] == "teres minor" and f["numplanes"] == 2
+    assert [p["area_mm2"] for p in f["planes"]] == pytest.approx([4.0, 16.0])
+    assert [p["points"] for p in f["planes"]] == [5, 5]
+    assert [p["tendon"] for p in f["planes"]] == [0.0, 0.5]
+    assert f["planes"][1]["centroid"] == [2.0, 2.0, -5.0]
+    assert f["length_mm"] == pytest.approx(np.sqrt(1 + 1 + 25))
+
+
+def test_points_info_table(tmp_path, capsys):
+    path = _square_muscle(tmp_path)
+    assert main(["points", "info", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "teres minor: 2 planes, length 5.20 mm" in out
+    assert "16.00" in out
+
+
+def test_points_info_bad_file_exits_2(tmp_path, capsys):
+    good = _square_muscle(tmp_path)
+    bad = tmp_path / "bad.points"
+    bad.write_text("numplanes 1\noffset 1 2\nmatrix\n")
+    assert main(["points", "info", str(good), str(bad), "--json"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert f"{bad}:3: expected a number for 'offset'" in captured.err
+    assert "got 'matrix'" in captured.err
