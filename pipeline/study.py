@@ -233,6 +233,9 @@ class Study:
             origin = np.asarray(obj["space_origin"], float)
             pixel = float(obj["pixel_mm"])
             spacing = float(obj["slice_spacing_mm"])
+            for label, value in (("pixel size", pixel), ("slice spacing", spacing)):
+                if not np.isfinite(value) or value <= 0:
+                    raise MuscleBenchError(f"{label} must be a positive number of mm, got {value}")
             if directions.shape != (3, 3) or origin.shape != (3,):
                 raise ValueError("space_directions must be 3x3 and space_origin 3 numbers")
             expected = np.diag([pixel, pixel, -spacing])

@@ -1,0 +1,47 @@
+"""Errors become dialogs only here, at the GUI's edge."""
+
+from __future__ import annotations
+
+import logging
+import traceback
+from contextlib import contextmanager
+
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import QApplication, QMessageBox, QWidget
+
+from pipeline.errors import MuscleBenchError
+
+log = logging.getLogger("musclebench")
+
+#: The last message shown, for tests and the status bar.
+last_error: str | None = None
+
+
+def show_error(parent: QWidget | None, title: str, exc: BaseException | str) -> QMessageBox:
+    """Show ``exc`` in a window-modal message box that does not block the event loop."""
+    global last_error
+    if isinstance(exc, BaseException) and not isinstance(exc, (MuscleBenchError, ValueError, OSError)):
+        text = f"{type(exc).__name__}: {exc}"
+        log.error("%s\n%s", title, "".join(traceback.format_exception(exc)))
+    else:
+        text = str(exc)
+    last_error = text
+    box = QMessageBox(QMessageBox.Icon.Warning, title, text, QMessageBox.StandardButton.Ok, parent)
+    box.setWindowModality(Qt.WindowModality.WindowModal)
+    box.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
+    box.open()
+    return box
+
+
+@contextmanager
+def error_dialog(parent: QWidget | None, title: str, *, wait_cursor: bool = False):
+    """Run the block; show any error in a dialog instead of raising it."""
+    if wait_cursor:
+        QApplication.setOverrideCursor(Qt.CursorShape.WaitCursor)
+    try:
+        yield
+    except Exception as exc:  # noqa: BLE001 - the GUI must keep running
+        show_error(parent, title, exc)
+    finally:
+        if wait_cursor:
+            QApplication.restoreOverrideCursor()

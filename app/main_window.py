@@ -1,0 +1,226 @@
+"""The MuscleBench main window: opens a study and hosts the workspaces."""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+from pathlib import Path
+
+from PySide6.QtCore import QByteArray, QSettings, Qt
+from PySide6.QtGui import QAction, QKeySequence
+from PySide6.QtWidgets import (
+    QApplication, QFileDialog, QLabel, QMainWindow, QMessageBox, QTabWidget, QWidget,
+)
+
+from app.document import StudyDocument
+from app.errors import error_dialog
+from app.workspaces import WORKSPACES
+from pipeline.study import Study, is_study
+
+ORGANISATION = "MuscleBench"
+APPLICATION = "MuscleBench"
+MAX_RECENT = 8
+
+
+def data_dir() -> Path:
+    """Where MuscleBench keeps its own files (the built-in phantom study).
+
+    ``$MUSCLEBENCH_DATA`` overrides ``$XDG_DATA_HOME/musclebench``.
+    """
+    if os.environ.get("MUSCLEBENCH_DATA"):
+        return Path(os.environ["MUSCLEBENCH_DATA"])
+    base = Path(os.environ.get("XDG_DATA_HOME") or Path.home() / ".local" / "share")
+    return base / "musclebench"
+
+
+def default_phantom(seed: int = 0) -> Study:
+    """The built-in synthetic phantom study, generated on first use."""
+    from pipeline.phantom import make_phantom_study
+
+    root = data_dir() / f"phantom-seed{seed}"
+    if is_study(root):
+        return Study.load(root)
+    print(f"musclebench: generating the synthetic phantom study in {root} ...", file=sys.stderr)
+    return make_phantom_study(root, seed=seed)
+
+
+def settings() -> QSettings:
+    return QSettings(ORGANISATION, APPLICATION)
+
+
+class MainWindow(QMainWindow):
+    """The workbench: File menu, one tab per workspace, a status bar that
+    tells what is under the cursor."""
+
+    def __init__(self, study: Study | None = None, parent: QWidget | None = None):
+        super().__init__(parent)
+        self.setWindowTitle("MuscleBench")
+        self.document: StudyDocument | None = None
+        self.workspaces: list[QWidget] = []
+        self.tabs = QTabWidget(self)
+        self.tabs.setDocumentMode(True)
+        self.setCentralWidget(self.tabs)
+        self.cursor_label = QLabel(self)
+        self.statusBar().addPermanentWidget(self.cursor_label)
+        self._build_menus()
+        self._restore_geometry()
+        if study is not None:
+            self.set_study(study)
+
+    # -- menus ------------------------------------------------------------
+    def _build_menus(self) -> None:
+        file_menu = self.menuBar().addMenu("&File")
+        self._add_action(file_menu, "&Open study...", self._on_open_triggered, QKeySequence.StandardKey.Open)
+        self._add_action(file_menu, "&New study from import...", self._on_import_triggered, "Ctrl+Shift+N")
+        self._add_action(file_menu, "Open the synthetic &phantom", self._on_phantom_triggered)
+        self.recent_menu = file_menu.addMenu("&Recent studies")
+        self.recent_menu.aboutToShow.connect(self._fill_recent_menu)
+        file_menu.addSeparator()
+        self._add_action(file_menu, "&Quit", self.close, QKeySequence.StandardKey.Quit)
+
+        self.edit_menu = self.menuBar().addMenu("&Edit")
+        self.workspace_menus: list = []
+        self.help_menu = self.menuBar().addMenu("&Help")
+        self._add_action(self.help_menu, "&About MuscleBench", self._on_about_triggered)
+
+    def _add_action(self, menu, text, slot, shortcut=None) -> QAction:
+        action = QAction(text, self)
+        if shortcut is not None:
+            action.setShortcut(QKeySequence(shortcut))
+        action.triggered.connect(slot)
+        menu.addAction(action)
+        return action
+
+    # -- study ------------------------------------------------------------
+    def set_study(self, study: Study) -> None:
+        """Show ``study`` in every workspace and remember it."""
+        for ws in self.workspaces:
+            if hasattr(ws, "close_workspace"):
+                ws.close_workspace()
+        self.tabs.clear()
+        for menu in self.workspace_menus:
+            self.menuBar().removeAction(menu.menuAction())
+        self.workspace_menus = []
+        self.edit_menu.clear()
+        self.workspaces = []
+
+        self.document = StudyDocument(study, self)
+        undo = self.document.undo_stack.createUndoAction(self, "&Undo")
+        undo.setShortcut(QKeySequence.StandardKey.Undo)
+        redo = self.document.undo_stack.createRedoAction(self, "&Redo")
+        redo.setShortcuts([QKeySequence("Ctrl+Shift+Z"), QKeySequence.StandardKey.Redo])
+        self.edit_menu.addActions([undo, redo])
+        self.document.message.connect(lambda text: self.statusBar().showMessage(text, 8000))
+
+        for module_name, class_name in WORKSPACES:
+            cls = getattr(importlib.import_module(module_name), class_name)
+            ws = cls(self.document, self.tabs)
+            self.workspaces.append(ws)
+            self.tabs.addTab(ws, getattr(ws, "title", class_name))
+            if hasattr(ws, "statusText"):
+                ws.statusText.connect(self.cursor_label.setText)
+            for menu in getattr(ws, "menus", lambda: [])():
+                self.menuBar().insertMenu(self.help_menu.menuAction(), menu)
+                self.workspace_menus.append(menu)
+        synthetic = "  [synthetic]" if study.synthetic else ""
+        self.setWindowTitle(f"{study.name}{synthetic} - MuscleBench")
+        self.statusBar().showMessage(
+            f"{study.root}: {study.n_slices} slices of {study.shape[1]}x{study.shape[0]} px, "
+            f"{study.pixel_mm:g} mm pixels, {study.slice_spacing_mm:g} mm apart", 10000)
+        self._remember(study.root)
+
+    def open_study(self, path: str | Path) -> bool:
+        """Open the study at ``path``; errors go to a dialog. True when opened."""
+        opened = False
+        with error_dialog(self, "Cannot open study", wait_cursor=True):
+            self.set_study(Study.load(path))
+            opened = True
+        return opened
+
+    def workspace(self, cls_name: str) -> QWidget | None:
+        """The open workspace of class ``cls_name``, if any."""
+        return next((w for w in self.workspaces if type(w).__name__ == cls_name), None)
+
+    def _remember(self, root: Path) -> None:
+        s = settings()
+        root = str(Path(root).resolve())
+        recent = [r for r in (s.value("recent_studies") or []) if r != root]
+        s.setValue("recent_studies", [root, *recent][:MAX_RECENT])
+        s.setValue("last_study", root)
+
+    def _fill_recent_menu(self) -> None:
+        self.recent_menu.clear()
+        for root in settings().value("recent_studies") or []:
+            action = self.recent_menu.addAction(root)
+            action.triggered.connect(lambda _=False, r=root: self.open_study(r))
+        if self.recent_menu.isEmpty():
+            self.recent_menu.addAction("(none yet)").setEnabled(False)
+
+    # -- slots ------------------------------------------------------------
+    def _on_open_triggered(self) -> None:
+        path = QFileDialog.getExistingDirectory(self, "Open a study folder")
+        if path:
+            self.open_study(path)
+
+    def _on_import_triggered(self) -> None:
+        from app.import_dialog import ImportDialog
+
+        dialog = ImportDialog(self)
+        if dialog.exec():
+            with error_dialog(self, "Cannot import", wait_cursor=True):
+                self.set_study(dialog.run_import())
+
+    def _on_phantom_triggered(self) -> None:
+        with error_dialog(self, "Cannot make the phantom", wait_cursor=True):
+            self.set_study(default_phantom())
+
+    def _on_about_triggered(self) -> None:
+        QMessageBox.about(self, "About MuscleBench",
+                          "MuscleBench turns colour cryosection photographs into measured, "
+                          "dynamic muscle models (after Levine 1997).")
+
+    # -- settings ---------------------------------------------------------
+    def _restore_geometry(self) -> None:
+        s = settings()
+        geometry = s.value("geometry")
+        if isinstance(geometry, QByteArray) and not geometry.isEmpty():
+            self.restoreGeometry(geometry)
+        else:
+            self.resize(1400, 900)
+        state = s.value("window_state")
+        if isinstance(state, QByteArray) and not state.isEmpty():
+            self.restoreState(state)
+
+    def closeEvent(self, event) -> None:
+        s = settings()
+        s.setValue("geometry", self.saveGeometry())
+        s.setValue("window_state", self.saveState())
+        for ws in self.workspaces:
+            if hasattr(ws, "close_workspace"):
+                ws.close_workspace()
+        super().closeEvent(event)
+
+
+def initial_study(path: str | None) -> Study:
+    """The study to open: ``path``, else the last one, else the phantom."""
+    if path:
+        return Study.load(path)
+    last = settings().value("last_study")
+    if last and is_study(last):
+        try:
+            return Study.load(last)
+        except ValueError as exc:
+            print(f"musclebench: cannot reopen {last}: {exc}", file=sys.stderr)
+    return default_phantom()
+
+
+def run_gui(path: str | None = None) -> int:
+    """Open the workbench on ``path`` (see :func:`initial_study`)."""
+    app = QApplication.instance() or QApplication(sys.argv[:1])
+    app.setOrganizationName(ORGANISATION)
+    app.setApplicationName(APPLICATION)
+    study = initial_study(path)
+    window = MainWindow(study)
+    window.show()
+    return app.exec()

@@ -1,0 +1,70 @@
+"""The workbench window under Xvfb: opens a study, browses slices, reports pixels."""
+
+import numpy as np
+import pytest
+from PySide6.QtCore import QPoint, Qt
+
+from app.main_window import MainWindow
+from widgets.qt_image import qimage_to_rgb
+
+
+@pytest.fixture
+def window(qtbot, gradient_study):
+    w = MainWindow(gradient_study)
+    qtbot.addWidget(w)
+    w.resize(1000, 700)
+    w.show()
+    qtbot.waitExposed(w)
+    return w
+
+
+def test_slider_changes_the_shown_slice(window, qtbot):
+    ws = window.workspace("SlicesWorkspace")
+    before = qimage_to_rgb(ws.view.grab().toImage())
+    ws.slider.setValue(3)
+    qtbot.waitUntil(lambda: window.document.current_slice == 3)
+    after = qimage_to_rgb(ws.view.grab().toImage())
+    assert np.abs(after.astype(int) - before.astype(int)).mean() > 5
+    # the blue channel carries the slice number: 120 on slice 3
+    assert ws.view.image[0, 0, 2] == 120
+    assert "4 / 4" in ws.slice_label.text() and "z = 4.0 mm" in ws.slice_label.text()
+
+
+def test_wheel_and_keys_step_slices(window, qtbot):
+    ws = window.workspace("SlicesWorkspace")
+    ws.view.setFocus()
+    qtbot.keyClick(ws.view, Qt.Key.Key_PageDown)
+    qtbot.keyClick(ws.view, Qt.Key.Key_PageDown)
+    assert window.document.current_slice == 2
+    qtbot.keyClick(ws.view, Qt.Key.Key_Up)
+    assert window.document.current_slice == 1
+    assert ws.slider.value() == 1
+
+
+def test_status_bar_reports_pixel_mm_and_rgb(window, qtbot):
+    ws = window.workspace("SlicesWorkspace")
+    window.document.set_slice(2)
+    pos = ws.view.view_pos(30.5, 20.5)
+    qtbot.mouseMove(ws.view.viewport(), QPoint(pos.x(), pos.y()))
+    qtbot.waitUntil(lambda: "RGB" in window.cursor_label.text())
+    text = window.cursor_label.text()
+    assert "px (30, 20)" in text
+    assert "RGB (30, 20, 80)" in text
+    assert "mm (15.25, 10.25, 6.00)" in text
+
+
+def test_screenshot_is_not_blank(window, tmp_path):
+    shot = qimage_to_rgb(window.grab().toImage())
+    assert shot.shape[0] > 500 and shot.std() > 10
+    window.grab().save(str(tmp_path / "window.png"))
+    assert (tmp_path / "window.png").stat().st_size > 1000
+
+
+def test_bad_study_shows_a_dialog_and_keeps_running(window, tmp_path, qtbot):
+    import app.errors
+
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "study.json").write_text("[1, 2")
+    assert window.open_study(tmp_path / "bad") is False
+    assert "study.json" in app.errors.last_error
+    assert window.document.study.name == "gradient"
