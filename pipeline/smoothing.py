@@ -1,0 +1,336 @@
+"""Smoothing a reconstructed muscle surface.
+
+The thesis (section 2.2.7, Garner's *smoothbone*) moves every vertex onto a
+polynomial surface fitted to the vertices within a patch radius, computes
+every new position before any replaces the old one, and runs three passes
+with radii 3.0, 3.5 and 4.0 mm. :func:`polynomial_patch_smooth` does one such
+pass, vectorised: a k-d tree finds each patch, and the normal equations of
+all the local quadratic least-squares fits are summed and solved in batches.
+With ``patch_points`` set, each patch is represented by the means of the
+vertices in cells of a grid about ``radius * sqrt(pi / patch_points)`` wide
+(the same surface sampled evenly over the whole patch, a few dozen points
+instead of hundreds), which is several times faster and as accurate; with
+``patch_points=None`` every vertex within the radius enters the fit, exactly
+as the thesis describes. Windowed-sinc smoothing (Taubin 1995, what 3D
+Slicer uses) is the alternative.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pyvista as pv
+from scipy.spatial import cKDTree
+
+from pipeline.errors import CancelledError, MuscleBenchError
+from pipeline.surface import polydata, signed_volume, triangles_of
+
+#: The smoothing methods, by their CLI names.
+SMOOTHING_METHODS = ("thesis", "sinc", "none")
+
+#: Pairs (vertex, patch point) summed at once: bounds the memory of a pass.
+_PAIRS_PER_BATCH = 400_000
+
+#: Exponents (of u, w) of the quadratic's terms: 1, u, w, u^2, u w, w^2.
+_BASIS = [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)]
+#: Exponents of the moments the normal equations need.
+_MOMENTS = [(a, b) for a in range(5) for b in range(5 - a)]
+#: ``gram[i, j] = moments[_GRAM_INDEX[i, j]]``.
+_GRAM_INDEX = np.array(
+    [[_MOMENTS.index((ai + aj, bi + bj)) for (aj, bj) in _BASIS] for (ai, bi) in _BASIS]
+)
+
+
+@dataclass(frozen=True)
+class SmoothingParams:
+    """Options of :func:`smooth_mesh`.
+
+    Attributes
+    ----------
+    method : str
+        ``"thesis"`` (polynomial patch fit), ``"sinc"`` (windowed sinc) or
+        ``"none"``.
+    radii : tuple of float
+        Patch radius of each thesis pass, in mm (the thesis: 3.0, 3.5, 4.0).
+    patch_points : int or None
+        Points representing each patch in the thesis fit (see the module
+        docstring); ``None``: every vertex within the radius, the exact thesis.
+    sinc_iterations : int
+        Iterations of the windowed-sinc filter (3D Slicer: 20).
+    sinc_pass_band : float
+        Its pass band, 0 to 2 (3D Slicer's default smoothing factor 0.5 gives
+        ``10 ** (-4 * 0.5) = 0.01``).
+    """
+
+    method: str = "thesis"
+    radii: tuple[float, ...] = (3.0, 3.5, 4.0)
+    patch_points: int | None = 40
+    sinc_iterations: int = 20
+    sinc_pass_band: float = 0.01
+
+    def __post_init__(self) -> None:
+        if self.method not in SMOOTHING_METHODS:
+            raise MuscleBenchError(
+                f"smoothing method must be one of {', '.join(SMOOTHING_METHODS)}, got {self.method!r}"
+            )
+        radii = tuple(float(r) for r in self.radii)
+        object.__setattr__(self, "radii", radii)
+        if self.method == "thesis" and not radii:
+            raise MuscleBenchError("thesis smoothing needs at least one patch radius")
+        if any(not np.isfinite(r) or r <= 0 for r in radii):
+            raise MuscleBenchError(f"patch radii must be positive millimetres, got {list(radii)}")
+        if self.patch_points is not None and self.patch_points < 6:
+            raise MuscleBenchError(
+                f"patch_points must be at least 6 (a quadratic has 6 coefficients) or None, got {self.patch_points}"
+            )
+        if self.sinc_iterations < 1:
+            raise MuscleBenchError(f"sinc iterations must be >= 1, got {self.sinc_iterations}")
+        if not 0.0 < self.sinc_pass_band < 2.0:
+            raise MuscleBenchError(f"sinc pass band must lie in (0, 2), got {self.sinc_pass_band}")
+
+
+@dataclass(frozen=True)
+class SmoothingResult:
+    """A smoothed mesh and what each pass did to it.
+
+    Attributes
+    ----------
+    mesh : pyvista.PolyData
+        Same triangles as the input, vertices moved.
+    passes : list of dict
+        Per pass: ``name``, ``radius_mm`` (thesis passes),
+        ``volume_change_pct`` (against the volume before the pass) and
+        ``max_displacement_mm``.
+    """
+
+    mesh: pv.PolyData
+    passes: list[dict] = field(default_factory=list)
+
+
+def vertex_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Area-weighted unit vertex normals of a triangle mesh, ``(N, 3)``."""
+    p = np.asarray(points, dtype=float)
+    face_n = np.cross(p[faces[:, 1]] - p[faces[:, 0]], p[faces[:, 2]] - p[faces[:, 0]])
+    idx = faces.ravel()
+    n = np.stack(
+        [np.bincount(idx, weights=np.repeat(face_n[:, c], 3), minlength=p.shape[0]) for c in range(3)], axis=1
+    )
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+
+
+def _patch_samples(points: np.ndarray, normals: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
+    """Means of points and normals per grid cell of edge ``cell`` (order-free)."""
+    keys = np.floor((points - points.min(axis=0)) / cell).astype(np.int64)
+    dims = keys.max(axis=0) + 1
+    flat = (keys[:, 0] * dims[1] + keys[:, 1]) * dims[2] + keys[:, 2]
+    _, inverse, counts = np.unique(flat, return_inverse=True, return_counts=True)
+    m = counts.size
+    mean_p = np.stack([np.bincount(inverse, weights=points[:, c], minlength=m) for c in range(3)], axis=1)
+    sum_n = np.stack([np.bincount(inverse, weights=normals[:, c], minlength=m) for c in range(3)], axis=1)
+    return mean_p / counts[:, None], sum_n
+
+
+def polynomial_patch_smooth(
+    points: np.ndarray,
+    faces: np.ndarray,
+    *,
+    radius: float,
+    patch_points: int | None = None,
+    cancelled: Callable[[], bool] | None = None,
+) -> np.ndarray:
+    """One pass of the thesis' polynomial patch smoothing.
+
+    For each vertex, the points within ``radius`` are expressed in a local
+    frame (origin the vertex, third axis the mean normal of the patch), a
+    quadratic height ``h = a + b u + c w + d u^2 + e u w + f w^2`` is fitted
+    to them by least squares, and the vertex moves along that axis onto the
+    fitted surface (by ``a``). All new positions are computed from the old
+    ones (a Jacobi step), so the result does not depend on vertex order.
+
+    Parameters
+    ----------
+    points : (N, 3) ndarray
+        Vertices in mm.
+    faces : (M, 3) ndarray of int
+        Triangles (used for the vertex normals).
+    radius : float
+        Patch radius in mm.
+    patch_points : int or None
+        ``None``: every vertex within the radius enters each fit. Otherwise
+        the patch is sampled by grid-cell means so that about this many
+        points fall within the radius.
+    cancelled : callable, optional
+        Checked between batches; when it returns True, raise
+        :class:`~pipeline.errors.CancelledError`.
+
+    Returns
+    -------
+    (N, 3) ndarray
+        The new vertex positions. A vertex whose patch holds fewer than six
+        points moves onto the plane of its patch instead.
+    """
+    p = np.asarray(points, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3 or not np.all(np.isfinite(p)):
+        raise MuscleBenchError(f"points must be a finite (N, 3) array, got shape {p.shape}")
+    if not np.isfinite(radius) or radius <= 0:
+        raise MuscleBenchError(f"patch radius must be positive, got {radius}")
+    normals = vertex_normals(p, faces)
+    if patch_points is None:
+        sample_p, sample_n = p, normals
+    else:
+        sample_p, sample_n = _patch_samples(p, normals, radius * np.sqrt(np.pi / patch_points))
+    sample_tree = cKDTree(sample_p)
+    counts = sample_tree.query_ball_point(p, radius, return_length=True)
+    per_batch = max(1, int(_PAIRS_PER_BATCH / max(1.0, float(counts.mean()))))
+    out = p.copy()
+    for start in range(0, p.shape[0], per_batch):
+        if cancelled is not None and cancelled():
+            raise CancelledError("smoothing cancelled")
+        stop = min(start + per_batch, p.shape[0])
+        out[start:stop] = _fit_batch(p[start:stop], sample_tree, sample_p, sample_n, radius)
+    return out
+
+
+def _fit_batch(
+    centres: np.ndarray, sample_tree: cKDTree, sample_p: np.ndarray, sample_n: np.ndarray, radius: float
+) -> np.ndarray:
+    pairs = cKDTree(centres).sparse_distance_matrix(sample_tree, radius, output_type="ndarray")
+    order = np.argsort(pairs["i"], kind="stable")
+    rows = pairs["i"][order].astype(np.int64)
+    cols = pairs["j"][order].astype(np.int64)
+    n_pts = np.bincount(rows, minlength=centres.shape[0])
+    has = n_pts > 0
+    starts = (np.cumsum(n_pts) - n_pts)[has]
+
+    def per_row(values: np.ndarray) -> np.ndarray:
+        """Sum ``values`` ((C, P), one column per pair) over each vertex's pairs."""
+        total = np.zeros((values.shape[0], centres.shape[0]))
+        if values.shape[1]:
+            total[:, has] = np.add.reduceat(values, starts, axis=1)
+        return total
+
+    normal = per_row(np.ascontiguousarray(sample_n[cols].T)).T
+    length = np.linalg.norm(normal, axis=1, keepdims=True)
+    normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
+    helper = np.where(np.abs(normal[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    t1 = np.cross(normal, helper)
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    t2 = np.cross(normal, t1)
+    d = (sample_p[cols] - centres[rows]).T
+    frame = np.stack([t1, t2, normal], axis=1)[rows]
+    u, w, h = np.einsum("pij,jp->ip", frame, d)
+    u /= radius
+    w /= radius
+    # sums of u^a w^b (a + b <= 4) give the normal equations of the quadratic
+    # fit, sums of h u^a w^b (a + b <= 2) its right-hand side
+    terms = np.empty((len(_MOMENTS) + len(_BASIS), u.size))
+    powers_u = [np.ones_like(u), u, u * u, u * u * u, (u * u) * (u * u)]
+    powers_w = [np.ones_like(w), w, w * w, w * w * w, (w * w) * (w * w)]
+    for c, (a, b) in enumerate(_MOMENTS):
+        np.multiply(powers_u[a], powers_w[b], out=terms[c])
+    for c, (a, b) in enumerate(_BASIS):
+        np.multiply(terms[_MOMENTS.index((a, b))], h, out=terms[len(_MOMENTS) + c])
+    sums = per_row(terms)
+    moments = sums[: len(_MOMENTS)]
+    rhs = sums[len(_MOMENTS) :].T
+    gram = moments[_GRAM_INDEX].transpose(2, 0, 1)
+    n_fit = moments[0]
+    height = np.zeros(centres.shape[0])
+    full = n_fit >= 6
+    if np.any(full):
+        g = gram[full]
+        ridge = 1e-9 * np.trace(g, axis1=1, axis2=2)[:, None, None] * np.eye(6)
+        height[full] = np.linalg.solve(g + ridge, rhs[full][:, :, None])[:, 0, 0]
+    few = ~full & (n_fit > 0)
+    height[few] = rhs[few, 0] / n_fit[few]
+    return centres + height[:, None] * normal
+
+
+def windowed_sinc_smooth(mesh: pv.PolyData, *, iterations: int = 20, pass_band: float = 0.01) -> pv.PolyData:
+    """Windowed-sinc smoothing with 3D Slicer's settings (normalised coordinates,
+    no boundary or feature-edge smoothing, non-manifold smoothing on)."""
+    from vtkmodules.vtkFiltersCore import vtkWindowedSincPolyDataFilter
+
+    alg = vtkWindowedSincPolyDataFilter()
+    alg.SetInputData(mesh)
+    alg.SetNumberOfIterations(iterations)
+    alg.SetPassBand(pass_band)
+    alg.NormalizeCoordinatesOn()
+    alg.BoundarySmoothingOff()
+    alg.FeatureEdgeSmoothingOff()
+    alg.NonManifoldSmoothingOn()
+    alg.Update()
+    return pv.wrap(alg.GetOutput())
+
+
+def smooth_mesh(
+    mesh: pv.PolyData,
+    *,
+    params: SmoothingParams = SmoothingParams(),
+    progress: Callable[[float], None] | None = None,
+    cancelled: Callable[[], bool] | None = None,
+) -> SmoothingResult:
+    """Smooth a closed triangle mesh by the chosen method.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        Triangle mesh in mm.
+    params : SmoothingParams
+        Method and options.
+    progress : callable, optional
+        Called with the fraction done after each pass.
+    cancelled : callable, optional
+        Checked between passes and batches (raises
+        :class:`~pipeline.errors.CancelledError`).
+
+    Returns
+    -------
+    SmoothingResult
+        The smoothed mesh and, per pass, its volume change and largest
+        displacement.
+    """
+    faces = triangles_of(mesh)
+    points = np.asarray(mesh.points, dtype=float)
+    if params.method == "none":
+        return SmoothingResult(mesh=polydata(points, faces), passes=[])
+    if params.method == "sinc":
+        before = signed_volume(points, faces)
+        smoothed = np.asarray(
+            windowed_sinc_smooth(mesh, iterations=params.sinc_iterations, pass_band=params.sinc_pass_band).points,
+            dtype=float,
+        )
+        passes = [_pass_report("windowed sinc", None, points, smoothed, faces, before)]
+        if progress is not None:
+            progress(1.0)
+        return SmoothingResult(mesh=polydata(smoothed, faces), passes=passes)
+    passes = []
+    for i, radius in enumerate(params.radii):
+        if cancelled is not None and cancelled():
+            raise CancelledError("smoothing cancelled")
+        before = signed_volume(points, faces)
+        new = polynomial_patch_smooth(
+            points, faces, radius=radius, patch_points=params.patch_points, cancelled=cancelled
+        )
+        passes.append(_pass_report(f"patch fit {radius:g} mm", radius, points, new, faces, before))
+        points = new
+        if progress is not None:
+            progress((i + 1) / len(params.radii))
+    return SmoothingResult(mesh=polydata(points, faces), passes=passes)
+
+
+def _pass_report(
+    name: str, radius: float | None, old: np.ndarray, new: np.ndarray, faces: np.ndarray, before: float
+) -> dict:
+    after = signed_volume(new, faces)
+    report = {
+        "name": name,
+        "volume_change_pct": float(100.0 * (after - before) / before) if before else 0.0,
+        "max_displacement_mm": float(np.max(np.linalg.norm(new - old, axis=1))) if old.size else 0.0,
+    }
+    if radius is not None:
+        report["radius_mm"] = float(radius)
+    return report

@@ -1,0 +1,470 @@
+"""Surfaces from a muscle's binary volume, and the measures of a mesh.
+
+The thesis (section 2.2.6) used marching cubes (Lorensen and Cline 1987);
+VTK's flying edges builds the same triangles many times faster, and surface
+nets is offered as the third method. Every method runs on the voxel grid and
+the vertices are then mapped to world millimetres by the volume's affine, so
+an anisotropic, flipped (z decreasing with k) grid needs no special case;
+triangles are wound so that normals point outward. The volume is empty on
+every face (see :mod:`pipeline.volume`), so the surface is closed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pyvista as pv
+from scipy import sparse
+from scipy.sparse import csgraph
+
+from pipeline.errors import MuscleBenchError
+from pipeline.volume import MuscleVolume
+
+#: The surface extraction methods, by their CLI names.
+SURFACE_METHODS = ("flying-edges", "mc", "surface-nets", "discrete-flying-edges")
+
+
+@dataclass(frozen=True)
+class SurfaceParams:
+    """Options of :func:`extract_surface`.
+
+    Attributes
+    ----------
+    method : str
+        ``"flying-edges"`` (VTK, the default: the same mesh as marching cubes,
+        faster), ``"mc"`` (scikit-image's marching cubes, the thesis' method),
+        ``"surface-nets"`` (VTK, with its own constrained smoothing) or
+        ``"discrete-flying-edges"`` (VTK's label variant, what 3D Slicer uses).
+    level : float
+        Iso-level between outside (0) and inside (1) for the two contouring
+        methods.
+    nets_iterations : int
+        Smoothing iterations of surface nets (0: the raw voxel-face surface).
+    keep_largest : bool
+        Keep only the largest outer surface (and the cavities inside it), and
+        report the others.
+    """
+
+    method: str = "flying-edges"
+    level: float = 0.5
+    nets_iterations: int = 16
+    keep_largest: bool = True
+
+    def __post_init__(self) -> None:
+        if self.method not in SURFACE_METHODS:
+            raise MuscleBenchError(f"surface method must be one of {', '.join(SURFACE_METHODS)}, got {self.method!r}")
+        if not 0.0 < self.level < 1.0:
+            raise MuscleBenchError(f"surface level must lie strictly between 0 and 1, got {self.level}")
+        if self.nets_iterations < 0:
+            raise MuscleBenchError(f"surface nets iterations must be >= 0, got {self.nets_iterations}")
+
+
+@dataclass(frozen=True)
+class SurfaceResult:
+    """A surface and what was dropped to make it one piece.
+
+    Attributes
+    ----------
+    mesh : pyvista.PolyData
+        Closed triangle mesh in world mm, outward normals.
+    dropped : list of dict
+        Each removed outer component: ``vertices``, ``volume_mm3``,
+        ``bounds`` (xmin, xmax, ymin, ymax, zmin, zmax in mm).
+    """
+
+    mesh: pv.PolyData
+    dropped: list[dict]
+
+
+def enable_vtk_threads() -> None:
+    """Let VTK's SMP filters use threads (1.5x faster flying edges on 2 cores)."""
+    from vtkmodules.vtkCommonCore import vtkSMPTools
+
+    if vtkSMPTools.GetBackend() != "STDThread":
+        vtkSMPTools.SetBackend("STDThread")
+
+
+def extract_surface(volume: MuscleVolume, *, params: SurfaceParams = SurfaceParams()) -> SurfaceResult:
+    """Build the closed surface of a muscle's binary volume.
+
+    Parameters
+    ----------
+    volume : MuscleVolume
+        The cropped volume (empty on every face) and its affine.
+    params : SurfaceParams
+        Method and options.
+
+    Returns
+    -------
+    SurfaceResult
+        The triangle mesh in world mm and the components dropped from it.
+
+    Raises
+    ------
+    MuscleBenchError
+        When the volume holds no surface.
+    """
+    mask = np.asarray(volume.mask, dtype=bool)
+    if _touches_box(mask):
+        mask = np.pad(mask, 1)
+        shift = np.eye(4)
+        shift[:3, 3] = -1.0
+        volume = MuscleVolume(mask=mask, affine=volume.affine @ shift, offset=volume.offset, warnings=volume.warnings)
+    if params.method == "mc":
+        points, faces = _marching_cubes(mask, params.level)
+    else:
+        points, faces = _vtk_surface(mask, params)
+    if faces.shape[0] == 0:
+        raise MuscleBenchError("the volume holds no surface: the muscle has no voxel")
+    a = volume.affine
+    world = points @ a[:3, :3].T + a[:3, 3]
+    faces = orient_outward(world, faces)
+    dropped: list[dict] = []
+    if params.keep_largest:
+        world, faces, dropped = keep_largest_component(world, faces)
+    return SurfaceResult(mesh=polydata(world, faces), dropped=dropped)
+
+
+def _touches_box(mask: np.ndarray) -> bool:
+    return bool(
+        mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any()
+        or mask[:, :, 0].any() or mask[:, :, -1].any()
+    )
+
+
+def _marching_cubes(mask: np.ndarray, level: float) -> tuple[np.ndarray, np.ndarray]:
+    from skimage.measure import marching_cubes
+
+    verts, faces, _, _ = marching_cubes(mask.astype(np.float32), level=level, allow_degenerate=False)
+    return verts[:, ::-1].astype(float), faces.astype(np.int64)
+
+
+def _vtk_surface(mask: np.ndarray, params: SurfaceParams) -> tuple[np.ndarray, np.ndarray]:
+    enable_vtk_threads()
+    k, h, w = mask.shape
+    image = pv.ImageData(dimensions=(w, h, k))
+    image.point_data["mask"] = mask.reshape(-1).view(np.uint8)
+    image.point_data.active_scalars_name = "mask"
+    if params.method == "flying-edges":
+        from vtkmodules.vtkFiltersCore import vtkFlyingEdges3D
+
+        alg = vtkFlyingEdges3D()
+        alg.SetValue(0, params.level)
+        alg.ComputeNormalsOff()
+        alg.ComputeGradientsOff()
+        alg.ComputeScalarsOff()
+    elif params.method == "discrete-flying-edges":
+        from vtkmodules.vtkFiltersGeneral import vtkDiscreteFlyingEdges3D
+
+        alg = vtkDiscreteFlyingEdges3D()
+        alg.SetValue(0, 1)
+        alg.ComputeNormalsOff()
+        alg.ComputeGradientsOff()
+        alg.ComputeScalarsOff()
+    else:
+        from vtkmodules.vtkFiltersCore import vtkSurfaceNets3D
+
+        alg = vtkSurfaceNets3D()
+        alg.SetValue(0, 1)
+        alg.SetBackgroundLabel(0)
+        alg.SetOutputMeshTypeToTriangles()
+        alg.SetOutputStyleToBoundary()
+        alg.SetSmoothing(params.nets_iterations > 0)
+        alg.SetNumberOfIterations(max(params.nets_iterations, 1))
+    alg.SetInputData(image)
+    alg.Update()
+    out = pv.wrap(alg.GetOutput())
+    if out.n_cells == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
+    if not out.is_all_triangles:
+        out = out.triangulate()
+    out = out.clean(tolerance=0.0)
+    return np.asarray(out.points, dtype=float), triangles_of(out)
+
+
+def polydata(points: np.ndarray, faces: np.ndarray) -> pv.PolyData:
+    """A pyvista triangle mesh from ``(N, 3)`` points and ``(M, 3)`` faces."""
+    faces = np.asarray(faces, dtype=np.int64)
+    cells = np.hstack([np.full((faces.shape[0], 1), 3, dtype=np.int64), faces]).ravel()
+    return pv.PolyData(np.asarray(points, dtype=float), cells)
+
+
+def triangles_of(mesh: pv.PolyData) -> np.ndarray:
+    """The ``(M, 3)`` vertex indices of a triangle mesh's faces."""
+    if mesh.n_cells == 0:
+        return np.zeros((0, 3), dtype=np.int64)
+    if not mesh.is_all_triangles:
+        raise MuscleBenchError("mesh must hold triangles only")
+    return np.asarray(mesh.faces, dtype=np.int64).reshape(-1, 4)[:, 1:]
+
+
+def signed_volume(points: np.ndarray, faces: np.ndarray) -> float:
+    """Enclosed volume by the divergence theorem, positive for outward normals."""
+    p = np.asarray(points, dtype=float)
+    v0, v1, v2 = p[faces[:, 0]], p[faces[:, 1]], p[faces[:, 2]]
+    return float(np.einsum("ij,ij->", v0, np.cross(v1, v2)) / 6.0)
+
+
+def mesh_volume(mesh: pv.PolyData) -> float:
+    """Enclosed volume of a closed, outward-oriented triangle mesh, in mm^3."""
+    return signed_volume(mesh.points, triangles_of(mesh))
+
+
+def orient_outward(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Wind every triangle so the enclosed volume is positive (normals outward).
+
+    The contouring methods wind all triangles consistently; only the overall
+    sign depends on the grid's handedness (the study's z decreases with k).
+    """
+    return faces[:, ::-1].copy() if signed_volume(points, faces) < 0 else faces
+
+
+def _face_components(n_points: int, faces: np.ndarray) -> tuple[int, np.ndarray]:
+    rows = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2]])
+    cols = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0]])
+    graph = sparse.coo_matrix((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(n_points, n_points))
+    return csgraph.connected_components(graph, directed=False)
+
+
+def keep_largest_component(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+    """Keep the largest outer surface and the cavities it encloses.
+
+    Components of positive enclosed volume are outer surfaces; negative ones
+    are cavities (a hole kept through the outlines, closed at both ends).
+    The largest outer surface is kept with every cavity whose box lies inside
+    its box; the other outer surfaces are dropped and described.
+
+    Returns
+    -------
+    points : (N', 3) ndarray
+    faces : (M', 3) ndarray
+        Re-indexed, unused points removed.
+    dropped : list of dict
+        ``vertices``, ``volume_mm3`` and ``bounds`` of each dropped outer
+        surface, largest first.
+    """
+    n, labels = _face_components(points.shape[0], faces)
+    face_label = labels[faces[:, 0]]
+    if n == 1 or np.unique(face_label).size == 1:
+        keep_faces = faces
+        dropped: list[dict] = []
+    else:
+        p = np.asarray(points, float)
+        v0, v1, v2 = p[faces[:, 0]], p[faces[:, 1]], p[faces[:, 2]]
+        per_face = np.einsum("ij,ij->i", v0, np.cross(v1, v2)) / 6.0
+        volumes = np.bincount(face_label, weights=per_face, minlength=n)
+        used = np.unique(face_label)
+        outer = used[volumes[used] > 0]
+        main = outer[np.argmax(volumes[outer])] if outer.size else used[np.argmax(np.abs(volumes[used]))]
+        lo = np.full((n, 3), np.inf)
+        hi = np.full((n, 3), -np.inf)
+        np.minimum.at(lo, labels, p)
+        np.maximum.at(hi, labels, p)
+        cavities = used[(volumes[used] <= 0) & np.all(lo[used] >= lo[main], axis=1) & np.all(hi[used] <= hi[main], axis=1)]
+        kept = np.isin(face_label, np.concatenate([[main], cavities]))
+        keep_faces = faces[kept]
+        others = [c for c in used if c != main and c not in set(cavities.tolist())]
+        counts = np.bincount(labels, minlength=n)
+        dropped = sorted(
+            (
+                {
+                    "vertices": int(counts[c]),
+                    "volume_mm3": float(volumes[c]),
+                    "bounds": [float(v) for pair in zip(lo[c], hi[c]) for v in pair],
+                }
+                for c in others
+            ),
+            key=lambda d: -abs(d["volume_mm3"]),
+        )
+    used_points = np.unique(keep_faces)
+    remap = np.full(points.shape[0], -1, dtype=np.int64)
+    remap[used_points] = np.arange(used_points.size)
+    return np.asarray(points)[used_points], remap[keep_faces], dropped
+
+
+def mesh_topology(mesh: pv.PolyData, *, thorough: bool = False) -> dict:
+    """Closedness and manifoldness of a triangle mesh.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        A triangle mesh.
+    thorough : bool
+        Also ask pymeshlab's topological measures (non-manifold vertices,
+        genus), which catch what edge counts alone miss.
+
+    Returns
+    -------
+    dict
+        ``boundary_edges`` (edges used by one triangle), ``non_manifold_edges``
+        (used by more than two), ``components``, ``euler``, ``closed`` and
+        ``manifold``; with ``thorough`` also ``non_manifold_vertices`` and
+        ``genus`` from pymeshlab.
+    """
+    faces = triangles_of(mesh)
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    key = edges[:, 0] * np.int64(max(mesh.n_points, 1)) + edges[:, 1]
+    _, counts = np.unique(key, return_counts=True)
+    used = np.unique(faces)
+    n_comp, labels = _face_components(mesh.n_points, faces) if faces.size else (0, np.zeros(0, int))
+    components = int(np.unique(labels[used]).size) if faces.size else 0
+    out = {
+        "boundary_edges": int(np.count_nonzero(counts == 1)),
+        "non_manifold_edges": int(np.count_nonzero(counts > 2)),
+        "components": components,
+        "euler": int(used.size - counts.size + faces.shape[0]),
+    }
+    out["closed"] = out["boundary_edges"] == 0 and faces.shape[0] > 0
+    out["manifold"] = out["non_manifold_edges"] == 0
+    if thorough:
+        import pymeshlab
+
+        ms = pymeshlab.MeshSet()
+        ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(mesh.points, float), face_matrix=faces.astype(np.int32)))
+        measures = ms.get_topological_measures()
+        out["non_manifold_vertices"] = int(measures["non_two_manifold_vertices"])
+        out["genus"] = int(measures["genus"]) if measures.get("genus", -1) is not None else -1
+        out["boundary_edges"] = max(out["boundary_edges"], int(measures["boundary_edges"]))
+        out["closed"] = out["closed"] and int(measures["boundary_edges"]) == 0
+        out["manifold"] = out["manifold"] and bool(measures["is_mesh_two_manifold"])
+    return out
+
+
+def sample_surface(mesh: pv.PolyData, n: int, *, seed: int = 0) -> np.ndarray:
+    """``n`` points spread uniformly by area over a triangle mesh, ``(n, 3)``.
+
+    Deterministic for a given ``seed``; used to measure distances between
+    surfaces whose vertices are unevenly spaced (marching-cubes vertices
+    crowd on the slices, decimated triangles are large).
+    """
+    faces = triangles_of(mesh)
+    p = np.asarray(mesh.points, dtype=float)
+    a, b, c = p[faces[:, 0]], p[faces[:, 1]], p[faces[:, 2]]
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    if faces.shape[0] == 0 or area.sum() <= 0:
+        raise MuscleBenchError("cannot sample a surface with no area")
+    rng = np.random.default_rng(seed)
+    tri = rng.choice(faces.shape[0], size=n, p=area / area.sum())
+    r1 = np.sqrt(rng.random(n))[:, None]
+    r2 = rng.random(n)[:, None]
+    return (1.0 - r1) * a[tri] + r1 * (1.0 - r2) * b[tri] + r1 * r2 * c[tri]
+
+
+def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return np.einsum("...i,...i->...", x, y)
+
+
+def closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Closest point to each ``p`` on the triangle ``(a, b, c)`` (all ``(..., 3)``).
+
+    Ericson's region test (Real-Time Collision Detection, 5.1.5), vectorised:
+    the point lies in a vertex, edge or face region of the triangle, tested in
+    Ericson's order (later assignments below win, so they are the earlier
+    tests).
+    """
+    ab, ac = b - a, c - a
+    ap, bp, cp = p - a, p - b, p - c
+    d1, d2 = _dot(ab, ap), _dot(ac, ap)
+    d3, d4 = _dot(ab, bp), _dot(ac, bp)
+    d5, d6 = _dot(ab, cp), _dot(ac, cp)
+    va = d3 * d6 - d5 * d4
+    vb = d5 * d2 - d1 * d6
+    vc = d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = va + vb + vc
+        v = np.where(denom != 0, vb / denom, 0.0)
+        w = np.where(denom != 0, vc / denom, 0.0)
+        out = a + ab * v[..., None] + ac * w[..., None]
+        e43, e56 = d4 - d3, d5 - d6
+        t = np.where(e43 + e56 != 0, e43 / (e43 + e56), 0.0)
+        cond = (va <= 0) & (e43 >= 0) & (e56 >= 0)
+        out = np.where(cond[..., None], b + (c - b) * t[..., None], out)
+        t = np.where(d2 - d6 != 0, d2 / (d2 - d6), 0.0)
+        cond = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
+        out = np.where(cond[..., None], a + ac * t[..., None], out)
+        cond = (d6 >= 0) & (d5 <= d6)
+        out = np.where(cond[..., None], c, out)
+        t = np.where(d1 - d3 != 0, d1 / (d1 - d3), 0.0)
+        cond = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
+        out = np.where(cond[..., None], a + ab * t[..., None], out)
+        cond = (d3 >= 0) & (d4 <= d3)
+        out = np.where(cond[..., None], b, out)
+        cond = (d1 <= 0) & (d2 <= 0)
+        out = np.where(cond[..., None], a, out)
+    return out
+
+
+class SurfaceDistance:
+    """Exact distances from points to a triangle mesh, vectorised.
+
+    A k-d tree on the triangles' centroids proposes candidates; the closest
+    point on each candidate is computed exactly. The answer is proven right
+    when the farthest candidate centroid is farther than the best distance
+    plus the largest triangle's circumradius; the points where that fails are
+    searched again among every triangle within that bound.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        The triangle mesh measured against.
+    candidates : int
+        Nearest triangles tried first for every point.
+    """
+
+    def __init__(self, mesh: pv.PolyData, *, candidates: int = 12):
+        from scipy.spatial import cKDTree
+
+        faces = triangles_of(mesh)
+        if faces.shape[0] == 0:
+            raise MuscleBenchError("cannot measure distances to a mesh with no triangles")
+        p = np.asarray(mesh.points, dtype=float)
+        self._a, self._b, self._c = p[faces[:, 0]], p[faces[:, 1]], p[faces[:, 2]]
+        centroid = (self._a + self._b + self._c) / 3.0
+        self._reach = float(
+            np.max(np.linalg.norm(np.stack([self._a, self._b, self._c]) - centroid, axis=2))
+        )
+        self._tree = cKDTree(centroid)
+        self._k = int(min(candidates, faces.shape[0]))
+
+    def closest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Closest points on the mesh and their distances: ``(N, 3)``, ``(N,)``."""
+        q = np.asarray(points, dtype=float).reshape(-1, 3)
+        dist_c, idx = self._tree.query(q, k=self._k)
+        idx = idx.reshape(q.shape[0], -1)
+        dist_c = dist_c.reshape(q.shape[0], -1)
+        best_p, best_d = self._best(q, idx)
+        retry = np.flatnonzero((dist_c[:, -1] <= best_d + self._reach) & (self._k < self._tree.n))
+        for i, found in zip(retry, self._tree.query_ball_point(q[retry], best_d[retry] + self._reach)):
+            cand = np.asarray(found, dtype=np.int64)[None, :]
+            bp, bd = self._best(q[i : i + 1], cand)
+            best_p[i], best_d[i] = bp[0], bd[0]
+        return best_p, best_d
+
+    def _best(self, q: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        cp = closest_on_triangles(q[:, None, :], self._a[idx], self._b[idx], self._c[idx])
+        d = np.linalg.norm(cp - q[:, None, :], axis=2)
+        j = np.argmin(d, axis=1)
+        rows = np.arange(q.shape[0])
+        return cp[rows, j], d[rows, j]
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """Distances ``(N,)`` from ``points`` to the mesh."""
+        return self.closest(points)[1]
+
+
+def surface_distances(
+    mesh: pv.PolyData, reference: pv.PolyData, *, samples: int = 50_000, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Distances both ways between two surfaces.
+
+    Returns
+    -------
+    to_reference : (samples + N_mesh,) ndarray
+        From area samples and vertices of ``mesh`` to ``reference``.
+    to_mesh : (samples + N_reference,) ndarray
+        From area samples and vertices of ``reference`` to ``mesh``.
+    """
+    a = np.vstack([sample_surface(mesh, samples, seed=seed), mesh.points])
+    b = np.vstack([sample_surface(reference, samples, seed=seed + 1), reference.points])
+    return SurfaceDistance(reference)(a), SurfaceDistance(mesh)(b)
