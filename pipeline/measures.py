@@ -17,7 +17,7 @@ from functools import cached_property
 import numpy as np
 
 from pipeline.errors import MuscleBenchError
-from pipeline.muscle_model import Pose, PoseStack, _cross, _extend, _fan_vectors, _triple_sum
+from pipeline.muscle_model import Pose, PoseStack, _cross, _extend, _fan_vectors, _triple_sum, muscle_area_fraction
 
 #: Muscle density, g/cm^3 (SPEC 6).
 MUSCLE_DENSITY_G_CM3 = 1.06
@@ -36,7 +36,11 @@ class Measures:
     volume_mm3 : float
         ``sum(area * depth)``.
     muscle_volume_mm3 : float
-        ``sum((1 - tendon) * area * depth)``.
+        ``sum(muscle_area * depth)``: the slice area less its tendon part
+        (``tendon`` of the rest area; rigid in default mode, bulging with the
+        muscle in thesis mode; see
+        :func:`pipeline.muscle_model.muscle_area_fraction`). Kept exactly by
+        both modes.
     surface_volume_mm3 : float
         Volume inside the closed triangulated surface with its end caps.
     length_mm : float
@@ -161,7 +165,7 @@ def measure_stack(poses: PoseStack, *, density_g_cm3: float = MUSCLE_DENSITY_G_C
     centres_rel = poses.centres - poses.origins[:, None, :]
     areas, slice_volumes, surface = _measure_arrays(poses.relative, centres_rel, poses.slice_normals, poses.depths)
     volume = slice_volumes.sum(axis=1)
-    muscle = ((1.0 - tendon) * slice_volumes).sum(axis=1)
+    muscle = (muscle_area_fraction(poses.scales, tendon, poses.mode) * slice_volumes).sum(axis=1)
     length = np.linalg.norm(poses.insertions - poses.origins, axis=1)
     return [
         Measures(
@@ -218,7 +222,7 @@ def measure(p: Pose, *, density_g_cm3: float = MUSCLE_DENSITY_G_CM3) -> Measures
         slice_volumes=slice_volumes[0],
         tendon=p.tendon,
         volume_mm3=float(slice_volumes[0].sum()),
-        muscle_volume_mm3=float(((1.0 - p.tendon) * slice_volumes[0]).sum()),
+        muscle_volume_mm3=float((muscle_area_fraction(p.scales, p.tendon, p.mode) * slice_volumes[0]).sum()),
         surface_volume_mm3=float(surface[0]),
         length_mm=p.length_mm,
         line_of_action=p.centres,

@@ -507,8 +507,7 @@ def pose_stack(
             )
         positions[folded] = stack.rest_positions[folded] * (length[folded] / stack.rest_length[folded])[:, None]
     depths = slice_depths(positions)
-    exponent = 0.5 if mode == "thesis" else 0.5 * (1.0 - stack.tendon)
-    scales = (stack.rest_depths / depths) ** exponent
+    scales = bulge_scales(stack.rest_depths / depths, stack.tendon, mode)
 
     line_rotation = rotation_between(stack.direction, direction)
     centres_rel = positions[..., None] * direction[:, None, :] + stack.offsets @ np.swapaxes(line_rotation, 1, 2)
@@ -550,6 +549,35 @@ def pose_stack(
         slice_normals=slice_normals,
         warnings=tuple(warnings),
     )
+
+
+def bulge_scales(depth_ratio: np.ndarray, tendon: np.ndarray, mode: str) -> np.ndarray:
+    """Radius factor of each slice for ``depth_ratio = depth0 / depth``.
+
+    Thesis mode: ``sqrt(depth0 / depth)`` on every slice, so each slice's
+    area x depth is kept. Default: the tendon part ``t`` of a slice's area is
+    rigid and only its muscle part ``1 - t`` keeps its volume, so the area
+    factor is ``t + (1 - t) * depth0 / depth``. Pure tendon keeps its geometry
+    exactly, pure muscle bulges as in the thesis, and to first order in the
+    change of depth this is the SPEC's "exponent scaled by 1 - t"
+    (``(depth0/depth) ** ((1 - t) / 2)``); unlike that rule it keeps the
+    muscle-only volume exactly (see :func:`pipeline.measures.measure`).
+    """
+    if mode == "thesis":
+        return np.sqrt(depth_ratio)
+    return np.sqrt(tendon + (1.0 - tendon) * depth_ratio)
+
+
+def muscle_area_fraction(scales: np.ndarray, tendon: np.ndarray, mode: str) -> np.ndarray:
+    """Fraction of each posed slice's area that is muscle.
+
+    The tendon part is ``t`` of the rest area: rigid in default mode (so
+    ``t / scale**2`` of the posed area) and bulging with the rest in thesis
+    mode (``t`` of the posed area).
+    """
+    if mode == "thesis":
+        return 1.0 - tendon
+    return 1.0 - tendon / scales**2
 
 
 @lru_cache(maxsize=64)

@@ -81,8 +81,8 @@ def _reference_pose(wf, origin, insertion, mode: str = "default") -> list:
     in_plane, off_plane, offsets = wf.in_plane.tolist(), wf.off_plane.tolist(), wf.offsets.tolist()
     out = []
     for s in range(n):
-        exponent = 0.5 if mode == "thesis" else 0.5 * (1 - tendon[s])
-        scale = (rest_depth[s] / depth[s]) ** exponent
+        ratio = rest_depth[s] / depth[s]
+        scale = math.sqrt(ratio) if mode == "thesis" else math.sqrt(tendon[s] + (1 - tendon[s]) * ratio)
         centre = [o[c] + pos[s] * d1[c] + sum(rot[c][m] * offsets[s][m] for m in range(3)) for c in range(3)]
         ring = []
         for j in range(len(in_plane[s])):

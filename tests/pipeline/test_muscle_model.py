@@ -60,12 +60,13 @@ def test_surface_volume_matches_pyvista_and_mass(wireframes):
     assert np.all(np.linalg.eigvalsh(m.inertia_g_mm2) > 0)
 
 
-def test_muscle_only_volume_roughly_kept_in_default_mode(wireframes):
+@pytest.mark.parametrize("mode", ["default", "thesis"])
+def test_muscle_only_volume_kept(wireframes, mode):
     for wf in wireframes:
-        rest = measure(pose(wf, wf.origin, wf.insertion)).muscle_volume_mm3
-        for f in (0.7, 1.3):
-            vol = measure(pose(wf, *_stretched(wf, f))).muscle_volume_mm3
-            assert abs(vol / rest - 1) < 0.02
+        rest = measure(pose(wf, wf.origin, wf.insertion, mode=mode)).muscle_volume_mm3
+        for f in (0.5, 0.7, 1.3, 1.5):
+            vol = measure(pose(wf, *_stretched(wf, f), mode=mode)).muscle_volume_mm3
+            assert vol == pytest.approx(rest, rel=1e-9)
 
 
 def test_pure_tendon_keeps_geometry_and_spacing_in_default_mode(wireframes):
