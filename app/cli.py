@@ -24,6 +24,11 @@ COMMAND_MODULES = [
     "import_",
     "points",
     "model",
+    "outline",
+    "propagate",
+    "interpolate",
+    "evaluate",
+    "render",
     "bench",
 ]
 

@@ -160,6 +160,7 @@ def propagate_outline(
     threshold: Threshold = DEFAULT_THRESHOLD,
     params: PropagateParams = PropagateParams(),
     reference: ColourReference | None = None,
+    previous_image: np.ndarray | None = None,
     exclude: np.ndarray | None = None,
     barriers: tuple = (),
     slice_index: int = -1,
@@ -174,8 +175,9 @@ def propagate_outline(
         The muscle's outline on the neighbouring slice.
     threshold : Threshold
         The colour threshold; a Lab or neighbourhood threshold measures its
-        reference colour inside the previous outline on this slice (away
-        from its border) unless ``reference`` is given.
+        reference colour inside the previous outline (away from its border)
+        on ``previous_image``, the previous slice, unless ``reference`` is
+        given (without either, on this slice).
     params : PropagateParams
     exclude : (H, W) bool ndarray, optional
         Pixels that belong to another muscle on this slice.
@@ -200,7 +202,8 @@ def propagate_outline(
     filtered = filtered_window(image, rows, cols, threshold.prefilter)
     if reference is None and threshold.needs_reference:
         core = ndimage.binary_erosion(prev, _disk(band))
-        reference = colour_reference(filtered, core if core.sum() >= 20 else prev)
+        source = filtered if previous_image is None else filtered_window(check_image(previous_image), rows, cols, threshold.prefilter)
+        reference = colour_reference(source, core if core.sum() >= 20 else prev)
     allowed = ndimage.binary_dilation(prev, _disk(band))
     if exclude is not None:
         allowed &= ~np.asarray(exclude, bool)[rows, cols]
@@ -304,6 +307,7 @@ def propagate_muscle(
             break
         result = propagate_outline(
             study.image(k), current.slices[k - step], threshold=threshold, params=params,
+            previous_image=study.image(k - step),
             exclude=other_muscles_mask(study, k, others), barriers=barriers, slice_index=k,
         )
         if not result.ok:

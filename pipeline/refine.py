@@ -117,12 +117,12 @@ def check_polygon(polygon, what: str = "lasso") -> np.ndarray:
         raise MuscleBenchError(f"{what}: needs at least 3 points, got {len(p)}")
     if not np.all(np.isfinite(p)):
         raise MuscleBenchError(f"{what}: expected finite coordinates, got NaN or infinity")
-    if abs(0.5 * float(np.dot(p[:, 0], np.roll(p[:, 1], -1)) - np.dot(np.roll(p[:, 0], -1), p[:, 1]))) < 1e-9:
-        raise MuscleBenchError(f"{what}: the polygon encloses no area")
     crossing = self_intersection(p)
     if crossing is not None:
         i, j = crossing
         raise MuscleBenchError(f"{what}: the polygon crosses itself (edge {i} crosses edge {j}); draw it without crossing")
+    if abs(0.5 * float(np.dot(p[:, 0], np.roll(p[:, 1], -1)) - np.dot(np.roll(p[:, 0], -1), p[:, 1]))) < 1e-9:
+        raise MuscleBenchError(f"{what}: the polygon encloses no area")
     return p
 
 
@@ -291,8 +291,10 @@ def cut_outline(outline: SliceOutline, polyline, seed) -> SliceOutline:
     keep &= mask & ~line
     if not keep.any():
         raise MuscleBenchError(f"the seed ({seed[0]:.0f}, {seed[1]:.0f}) is not inside the outline; click the side to keep")
+    labels, _ = ndimage.label(mask)
+    seed_part = labels == labels[keep][0]
     result = cut_mask(mask, line, keep)
-    if not result.any() or result.sum() >= mask.sum():
+    if not result.any() or not (seed_part & line).any() or (seed_part & ~line & ~result).sum() == 0:
         raise MuscleBenchError("the cut line does not divide the outline; draw it across the whole join")
     return replace_mask(outline, result, frame, "the cut")
 

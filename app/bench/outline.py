@@ -1,0 +1,91 @@
+"""Benchmark of the outlining pipeline: rough outline and propagation on a 2048x1216 slice.
+
+The slice is the Visible Human arm (``shared/data``) when present, else a
+synthetic slice of the same size (a dark ellipse in yellow fat). Baselines
+run in the same process: scikit-image's equivalent of the rough outline
+(threshold, flood fill, find contours on the whole slice) and OpenCV's
+(inRange, floodFill, findContours).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+REAL_SLICE = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "visible-female-avf1432a.png"
+
+
+def _slice() -> tuple[np.ndarray, tuple[int, int], str]:
+    from pipeline.imaging import load_image
+
+    if REAL_SLICE.is_file():
+        return load_image(REAL_SLICE), (390, 275), "visible-female-avf1432a (arm)"
+    h, w = 1216, 2048
+    yy, xx = np.mgrid[:h, :w]
+    image = np.empty((h, w, 3), np.uint8)
+    image[:] = (168, 146, 95)
+    inside = ((xx - 420) / 100.0) ** 2 + ((yy - 380) / 140.0) ** 2 < 1
+    image[inside] = (62, 37, 27)
+    noise = np.random.default_rng(0).integers(-8, 9, size=image.shape)
+    return np.clip(image.astype(int) + noise, 0, 255).astype(np.uint8), (420, 380), "synthetic 2048x1216"
+
+
+def _best_ms(fn, repeats: int) -> float:
+    fn()
+    best = np.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return best * 1e3
+
+
+def run(quick: bool = False) -> dict:
+    import cv2
+    from skimage.measure import find_contours
+    from skimage.segmentation import flood
+
+    from pipeline.propagate import propagate_outline
+    from pipeline.rough_outline import RoughOutlineParams, rough_outline
+    from pipeline.threshold import DEFAULT_THRESHOLD, THESIS_THRESHOLD, rgb_to_lab
+
+    image, seed, name = _slice()
+    repeats = 3 if quick else 15
+    x, y = seed
+    found = rough_outline(image, seed)
+    reference = np.asarray(found.reference.mean_lab, np.float32)
+
+    def skimage_lab():
+        lab = rgb_to_lab(image)
+        accepted = ((lab - reference) ** 2).sum(axis=-1) <= DEFAULT_THRESHOLD.distance ** 2
+        region = flood(accepted, (y, x))
+        find_contours(region.astype(np.float32), 0.5)
+
+    def opencv_box():
+        accepted = cv2.inRange(image, (0, 0, 0), (80, 60, 50))
+        mask = np.zeros((image.shape[0] + 2, image.shape[1] + 2), np.uint8)
+        cv2.floodFill(accepted, mask, (x, y), 128, flags=4)
+        cv2.findContours((accepted == 128).astype(np.uint8), cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+
+    rough_ms = _best_ms(lambda: rough_outline(image, seed), repeats)
+    box = RoughOutlineParams(threshold=THESIS_THRESHOLD.__class__(hi=(80, 60, 50)))
+    rough_box_ms = _best_ms(lambda: rough_outline(image, seed, params=box), repeats)
+    skimage_ms = _best_ms(skimage_lab, max(2, repeats // 3))
+    opencv_ms = _best_ms(opencv_box, repeats)
+    shifted = np.roll(image, (2, 3), axis=(0, 1))
+    propagate_ms = _best_ms(lambda: propagate_outline(shifted, found.outline), repeats)
+    return {
+        "slice": name,
+        "shape": list(image.shape[:2]),
+        "outline_area_px": float(found.outline.area_px),
+        "rough_outline_ms": round(rough_ms, 2),
+        "rough_outline_rgb_box_ms": round(rough_box_ms, 2),
+        "baseline_skimage_lab_full_slice_ms": round(skimage_ms, 2),
+        "baseline_opencv_box_full_slice_ms": round(opencv_ms, 2),
+        "propagate_ms": round(propagate_ms, 2),
+        "ratio_skimage_to_rough": round(skimage_ms / rough_ms, 2),
+        "ratio_opencv_to_rough": round(opencv_ms / rough_ms, 2),
+        "targets": {"rough_outline_ms": 15.0, "propagate_ms": 150.0},
+    }

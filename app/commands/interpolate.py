@@ -1,0 +1,26 @@
+"""``musclebench interpolate STUDY MUSCLE``: fill the slices between outlined ones."""
+
+from __future__ import annotations
+
+import argparse
+
+from app.cli import add_json_flag, emit
+from pipeline.outline import load_outlines, save_outlines
+from pipeline.propagate import interpolate_outlines
+from pipeline.study import Study
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("interpolate", help="interpolate a muscle's outline between its outlined slices")
+    p.add_argument("study")
+    p.add_argument("muscle")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    study = Study.load(args.study)
+    outlines, reports = interpolate_outlines(load_outlines(study, args.muscle), study.shape, pixel_mm=study.pixel_mm)
+    save_outlines(study, outlines)
+    emit(args, {"muscle": args.muscle, "slices": reports}, lambda: "\n".join(r["message"] for r in reports) or "nothing to fill")
+    return 0

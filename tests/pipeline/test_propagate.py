@@ -1,0 +1,40 @@
+"""Propagation and interpolation on a hand-made moving ellipse."""
+
+import numpy as np
+import pytest
+
+from pipeline.evaluate import dice
+from pipeline.outline import MuscleOutlines, outline_from_mask, rasterize
+from pipeline.propagate import interpolate_outlines, propagate_outline
+from pipeline.study import Study
+
+
+def _ellipse(shape, cx, cy, a, b):
+    yy, xx = np.mgrid[: shape[0], : shape[1]]
+    return ((xx - cx) / a) ** 2 + ((yy - cy) / b) ** 2 < 1
+
+
+def _image(mask):
+    img = np.empty((*mask.shape, 3), np.uint8)
+    img[:] = (168, 146, 95)
+    img[mask] = (62, 37, 27)
+    return img
+
+
+def test_propagation_follows_a_moving_muscle_and_stops_when_it_ends():
+    shape = (80, 100)
+    m0, m1 = _ellipse(shape, 40, 40, 20, 14), _ellipse(shape, 43, 41, 21, 13)
+    step = propagate_outline(_image(m1), outline_from_mask(m0), previous_image=_image(m0))
+    assert step.ok and dice(rasterize(step.outline, shape), m1) > 0.97
+    assert step.outline.status == "propagated"
+    gone = propagate_outline(_image(np.zeros(shape, bool)), outline_from_mask(m0), previous_image=_image(m0))
+    assert not gone.ok and "stopped" in gone.message
+
+
+def test_interpolation_between_two_edited_slices():
+    shape = (60, 60)
+    a, b = _ellipse(shape, 30, 30, 10, 10), _ellipse(shape, 30, 30, 20, 20)
+    o = MuscleOutlines("m", {0: outline_from_mask(a), 2: outline_from_mask(b)})
+    filled, reports = interpolate_outlines(o, shape)
+    assert [r["slice"] for r in reports] == [1]
+    assert dice(rasterize(filled.slices[1], shape), _ellipse(shape, 30, 30, 15, 15)) > 0.95
