@@ -28,7 +28,7 @@ def test_outline_propagate_interpolate_json_and_mask(tmp_path, capsys):
     (s,) = out["slices"]
     assert s["status"] == "edited" and abs(s["area_mm2"] - np.pi * 15 * 10 * 0.25) < 8
     png = cv2.imread(str(mask), cv2.IMREAD_UNCHANGED)
-    assert png.shape == (60, 80) and png.dtype == np.uint8 and abs((png == 255).sum() - np.pi * 150) < 15
+    assert png.shape == (60, 80) and png.dtype == np.uint8 and (png == 255).sum() == (study.image(0)[..., 0] == 62).sum()
     assert main(["propagate", str(study.root), "biceps", "--from", "0", "--to", "2", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert [r["slice"] for r in out["slices"]] == [1, 2] and all(r["status"] == "propagated" for r in out["slices"])
