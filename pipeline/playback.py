@@ -272,6 +272,16 @@ class Scene:
             self._paths.pop(muscle, None)
         self._paths.update(fresh)
 
+    def snapshot(self) -> "Scene":
+        """An independent copy with the same muscles, settings, choice and
+        trajectories (sharing the immutable wireframes), for a worker to
+        read while this one keeps changing."""
+        copy = Scene(list(self.muscles.values()), params=self._params, trajectory=self._default_trajectory, chosen=self._chosen)
+        copy._trajectories = dict(self._trajectories)
+        copy._wireframes = dict(self._wireframes)
+        copy._paths = dict(self._paths)
+        return copy
+
     # -- model --------------------------------------------------------------
     def wireframe(self, name: str) -> Wireframe:
         """Muscle ``name``'s wireframe at the current resolution (cached)."""
@@ -409,7 +419,10 @@ class SceneMesh:
     ``surface`` has the layout of :func:`pipeline.measures.pose_mesh` per
     muscle (LONG x LAT grid vertices, then the two end centres), muscles one
     after another; point data ``Normals``, ``tendon`` and ``RGB``.
-    ``lines`` holds one polyline per muscle through its slice centres.
+    ``grid`` shares the surface's points and draws the wireframe: each
+    slice's closed loop and each longitudinal strip. ``lines`` holds one
+    polyline per muscle through its slice centres; ``ends`` the origins and
+    insertions.
 
     Parameters
     ----------
@@ -432,6 +445,9 @@ class SceneMesh:
         centres = poses.centres.reshape(-1, 3)
         cells = np.hstack([np.full((self.n_muscles, 1), self.n_long), np.arange(self.n_muscles * self.n_long).reshape(self.n_muscles, self.n_long)])
         self.lines = pv.PolyData(centres.copy(), lines=cells.ravel())
+        self.grid = pv.PolyData()
+        self.grid.SetPoints(self.surface.GetPoints())
+        self.grid.lines = _grid_lines(self.n_muscles, self.n_long, self.n_lat, self.points_per_muscle)
         self.ends = pv.PolyData(np.vstack([poses.origins, poses.insertions]))
         self._points = self.surface.points.reshape(self.n_muscles, self.points_per_muscle, 3)
         self._normals = self.surface.point_data["Normals"].reshape(self.n_muscles, self.points_per_muscle, 3)
@@ -461,6 +477,18 @@ class SceneMesh:
         self.lines.GetPoints().Modified()
         self.ends.points[:] = np.vstack([poses.origins, poses.insertions])
         self.ends.GetPoints().Modified()
+
+
+def _grid_lines(n_muscles: int, n_long: int, n_lat: int, stride: int) -> np.ndarray:
+    """VTK line cells of the wireframe grids: per muscle, a closed loop per
+    slice and an open strip per latitudinal index."""
+    cells = []
+    for m in range(n_muscles):
+        index = m * stride + np.arange(n_long * n_lat).reshape(n_long, n_lat)
+        loops = np.hstack([np.full((n_long, 1), n_lat + 1), index, index[:, :1]])
+        strips = np.hstack([np.full((n_lat, 1), n_long), index.T])
+        cells += [loops.ravel(), strips.ravel()]
+    return np.concatenate(cells)
 
 
 def path_polydata(paths: Sequence[EndPaths]):

@@ -122,6 +122,11 @@ class MeasurePlots(QWidget):
         for ax in self.axes:
             ax.relim()
             ax.autoscale_view()
+            ax.ticklabel_format(axis="y", useOffset=False)
+            low, high = ax.get_ylim()
+            if high - low < 1e-6 * max(abs(high), abs(low), 1e-12):
+                centre = 0.5 * (high + low)
+                ax.set_ylim(centre - 0.01 * abs(centre) - 1e-9, centre + 0.01 * abs(centre) + 1e-9)
         if len(times):
             self.length_axes.set_xlim(times[0], times[-1] if times[-1] > times[0] else times[0] + 1.0)
         self._label_axes(title)
