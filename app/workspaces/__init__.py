@@ -8,4 +8,5 @@ Each entry names a module and a ``QWidget`` subclass built as
 
 WORKSPACES = [
     ("app.workspaces.slices", "SlicesWorkspace"),
+    ("app.workspaces.timeline", "TimelineWorkspace"),
 ]
