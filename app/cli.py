@@ -23,6 +23,7 @@ COMMAND_MODULES = [
     "phantom",
     "import_",
     "points",
+    "slice",
     "model",
     "outline",
     "propagate",

@@ -24,7 +24,6 @@ import numpy as np
 import pyvista as pv
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, depth_first_order
-from scipy.spatial import cKDTree
 from skimage.measure import points_in_poly
 
 from pipeline.errors import MuscleBenchError
@@ -554,6 +553,10 @@ _DENSE = 512
 #: line through the tip's centre, so they do not fix the direction there and,
 #: fitted, let the ends drift; the curve is extended straight instead.
 _FIT_INTERIOR = 6
+#: Perpendicular cuts of a tube have the least area; a refinement whose planes
+#: add up to more than this factor of the best one so far is tilting them
+#: (it happens at wide tapering ends) and stops the refinement.
+_AREA_GROWTH = 1.005
 
 
 class _Centreline:
@@ -577,6 +580,7 @@ class _Centreline:
         self.points = np.vstack([before, core, after])
         self.tangents = np.vstack([np.repeat(tangent[:1], len(before), 0), tangent, np.repeat(tangent[-1:], len(after), 0)])
         self.arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(self.points, axis=0), axis=1))]
+        self.core = (len(before), len(before) + len(core) - 1)
 
     def at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Points and unit tangents at arc lengths ``s``."""
@@ -585,10 +589,12 @@ class _Centreline:
         return p, t / np.linalg.norm(t, axis=1, keepdims=True)
 
     def tips(self, vertices: np.ndarray) -> tuple[float, float]:
-        """Arc lengths of the mesh's two ends: the extreme feet of its vertices."""
-        near = cKDTree(self.points).query(vertices)[1]
-        s = self.arc[near] + np.einsum("ij,ij->i", vertices - self.points[near], self.tangents[near])
-        return float(s.min()), float(s.max())
+        """Arc lengths of the mesh's two ends: how far its vertices reach
+        beyond each end of the fitted curve along the end's tangent."""
+        i0, i1 = self.core
+        s0 = self.arc[i0] + float(((vertices - self.points[i0]) @ self.tangents[i0]).min())
+        s1 = self.arc[i1] + float(((vertices - self.points[i1]) @ self.tangents[i1]).max())
+        return s0, s1
 
     def covers(self, s0: float, s1: float) -> bool:
         """Whether the tips at ``s0`` and ``s1`` lie inside the extended curve."""
@@ -675,40 +681,64 @@ def auto_slice(
     previous: np.ndarray | None = None
     history: list[dict] = []
     converged = False
-    slices: list[MeshSlice] = []
+    stopped = ""
+    best: tuple[float, list[MeshSlice], np.ndarray] | None = None
     for iteration in range(1, params.max_iter + 1):
         inset = params.end_inset * (s1 - s0)
         positions, tangents = curve.at(np.linspace(s0 + inset, s1 - inset, params.n_planes))
-        slices = []
-        axis = None
-        for k, (p, t) in enumerate(zip(positions, tangents)):
-            try:
-                cut = _cut(surface, p, t, line_point=p, size=params.size, in_plane_axis=axis)
-            except MuscleBenchError as exc:
-                raise MuscleBenchError(f"auto-slice, iteration {iteration}, plane {k}: {exc}") from exc
-            slices.append(cut)
-            axis = cut.matrix[0, :3]
-        centroids = np.array([s.centroid for s in slices])
+        try:
+            slices = _cut_along(surface, positions, tangents, params.size)
+        except MuscleBenchError as exc:
+            if best is None:
+                raise MuscleBenchError(f"auto-slice, iteration {iteration}: {exc}") from exc
+            stopped = f"refinement {iteration} failed ({exc}); kept refinement {len(history)}"
+            break
+        total = float(sum(c.area_mm2 for c in slices))
+        if best is not None and total > _AREA_GROWTH * best[0]:
+            stopped = (
+                f"refinement {iteration} tilted the planes (total area {total:.1f} mm^2 against "
+                f"{best[0]:.1f}); kept refinement {len(history)}"
+            )
+            break
+        centroids = np.array([c.centroid for c in slices])
         move = float("inf") if previous is None else float(np.linalg.norm(centroids - previous, axis=1).max())
         history.append({"iteration": iteration, "max_move_mm": move, "length_mm": float(s1 - s0)})
+        best = (min(total, best[0]) if best else total, slices, curve.at(np.linspace(s0, s1, 101))[0])
         previous = centroids
         if move < params.tol_mm:
             converged = True
             break
         through = centroids[1:-1] if len(centroids) >= _FIT_INTERIOR else centroids
         curve, s0, s1 = _fit_centreline(through, params.degree, surface.points)
-    line = curve.at(np.linspace(s0, s1, 101))[0]
+    _, slices, line = best
     first_z, last_z = slices[0].centroid[2], slices[-1].centroid[2]
     if (params.origin == "superior") == (last_z > first_z):
-        slices = [_reverse(s) for s in slices[::-1]]
+        slices = [_reverse(c) for c in slices[::-1]]
         line = line[::-1].copy()
     check_slice_order(slices)
-    warnings = tuple(f"plane {k}: {w}" for k, s in enumerate(slices) for w in s.warnings)
-    if not converged:
+    warnings = tuple(f"plane {k}: {w}" for k, c in enumerate(slices) for w in c.warnings)
+    if stopped:
+        warnings += (stopped,)
+    elif not converged:
         warnings += (f"centroids still moved {history[-1]['max_move_mm']:.3f} mm after {params.max_iter} refinements",)
     return AutoSliceResult(
         slices=slices, iterations=len(history), history=history, converged=converged, centreline=line, warnings=warnings
     )
+
+
+def _cut_along(surface: _Surface, positions: np.ndarray, tangents: np.ndarray, size: float) -> list[MeshSlice]:
+    """One slice per position, perpendicular to the tangent there, keeping the
+    loop around the position and carrying the in-plane axis from plane to plane."""
+    slices: list[MeshSlice] = []
+    axis = None
+    for k, (p, t) in enumerate(zip(positions, tangents)):
+        try:
+            cut = _cut(surface, p, t, line_point=p, size=size, in_plane_axis=axis)
+        except MuscleBenchError as exc:
+            raise MuscleBenchError(f"plane {k}: {exc}") from exc
+        slices.append(cut)
+        axis = cut.matrix[0, :3]
+    return slices
 
 
 def _reverse(s: MeshSlice) -> MeshSlice:

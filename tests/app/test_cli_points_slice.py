@@ -50,3 +50,34 @@ def test_points_info_bad_file_exits_2(tmp_path, capsys):
     assert captured.out == ""
     assert f"{bad}:3: expected a number for 'offset'" in captured.err
     assert "got 'matrix'" in captured.err
+
+
+def test_slice_command_writes_points(tmp_path, capsys):
+    from app.bench.slice import bent_capsule
+    from pipeline.points_format import read_points
+
+    mesh, _ = bent_capsule(around=48, along=40, cap_rings=6)
+    mesh_path = tmp_path / "capsule.vtp"
+    mesh.save(mesh_path)
+    out = tmp_path / "bent capsule.points"
+    assert main(["slice", str(mesh_path), str(out), "--planes", "8", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["planes"] == 8 and len(result["areas_mm2"]) == 8
+    muscle = read_points(out)
+    assert muscle.name == "bent capsule" and len(muscle.planes) == 8
+    assert result["length_mm"] == pytest.approx(muscle.length_mm, abs=1e-4)
+    assert muscle.planes[0].centroid[2] > muscle.planes[-1].centroid[2]  # superior first
+    assert np.median(result["areas_mm2"]) == pytest.approx(np.pi * 25, rel=0.02)
+    assert result["max_centroid_offset_mm"] < 0.5
+
+
+def test_slice_command_bad_input_exits_2(tmp_path, capsys):
+    import pyvista as pv
+
+    broken = tmp_path / "open.vtp"
+    pv.Sphere().remove_cells([0]).save(broken)
+    assert main(["slice", str(broken), str(tmp_path / "o.points"), "--planes", "4"]) == 2
+    assert "open one with" in capsys.readouterr().err
+    assert main(["slice", str(tmp_path / "none.vtp"), str(tmp_path / "o.points"), "--planes", "4"]) == 2
+    assert "no such file" in capsys.readouterr().err
+    assert not (tmp_path / "o.points").exists()
