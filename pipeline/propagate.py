@@ -33,20 +33,29 @@ from pipeline.outline import (
     default_author,
     now_stamp,
     rasterize,
-    rasterize_regions,
+    outline_from_mask,
     rasterize_tendon,
-    regions_from_mask,
     save_outlines,
 )
-from pipeline.refine import _polyline_mask, Frame, check_polyline, cut_mask
-from pipeline.rough_outline import RoughOutlineParams, _fill_small_holes, check_image, filtered_window, rough_outline
+from pipeline.refine import _polyline_mask, Frame, check_polyline, cut_mask, cut_necks
+from pipeline.rough_outline import (
+    RoughOutlineParams,
+    _fill_small_holes,
+    check_image,
+    check_seed,
+    filtered_window,
+    rough_outline,
+)
 from pipeline.threshold import (
     DEFAULT_THRESHOLD,
     ColourReference,
+    TendonColour,
     Threshold,
-    accept_pixels,
+    accept_with_tendon,
     colour_reference,
+    lab_distance_below,
     rgb_to_lab,
+    sample_tendon_colour,
 )
 
 
@@ -69,6 +78,15 @@ class PropagateParams:
         Stop when the new outline is smaller than this (the muscle ended).
     max_growth : float
         Stop when the outline would grow more than this factor in one slice.
+    neck_px : int
+        Break necks narrower than about ``2 neck_px + 1`` px through which
+        the outline would run into a neighbour (0: never).
+    max_spill : float
+        Stop when more than this fraction of the new border lies on the
+        band's outer limit against pixels of the muscle's colour: the
+        outline is then a strip of a structure that goes on beyond the band
+        (the muscle ended beside another one), not a muscle with its own
+        border.
     """
 
     band_px: int = 4
@@ -77,6 +95,8 @@ class PropagateParams:
     fill_holes_px: float = 400.0
     min_area_px: float = 12.0
     max_growth: float = 2.0
+    neck_px: int = 2
+    max_spill: float = 0.35
 
     def __post_init__(self) -> None:
         if not isinstance(self.band_px, int) or not 1 <= self.band_px <= 100:
@@ -85,17 +105,31 @@ class PropagateParams:
             raise MuscleBenchError(f"min_overlap must be a ratio in [0, 1), got {self.min_overlap!r}")
         if not self.fill_holes_px >= 0 or not self.min_area_px >= 0:
             raise MuscleBenchError("fill_holes_px and min_area_px must be non-negative")
+        if not self.max_growth > 1:
+            raise MuscleBenchError(f"max_growth must be a factor above 1, got {self.max_growth!r}")
+        if not isinstance(self.neck_px, int) or not 0 <= self.neck_px <= 20:
+            raise MuscleBenchError(f"neck_px must be an integer from 0 to 20 px, got {self.neck_px!r}")
+        if not 0 < self.max_spill <= 1:
+            raise MuscleBenchError(f"max_spill must be a fraction in (0, 1], got {self.max_spill!r}")
 
 
 @dataclass(frozen=True)
 class PropagationStep:
-    """What happened on one slice: the new outline (``None`` when stopped) and why."""
+    """What happened on one slice: the new outline (``None`` when stopped) and why.
+
+    ``measured_reference`` is the muscle colour measured inside the previous
+    outline (``None`` when there was too little muscle-coloured area to
+    measure on, at a tendinous end); ``rival`` is the touching neighbour's
+    area on this slice, full size, when one was tracked.
+    """
 
     slice: int
     outline: SliceOutline | None
     overlap: float
     area_px: float
     message: str
+    measured_reference: ColourReference | None = None
+    rival: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:
@@ -116,11 +150,6 @@ def _window(previous: np.ndarray, margin: int, shape) -> tuple[slice, slice]:
             slice(max(cols[0] - margin, 0), min(cols[-1] + margin + 1, w)))
 
 
-def _overlap(a: np.ndarray, b: np.ndarray) -> float:
-    total = int(a.sum()) + int(b.sum())
-    return 2.0 * int(np.count_nonzero(a & b)) / total if total else 0.0
-
-
 def _containment(new: np.ndarray, prev: np.ndarray) -> float:
     """Fraction of the new outline lying on the previous one (a tapering muscle keeps it near 1)."""
     n = int(new.sum())
@@ -138,6 +167,17 @@ def _best_component(mask: np.ndarray, previous: np.ndarray) -> np.ndarray:
     return labels == int(np.argmax(votes))
 
 
+def _components_touching(mask: np.ndarray, marks: np.ndarray) -> np.ndarray:
+    """The 4-connected components of ``mask`` that overlap ``marks``."""
+    labels, n = ndimage.label(mask)
+    if n == 0:
+        return mask
+    hit = np.zeros(n + 1, bool)
+    hit[np.unique(labels[marks & mask])] = True
+    hit[0] = False
+    return hit[labels]
+
+
 def _snap(component: np.ndarray, lab: np.ndarray, allowed: np.ndarray, band_px: int) -> np.ndarray:
     """Give border pixels to the nearer of the inside and outside mean colours."""
     inner = ndimage.binary_erosion(component, _disk(2))
@@ -153,6 +193,40 @@ def _snap(component: np.ndarray, lab: np.ndarray, allowed: np.ndarray, band_px: 
     return (inner | (ring & closer)) & allowed | (component & ~ring)
 
 
+def _spill(component: np.ndarray, beyond_band: np.ndarray) -> float:
+    """Fraction of the border pixels of ``component`` that touch accepted pixels beyond the band."""
+    if not component.any():
+        return 0.0
+    border = component & ~ndimage.binary_erosion(component)
+    touching = border & ndimage.binary_dilation(beyond_band)
+    return float(touching.sum()) / float(border.sum())
+
+
+#: Fewest muscle-coloured pixels of the previous outline to measure the reference colour on.
+MIN_REFERENCE_PX = 20
+
+
+def _muscle_reference(source: np.ndarray, prev: np.ndarray, band: int, tendon: TendonColour | None,
+                      fallback: ColourReference | None) -> tuple[ColourReference, bool]:
+    """The muscle colour inside the previous outline, away from its border and its tendon.
+
+    Returns the reference and whether it was measured (``False``: the
+    fallback, at a tendinous end where too little muscle is left to measure).
+    """
+    core = ndimage.binary_erosion(prev, _disk(band))
+    if tendon is not None:
+        pale = lab_distance_below(source, tendon.mean_lab, tendon.distance)
+        muscle = prev & ~ndimage.binary_dilation(pale, _disk(1))
+        core = core & muscle
+        if core.sum() < MIN_REFERENCE_PX:
+            core = ndimage.binary_erosion(prev, _disk(1)) & muscle
+    if core.sum() >= MIN_REFERENCE_PX:
+        return colour_reference(source, core), True
+    if fallback is not None:
+        return fallback, False
+    return colour_reference(source, prev), False
+
+
 def propagate_outline(
     image: np.ndarray,
     previous: SliceOutline,
@@ -164,6 +238,9 @@ def propagate_outline(
     exclude: np.ndarray | None = None,
     barriers: tuple = (),
     slice_index: int = -1,
+    tendon: TendonColour | None = None,
+    fallback_reference: ColourReference | None = None,
+    rival: np.ndarray | None = None,
 ) -> PropagationStep:
     """Carry ``previous`` (an outline of the neighbouring slice) onto ``image``.
 
@@ -175,15 +252,29 @@ def propagate_outline(
         The muscle's outline on the neighbouring slice.
     threshold : Threshold
         The colour threshold; a Lab or neighbourhood threshold measures its
-        reference colour inside the previous outline (away from its border)
-        on ``previous_image``, the previous slice, unless ``reference`` is
-        given (without either, on this slice).
+        reference colour inside the previous outline (away from its border
+        and from tendon-coloured pixels) on ``previous_image``, the previous
+        slice, unless ``reference`` is given (without either, on this slice).
     params : PropagateParams
     exclude : (H, W) bool ndarray, optional
         Pixels that belong to another muscle on this slice.
     barriers : sequence of (N, 2) polylines
         Cut lines (x, y) the outline may not cross; the side overlapping the
         previous outline is kept.
+    tendon : TendonColour, optional
+        The user's tendon sample: tendon-coloured pixels are accepted too
+        (so propagation carries on into a tendinous end) and make the new
+        outline's tendon part.
+    fallback_reference : ColourReference, optional
+        The muscle colour to use when the previous outline holds too little
+        muscle-coloured area to measure it (an end that is nearly all
+        tendon); typically the last one measured.
+    rival : (H, W) bool ndarray, optional
+        The area of a touching neighbour on the previous slice, the side a
+        cut removed. Where the threshold joins the two, each pixel goes to
+        the nearer of the previous outline and the rival, so the shared
+        border follows the cut from slice to slice; the rival's new area is
+        returned in ``PropagationStep.rival``.
 
     Returns
     -------
@@ -195,55 +286,87 @@ def propagate_outline(
     prev_full = rasterize(previous, shape)
     if not prev_full.any():
         raise MuscleBenchError("the previous outline is empty (or outside the image): nothing to propagate")
+    rival_full = None
+    if rival is not None:
+        rival_full = np.asarray(rival, bool)
+        if rival_full.shape != shape:
+            raise MuscleBenchError(f"the rival mask is {rival_full.shape}, the slice {shape}")
+        rival_full = rival_full & ~prev_full
+        if not rival_full.any():
+            rival_full = None
     band = params.band_px
-    rows, cols = _window(prev_full, band + 8, shape)
+    rows, cols = _window(prev_full if rival_full is None else prev_full | rival_full, band + 8, shape)
     frame = Frame(cols.start, rows.start, (rows.stop - rows.start, cols.stop - cols.start))
     prev = prev_full[rows, cols]
+    prev_rival = rival_full[rows, cols] if rival_full is not None else None
     filtered = filtered_window(image, rows, cols, threshold.prefilter)
+    measured = None
     if reference is None and threshold.needs_reference:
-        core = ndimage.binary_erosion(prev, _disk(band))
         source = filtered if previous_image is None else filtered_window(check_image(previous_image), rows, cols, threshold.prefilter)
-        reference = colour_reference(source, core if core.sum() >= 20 else prev)
-    allowed = ndimage.binary_dilation(prev, _disk(band))
+        reference, was_measured = _muscle_reference(source, prev, band, tendon, fallback_reference)
+        measured = reference if was_measured else None
+    banded = ndimage.binary_dilation(prev if prev_rival is None else prev | prev_rival, _disk(band))
+    allowed = banded.copy()
     if exclude is not None:
         allowed &= ~np.asarray(exclude, bool)[rows, cols]
     for line in barriers:
         allowed &= ~_polyline_mask(check_polyline(line), frame)
-    accepted = accept_pixels(filtered, threshold, reference) & allowed
+    accepted, pale = accept_with_tendon(filtered, threshold, reference, tendon)
+    beyond_band = accepted & ~banded
+    accepted &= allowed
+    rival_new = None
+    if prev_rival is not None:
+        joined = _components_touching(accepted, prev | prev_rival)
+        nearer_prev = ndimage.distance_transform_edt(~prev) <= ndimage.distance_transform_edt(~prev_rival)
+        rival_new = _components_touching(joined & ~nearer_prev, prev_rival)
+        accepted = joined & nearer_prev
     component = _best_component(accepted, prev)
     if params.snap and component.any():
         lab = rgb_to_lab(filtered)
-        component = _best_component(_snap(component, lab, allowed, band), prev)
+        snap_allowed = allowed if rival_new is None else allowed & ~rival_new
+        component = _best_component(_snap(component, lab, snap_allowed, band), prev)
+    if params.neck_px > 0 and component.any():
+        component = cut_necks(component, prev, params.neck_px)
     if component.any():
         filled = ndimage.binary_fill_holes(component)
         component = _fill_small_holes(component, filled, params.fill_holes_px)
     area = float(component.sum())
     overlap = _containment(component, prev)
+    spill = _spill(component, beyond_band)
     k = f"slice {slice_index}" if slice_index >= 0 else "the slice"
+
+    def stopped(message: str) -> PropagationStep:
+        return PropagationStep(slice_index, None, overlap, area, message, measured)
+
     if area < params.min_area_px:
-        return PropagationStep(slice_index, None, overlap, area, f"{k}: no muscle left near the previous outline (the muscle ended); stopped")
+        return stopped(f"{k}: no muscle left near the previous outline (the muscle ended); stopped")
     prev_area = float(prev.sum())
     if area > params.max_growth * prev_area + params.min_area_px:
-        return PropagationStep(
-            slice_index, None, overlap, area,
-            f"{k}: the outline would grow from {prev_area:.0f} to {area:.0f} px (the muscle ended and the threshold "
-            "found another structure); stopped",
-        )
+        return stopped(f"{k}: the outline would grow from {prev_area:.0f} to {area:.0f} px (the muscle ended and "
+                       "the threshold found another structure); stopped")
+    if spill > params.max_spill:
+        return stopped(f"{k}: {100 * spill:.0f}% of the outline's border runs on into muscle-coloured pixels beyond "
+                       "the band (the muscle ended beside another structure); stopped")
     if overlap < params.min_overlap:
-        return PropagationStep(
-            slice_index, None, overlap, area,
-            f"{k}: overlap with the previous outline {overlap:.2f} is below {params.min_overlap:.2f} (the muscle ended or split); stopped",
-        )
-    tendon = None
-    if previous.tendon:
-        tendon = rasterize_tendon(previous, shape)[rows, cols] & component
-    regions = frame.regions(component)
+        return stopped(f"{k}: overlap with the previous outline {overlap:.2f} is below {params.min_overlap:.2f} "
+                       "(the muscle ended or split); stopped")
+    if tendon is not None:
+        tendon_mask = pale & component
+    elif previous.tendon:
+        tendon_mask = rasterize_tendon(previous, shape)[rows, cols] & component
+    else:
+        tendon_mask = None
     outline = SliceOutline(
-        regions=regions,
-        tendon=frame.regions(tendon) if tendon is not None and tendon.any() else [],
+        regions=frame.regions(component),
+        tendon=frame.regions(tendon_mask) if tendon_mask is not None and tendon_mask.any() else [],
         status="propagated", author=default_author(), time=now_stamp(),
     )
-    return PropagationStep(slice_index, outline, overlap, area, f"{k}: propagated (overlap {overlap:.2f})")
+    rival_out = None
+    if rival_new is not None and rival_new.any():
+        rival_out = np.zeros(shape, bool)
+        rival_out[rows, cols] = rival_new & ~component
+    return PropagationStep(slice_index, outline, overlap, area, f"{k}: propagated (overlap {overlap:.2f}, spill {spill:.2f})",
+                           measured, rival_out)
 
 
 def _slice_report(step_slice: int, outline: SliceOutline | None, status: str, pixel_mm: float, message: str,
@@ -280,12 +403,27 @@ def propagate_muscle(
     others=(),
     barriers: tuple = (),
     overwrite_edited: bool = False,
+    tendon: TendonColour | None = None,
+    reference: ColourReference | None = None,
+    rival: np.ndarray | None = None,
 ) -> tuple[MuscleOutlines, list[dict]]:
     """Propagate the outline of slice ``start`` slice by slice towards ``stop`` (inclusive).
 
     Slices already ``"edited"`` by a user are not overwritten (propagation
     stops before them) unless ``overwrite_edited``. ``others`` are outlines
     of other muscles, used as barriers on each slice.
+
+    Parameters
+    ----------
+    tendon : TendonColour, optional
+        The user's tendon sample (see :func:`propagate_outline`).
+    reference : ColourReference, optional
+        The muscle colour to fall back on where an outline is nearly all
+        tendon (e.g. the seed's); each slice's measured colour replaces it
+        for the next.
+    rival : (H, W) bool ndarray, optional
+        A touching neighbour's area on slice ``start`` (the side a cut
+        removed), tracked along so the shared border follows the cut.
 
     Returns
     -------
@@ -300,6 +438,7 @@ def propagate_muscle(
     step = 1 if stop >= start else -1
     reports = []
     current = outlines
+    fallback = reference
     for k in range(start + step, stop + step, step):
         existing = current.slices.get(k)
         if existing is not None and existing.status == "edited" and not overwrite_edited:
@@ -309,10 +448,14 @@ def propagate_muscle(
             study.image(k), current.slices[k - step], threshold=threshold, params=params,
             previous_image=study.image(k - step),
             exclude=other_muscles_mask(study, k, others), barriers=barriers, slice_index=k,
+            tendon=tendon, fallback_reference=fallback, rival=rival,
         )
+        if result.measured_reference is not None:
+            fallback = result.measured_reference
         if not result.ok:
             reports.append(_slice_report(k, None, "stopped", study.pixel_mm, result.message, result.overlap))
             break
+        rival = result.rival
         current = current.with_slice(k, result.outline)
         reports.append(_slice_report(k, result.outline, "propagated", study.pixel_mm, result.message, result.overlap))
     return current, reports
@@ -396,6 +539,25 @@ class SeedWorkflowResult:
     action_log: list = field(default_factory=list)
 
 
+def cut_keeping(outline: SliceOutline, polyline, keep: np.ndarray, shape: tuple[int, int]) -> tuple[SliceOutline, np.ndarray]:
+    """Cut ``outline`` along ``polyline``, keeping the side that overlaps ``keep`` most.
+
+    The cut a user draws on a propagated slice: the side to keep is the one
+    that continues the muscle's outline of the previous slice (``keep``, an
+    ``(H, W)`` bool mask). Returns the cut outline (status ``"edited"``) and
+    the removed side as an ``(H, W)`` bool mask, the touching neighbour to
+    track along (the ``rival`` of :func:`propagate_outline`).
+    """
+    p = check_polyline(polyline)
+    mask = rasterize(outline, shape)
+    line = _polyline_mask(p, Frame(0, 0, tuple(shape)))
+    kept = cut_mask(mask, line, np.asarray(keep, bool) & mask)
+    if not kept.any() or kept.sum() == mask.sum():
+        raise MuscleBenchError("the cut line does not divide the outline; draw it across the whole join")
+    tendon = rasterize_tendon(outline, shape) & kept if outline.tendon else None
+    return outline_from_mask(kept, tendon_mask=tendon, status="edited"), mask & ~kept
+
+
 def outline_muscle_from_seed(
     study,
     muscle: str,
@@ -407,6 +569,7 @@ def outline_muscle_from_seed(
     cut: tuple | None = None,
     others=(),
     save: bool = True,
+    tendon_sample: dict | None = None,
 ) -> SeedWorkflowResult:
     """Outline a whole muscle as a user would: one seed click, propagation both ways.
 
@@ -420,46 +583,66 @@ def outline_muscle_from_seed(
         The threshold, rough-outline and propagation options.
     cut : (slice, polyline, keep_xy), optional
         One cut the user draws on ``slice`` across the join with a touching
-        muscle, keeping the side of point ``keep_xy``. The cut applies when
-        propagation reaches that slice (or at once on the seed slice); the
-        line then stays a barrier for the following slices.
+        muscle. On the seed's slice the side of ``keep_xy`` (default: the
+        seed) is kept; on another slice, reached by propagation, the side
+        that continues the previous slice's outline (``keep_xy`` may be
+        ``None``). From there on, the removed side is tracked along as the
+        touching neighbour, so the shared border follows the cut.
     others : sequence of MuscleOutlines
         Muscles outlined already: their outlines are barriers.
     save : bool
         Write ``outlines/<muscle>.json`` at the end.
+    tendon_sample : dict, optional
+        ``{"slice": k, "x": col, "y": row}``, a click on the muscle's lighter
+        tendon (any slice): tendon-coloured pixels are accepted as well,
+        which carries the outline into the tendinous ends, and mark its
+        tendon part.
 
     Returns
     -------
     SeedWorkflowResult
-        ``actions`` counts the seed click, each propagation command and the cut.
+        ``actions`` counts the user's actions: the seed click, the tendon
+        sample, each propagation command and the cut.
     """
-    from pipeline.refine import cut_outline
-
     rough = rough or RoughOutlineParams(threshold=threshold)
+    shape = study.shape
+    log: list[str] = []
+    tendon = None
+    if tendon_sample is not None:
+        kt = int(tendon_sample["slice"])
+        study._check_index(kt)
+        tendon = sample_tendon_colour(study.image(kt), (tendon_sample["x"], tendon_sample["y"]),
+                                      prefilter=rough.threshold.prefilter)
+        log.append(f"tendon colour sample on slice {kt} at ({tendon_sample['x']}, {tendon_sample['y']})")
     k0 = int(seed["slice"])
-    log = [f"seed click on slice {k0} at ({seed['x']}, {seed['y']})"]
-    first = rough_outline(study.image(k0), (seed["x"], seed["y"]), params=rough)
+    log.insert(0, f"seed click on slice {k0} at ({seed['x']}, {seed['y']})")
+    first = rough_outline(study.image(k0), (seed["x"], seed["y"]), params=rough, tendon=tendon)
     exclude = other_muscles_mask(study, k0, others)
     outline = first.outline
     if exclude is not None:
-        mask = rasterize(outline, study.shape) & ~exclude
-        outline = SliceOutline(regions=regions_from_mask(_best_component(mask, mask)), status="edited",
-                               author=outline.author, time=outline.time)
+        mask = rasterize(outline, shape) & ~exclude
+        tendon_mask = rasterize_tendon(outline, shape) if outline.tendon else None
+        outline = outline_from_mask(_best_component(mask, mask), tendon_mask=tendon_mask, status="edited")
     outlines = MuscleOutlines(muscle, {k0: outline})
     reports = [_slice_report(k0, outline, "edited", study.pixel_mm, f"slice {k0}: rough outline from the seed")]
     cut_slice = int(cut[0]) if cut is not None else None
-    barriers: tuple = ()
+    rival = None
     if cut_slice == k0:
-        outline = cut_outline(outline, cut[1], cut[2])
+        keep_xy = cut[2] if len(cut) > 2 and cut[2] is not None else (seed["x"], seed["y"])
+        keep = np.zeros(shape, bool)
+        r, c = check_seed(shape, keep_xy)
+        keep[r, c] = True
+        outline, rival = cut_keeping(outline, cut[1], keep, shape)
         outlines = outlines.with_slice(k0, outline)
-        barriers = (np.asarray(cut[1], float),)
         log.append(f"cut on slice {k0}")
         reports[-1] = _slice_report(k0, outline, "edited", study.pixel_mm, f"slice {k0}: rough outline, cut")
+    options = dict(threshold=threshold, params=params, others=others, tendon=tendon, reference=first.reference)
     for stop in (study.n_slices - 1, 0):
         if stop == k0:
             continue
         log.append(f"propagate from {k0} to {stop}")
-        outlines, part = _propagate_with_cut(study, outlines, k0, stop, threshold, params, others, barriers, cut, log)
+        pending = cut if cut_slice is not None and cut_slice != k0 and (cut_slice - k0) * (stop - k0) > 0 else None
+        outlines, part = _propagate_with_cut(study, outlines, k0, stop, pending, rival, options, log)
         reports.extend(part)
     if save:
         save_outlines(study, outlines)
@@ -467,27 +650,22 @@ def outline_muscle_from_seed(
     return SeedWorkflowResult(outlines, reports, len(log), log)
 
 
-def _propagate_with_cut(study, outlines, start, stop, threshold, params, others, barriers, cut, log):
-    """Propagate; if a pending cut lies on the way, stop there, cut, then carry on with its line as a barrier."""
-    from pipeline.refine import cut_outline
-
-    step = 1 if stop > start else -1
-    cut_slice = int(cut[0]) if cut is not None else None
-    pending = cut_slice is not None and not barriers and (cut_slice - start) * step > 0 and (stop - cut_slice) * step >= 0
-    if not pending:
-        return propagate_muscle(study, outlines, start=start, stop=stop, threshold=threshold, params=params,
-                                others=others, barriers=barriers)
-    outlines, reports = propagate_muscle(study, outlines, start=start, stop=cut_slice, threshold=threshold,
-                                         params=params, others=others, barriers=barriers)
+def _propagate_with_cut(study, outlines, start, stop, cut, rival, options, log):
+    """Propagate; if a pending cut lies on the way, stop there, cut, then carry on tracking the removed side."""
+    if cut is None:
+        return propagate_muscle(study, outlines, start=start, stop=stop, rival=rival, **options)
+    cut_slice = int(cut[0])
+    outlines, reports = propagate_muscle(study, outlines, start=start, stop=cut_slice, rival=rival, **options)
     if cut_slice not in outlines.slices or (reports and reports[-1]["status"] == "stopped"):
         return outlines, reports
-    cut_done = cut_outline(outlines.slices[cut_slice], cut[1], cut[2])
+    step = 1 if cut_slice > start else -1
+    keep = rasterize(outlines.slices[cut_slice - step], study.shape)
+    cut_done, rival = cut_keeping(outlines.slices[cut_slice], cut[1], keep, study.shape)
     outlines = outlines.with_slice(cut_slice, cut_done)
     log.append(f"cut on slice {cut_slice}")
     reports[-1] = _slice_report(cut_slice, cut_done, "edited", study.pixel_mm, f"slice {cut_slice}: propagated, then cut")
     if cut_slice != stop:
         log.append(f"propagate from {cut_slice} to {stop}")
-        outlines, more = propagate_muscle(study, outlines, start=cut_slice, stop=stop, threshold=threshold,
-                                          params=params, others=others, barriers=(np.asarray(cut[1], float),))
+        outlines, more = propagate_muscle(study, outlines, start=cut_slice, stop=stop, rival=rival, **options)
         reports.extend(more)
     return outlines, reports

@@ -337,6 +337,57 @@ def smooth_mask(mask: np.ndarray, radius_px: float) -> np.ndarray:
     return blurred >= 0.5
 
 
+def cut_necks(mask: np.ndarray, keep: np.ndarray, radius_px: int) -> np.ndarray:
+    """Drop the parts of ``mask`` joined to the ``keep`` side only through a narrow neck.
+
+    Two muscles a thin seam of tissue separates may still touch through a
+    bridge of a pixel or two after blur; the threshold joins them there. A
+    morphological opening with a disk of radius ``radius_px`` breaks every
+    neck narrower than about ``2 radius_px + 1`` px; the opened part that
+    overlaps ``keep`` most is grown back by ``radius_px + 1`` inside
+    ``mask``, which restores its own border and stops at the neck.
+
+    Parameters
+    ----------
+    mask : (H, W) bool ndarray
+        One connected outline (e.g. the seed's component).
+    keep : (H, W) bool ndarray
+        What marks the side to keep: the seed's pixel or the previous
+        slice's outline.
+    radius_px : int
+        0 returns ``mask`` unchanged.
+
+    Returns
+    -------
+    (H, W) bool ndarray
+        ``mask`` without the parts beyond its necks; ``mask`` itself when it
+        is thinner than the disk everywhere (a tapering tip).
+    """
+    mask = np.asarray(mask, bool)
+    if radius_px <= 0 or not mask.any():
+        return mask
+    r = int(radius_px)
+    disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    opened = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, disk)
+    n, labels = cv2.connectedComponents(opened, connectivity=4)
+    if n <= 2:
+        return mask
+    votes = np.bincount(labels[np.asarray(keep, bool)], minlength=n)
+    votes[0] = 0
+    if votes.max() == 0:
+        votes = np.bincount(labels.ravel(), minlength=n)
+        votes[0] = 0
+    core = (labels == int(np.argmax(votes))).astype(np.uint8)
+    grow = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 3, 2 * r + 3))
+    grown = mask & cv2.dilate(core, grow).astype(bool)
+    n, labels = cv2.connectedComponents(grown.astype(np.uint8), connectivity=4)
+    if n <= 2:
+        return grown
+    votes = np.bincount(labels[core.astype(bool)], minlength=n)
+    votes[0] = 0
+    return labels == int(np.argmax(votes))
+
+
 def smooth_outline(outline: SliceOutline, *, radius_px: float = 1.5) -> SliceOutline:
     """Smooth the outline's border with a Gaussian of sigma ``radius_px`` pixels."""
     if not np.isfinite(radius_px) or radius_px <= 0:

@@ -36,15 +36,16 @@ from pipeline.outline import (
     rasterize_rings,
     regions_from_mask,
 )
-from pipeline.refine import Frame, simplify_outline, smooth_mask
+from pipeline.refine import Frame, cut_necks, simplify_outline, smooth_mask
 from pipeline.threshold import (
     DEFAULT_THRESHOLD,
     ColourReference,
     LabThreshold,
     NeighbourhoodBoxThreshold,
     RGBBoxThreshold,
+    TendonColour,
     Threshold,
-    accept_pixels,
+    accept_with_tendon,
     prefilter_image,
     seed_reference,
 )
@@ -155,6 +156,10 @@ class RoughOutlineParams:
     window_px : int
         Half-size of the first window around the seed; it doubles until the
         border fits.
+    neck_px : int
+        Break necks narrower than about ``2 neck_px + 1`` px joining the
+        seed's muscle to a neighbour (:func:`pipeline.refine.cut_necks`);
+        0 keeps the thesis' plain border.
     """
 
     threshold: Threshold = DEFAULT_THRESHOLD
@@ -163,6 +168,7 @@ class RoughOutlineParams:
     simplify_px: float = 0.0
     max_cover: float = 0.5
     window_px: int = 160
+    neck_px: int = 2
 
     def __post_init__(self) -> None:
         if not isinstance(self.threshold, (RGBBoxThreshold, NeighbourhoodBoxThreshold, LabThreshold)):
@@ -175,6 +181,8 @@ class RoughOutlineParams:
             raise MuscleBenchError(f"max_cover must be a fraction in (0, 1], got {self.max_cover!r}")
         if not isinstance(self.window_px, int) or self.window_px < 8:
             raise MuscleBenchError(f"window_px must be an integer >= 8, got {self.window_px!r}")
+        if not isinstance(self.neck_px, int) or not 0 <= self.neck_px <= 20:
+            raise MuscleBenchError(f"neck_px must be an integer from 0 to 20 px, got {self.neck_px!r}")
 
 
 @dataclass(frozen=True)
@@ -241,6 +249,7 @@ def rough_outline(
     *,
     params: RoughOutlineParams = RoughOutlineParams(),
     reference: ColourReference | None = None,
+    tendon: TendonColour | None = None,
 ) -> RoughOutline:
     """Outline the muscle around ``seed`` ``(x, y)`` on an RGB slice.
 
@@ -252,6 +261,9 @@ def rough_outline(
     params : RoughOutlineParams
     reference : ColourReference, optional
         Colour to compare with instead of the seed's neighbourhood.
+    tendon : TendonColour, optional
+        The user's sample of the lighter tendon: tendon-coloured pixels are
+        accepted too, and become the outline's tendon part.
 
     Returns
     -------
@@ -275,7 +287,7 @@ def rough_outline(
         lr, lc = sr - rows.start, sc - cols.start
         if reference is None and th.needs_reference:
             reference = seed_reference(filtered, (lr, lc), th.radius)
-        accepted = accept_pixels(filtered, th, reference)
+        accepted, pale = accept_with_tendon(filtered, th, reference, tendon)
         if not accepted[lr, lc]:
             rgb = tuple(int(v) for v in image[sr, sc])
             raise MuscleBenchError(
@@ -308,14 +320,24 @@ def rough_outline(
             "it accepts nearly everything; narrow it"
         )
     mask = _fill_small_holes(component, filled, params.fill_holes_px)
+    retrace = False
+    if params.neck_px > 0:
+        seed_px = np.zeros_like(mask)
+        seed_px[lr, lc] = True
+        necked = cut_necks(mask, seed_px, params.neck_px)
+        retrace = necked.sum() != mask.sum()
+        mask = necked
     if params.smooth_px > 0:
         smoothed = smooth_mask(mask, params.smooth_px)
         if smoothed[lr, lc]:
             mask = _component(smoothed, (lr, lc))
-    regions = _regions_of_component(mask, border, frame) if params.smooth_px == 0 else frame.regions(mask)
+        retrace = True
+    regions = frame.regions(mask) if retrace else _regions_of_component(mask, border, frame)
     if not regions:
         raise MuscleBenchError(f"the outline around seed ({sc}, {sr}) is empty")
-    outline = SliceOutline(regions=regions, status="edited", author=default_author(), time=now_stamp())
+    tendon_regions = frame.regions(pale & mask) if tendon is not None and (pale & mask).any() else []
+    outline = SliceOutline(regions=regions, tendon=tendon_regions, status="edited", author=default_author(),
+                           time=now_stamp())
     if params.simplify_px > 0:
         outline = simplify_outline(outline, tolerance_px=params.simplify_px)
     return RoughOutline(

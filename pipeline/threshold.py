@@ -216,8 +216,101 @@ def accept_pixels(filtered: np.ndarray, threshold: Threshold, reference: ColourR
         lo = tuple(int(v) for v in np.clip(np.floor(mean - half), 0, 255))
         hi = tuple(int(v) for v in np.clip(np.ceil(mean + half), 0, 255))
         return cv2.inRange(np.ascontiguousarray(filtered), lo, hi).astype(bool)
+    return lab_distance_below(filtered, reference.mean_lab, threshold.distance)
+
+
+# -- tendon -------------------------------------------------------------------
+@dataclass(frozen=True)
+class TendonColour:
+    """A sample of the lighter tendon colour the user clicked: accept it as muscle too.
+
+    The thesis included "lighter colored tendon in the outline" by hand
+    (section 2.2.5); a second click on the tendon widens the accepted set to
+    pixels within ``distance`` (Delta E 1976) of the sampled colour, and
+    pixels between the tendon and the muscle (the blurred seam, whose colour
+    is a mixture of the two) where they touch both.
+
+    Attributes
+    ----------
+    mean_lab : (L, a, b)
+        The sampled tendon colour in CIE Lab.
+    distance : float
+        Lab distance accepted around it. Tighter than the muscle's: tendon
+        is near in colour to connective tissue and cortical bone.
+    """
+
+    mean_lab: tuple
+    distance: float = 10.0
+
+    def __post_init__(self) -> None:
+        lab = tuple(float(v) for v in self.mean_lab)
+        if len(lab) != 3 or not all(np.isfinite(lab)) or not 0 <= lab[0] <= 100:
+            raise MuscleBenchError(f"tendon colour must be a finite Lab triple with L in [0, 100], got {self.mean_lab!r}")
+        object.__setattr__(self, "mean_lab", lab)
+        if not np.isfinite(self.distance) or not 0 < self.distance <= 100:
+            raise MuscleBenchError(f"tendon Lab distance must be in (0, 100] Delta E, got {self.distance!r}")
+
+
+def sample_tendon_colour(image: np.ndarray, xy, *, radius: int = 2, distance: float = 10.0,
+                         prefilter: str = "bilateral") -> TendonColour:
+    """The tendon colour around a click ``(x, y)`` on an ``(H, W, 3) uint8`` slice.
+
+    The mean Lab colour of the ``(2 radius + 1)`` square around the click on
+    the pre-filtered image (the same pre-filter the threshold uses, so the
+    sample and the pixels it is compared with are alike).
+    """
+    _check_radius(radius)
+    image = np.asarray(image)
+    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+        raise MuscleBenchError(f"expected an (H, W, 3) uint8 RGB image, got {image.shape} {image.dtype}")
+    h, w = image.shape[:2]
+    try:
+        c, r = int(round(float(xy[0]))), int(round(float(xy[1])))
+    except (TypeError, ValueError, IndexError):
+        raise MuscleBenchError(f"a tendon sample is two numbers x, y; got {xy!r}") from None
+    if not (0 <= c < w and 0 <= r < h):
+        raise MuscleBenchError(f"tendon sample ({c}, {r}) is outside the {w}x{h} image")
+    m = radius + 4
+    r0, r1, c0, c1 = max(r - m, 0), min(r + m + 1, h), max(c - m, 0), min(c + m + 1, w)
+    filtered = prefilter_image(image[r0:r1, c0:c1], prefilter)
+    sample = np.zeros(filtered.shape[:2], bool)
+    lr, lc = r - r0, c - c0
+    sample[max(lr - radius, 0):lr + radius + 1, max(lc - radius, 0):lc + radius + 1] = True
+    return TendonColour(colour_reference(filtered, sample).mean_lab, distance)
+
+
+def lab_distance_below(filtered: np.ndarray, mean_lab, distance: float) -> np.ndarray:
+    """``(H, W)`` bool: pixels of ``filtered`` (RGB uint8) within ``distance`` of ``mean_lab``."""
     lab8 = cv2.cvtColor(np.ascontiguousarray(filtered), cv2.COLOR_RGB2Lab)
-    ref8 = (np.asarray(reference.mean_lab, np.float32) - _LAB8_OFFSET) / _LAB8_SCALE
+    ref8 = (np.asarray(mean_lab, np.float32) - _LAB8_OFFSET) / _LAB8_SCALE
     d = cv2.absdiff(lab8.astype(np.float32), ref8.reshape(1, 1, 3).astype(np.float32)) * _LAB8_SCALE
     dist2 = cv2.transform(d * d, np.ones((1, 3), np.float32))
-    return dist2.reshape(filtered.shape[:2]) <= np.float32(threshold.distance) ** 2
+    return dist2.reshape(filtered.shape[:2]) <= np.float32(distance) ** 2
+
+
+_CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+
+
+def accept_with_tendon(filtered: np.ndarray, threshold: Threshold, reference: ColourReference | None,
+                       tendon: TendonColour | None) -> tuple[np.ndarray, np.ndarray]:
+    """Pixels the threshold accepts, widened by the tendon colour.
+
+    Returns
+    -------
+    accepted : (H, W) bool ndarray
+        Muscle-coloured pixels, tendon-coloured pixels, and the seam between
+        them: rejected pixels that touch both a muscle- and a tendon-coloured
+        pixel (their colour is the blur's mixture of the two).
+    tendon_px : (H, W) bool ndarray
+        The tendon-coloured part of ``accepted`` (with its seam).
+    """
+    muscle = accept_pixels(filtered, threshold, reference)
+    if tendon is None:
+        return muscle, np.zeros_like(muscle)
+    pale = lab_distance_below(filtered, tendon.mean_lab, tendon.distance) & ~muscle
+    seam = np.zeros_like(muscle)
+    if pale.any():
+        near_pale = cv2.dilate(pale.view(np.uint8), _CROSS).astype(bool)
+        near_muscle = cv2.dilate(muscle.view(np.uint8), _CROSS).astype(bool)
+        seam = near_pale & near_muscle & ~muscle & ~pale
+    return muscle | pale | seam, pale | seam
