@@ -8,5 +8,7 @@ Each entry names a module and a ``QWidget`` subclass built as
 
 WORKSPACES = [
     ("app.workspaces.slices", "SlicesWorkspace"),
+    ("app.workspaces.reconstruct", "ReconstructWorkspace"),
+    ("app.workspaces.slicer", "SlicerWorkspace"),
     ("app.workspaces.timeline", "TimelineWorkspace"),
 ]
