@@ -71,7 +71,10 @@ class PropagateParams:
         Stop when the fraction of the new outline that lies on the previous
         one falls below this ratio (the muscle ended, or moved away).
     snap : bool
-        Snap the border to the colour edge (nearest of inside and outside colours).
+        Snap the border to the colour edge (nearest of inside and outside
+        colours). Off by default: on the phantom it moved borders into the
+        blurred seams and cost 0.005 to 0.05 of mean Dice per muscle; the
+        threshold's own border is closer.
     fill_holes_px : float
         Fill holes up to this area (px), as the rough outline does.
     min_area_px : float
@@ -91,7 +94,7 @@ class PropagateParams:
 
     band_px: int = 4
     min_overlap: float = 0.5
-    snap: bool = True
+    snap: bool = False
     fill_holes_px: float = 400.0
     min_area_px: float = 12.0
     max_growth: float = 2.0
@@ -227,6 +230,30 @@ def _muscle_reference(source: np.ndarray, prev: np.ndarray, band: int, tendon: T
     return colour_reference(source, prev), False
 
 
+def _grow(prev, prev_rival, targets, colour_ok, free, reach, params, lab):
+    """The new outline within ``reach`` px of the previous one: (component, rival's new area, spill)."""
+    banded = ndimage.binary_dilation(targets, _disk(reach))
+    allowed = banded & free
+    beyond_band = colour_ok & ~banded
+    accepted = colour_ok & allowed
+    rival_new = None
+    if prev_rival is not None:
+        joined = _components_touching(accepted, targets)
+        nearer_prev = ndimage.distance_transform_edt(~prev) <= ndimage.distance_transform_edt(~prev_rival)
+        rival_new = _components_touching(joined & ~nearer_prev, prev_rival)
+        accepted = joined & nearer_prev
+    component = _best_component(accepted, prev)
+    if lab is not None and component.any():
+        snap_allowed = allowed if rival_new is None else allowed & ~rival_new
+        component = _best_component(_snap(component, lab, snap_allowed, reach), prev)
+    if params.neck_px > 0 and component.any():
+        component = cut_necks(component, prev, params.neck_px)
+    if component.any():
+        filled = ndimage.binary_fill_holes(component)
+        component = _fill_small_holes(component, filled, params.fill_holes_px)
+    return component, rival_new, _spill(component, beyond_band)
+
+
 def propagate_outline(
     image: np.ndarray,
     previous: SliceOutline,
@@ -305,34 +332,23 @@ def propagate_outline(
         source = filtered if previous_image is None else filtered_window(check_image(previous_image), rows, cols, threshold.prefilter)
         reference, was_measured = _muscle_reference(source, prev, band, tendon, fallback_reference)
         measured = reference if was_measured else None
-    banded = ndimage.binary_dilation(prev if prev_rival is None else prev | prev_rival, _disk(band))
-    allowed = banded.copy()
+    free = np.ones(prev.shape, bool)
     if exclude is not None:
-        allowed &= ~np.asarray(exclude, bool)[rows, cols]
+        free &= ~np.asarray(exclude, bool)[rows, cols]
     for line in barriers:
-        allowed &= ~_polyline_mask(check_polyline(line), frame)
-    accepted, pale = accept_with_tendon(filtered, threshold, reference, tendon)
-    beyond_band = accepted & ~banded
-    accepted &= allowed
-    rival_new = None
-    if prev_rival is not None:
-        joined = _components_touching(accepted, prev | prev_rival)
-        nearer_prev = ndimage.distance_transform_edt(~prev) <= ndimage.distance_transform_edt(~prev_rival)
-        rival_new = _components_touching(joined & ~nearer_prev, prev_rival)
-        accepted = joined & nearer_prev
-    component = _best_component(accepted, prev)
-    if params.snap and component.any():
-        lab = rgb_to_lab(filtered)
-        snap_allowed = allowed if rival_new is None else allowed & ~rival_new
-        component = _best_component(_snap(component, lab, snap_allowed, band), prev)
-    if params.neck_px > 0 and component.any():
-        component = cut_necks(component, prev, params.neck_px)
-    if component.any():
-        filled = ndimage.binary_fill_holes(component)
-        component = _fill_small_holes(component, filled, params.fill_holes_px)
+        free &= ~_polyline_mask(check_polyline(line), frame)
+    colour_ok, pale = accept_with_tendon(filtered, threshold, reference, tendon)
+    lab = rgb_to_lab(filtered) if params.snap else None
+    targets = prev if prev_rival is None else prev | prev_rival
+    # A border that spills into muscle-coloured pixels beyond the band may be
+    # a thin seam the blur let through: try once more with a 1 px band
+    # before concluding the muscle ended.
+    for reach in ((band, 1) if band > 1 else (band,)):
+        component, rival_new, spill = _grow(prev, prev_rival, targets, colour_ok, free, reach, params, lab)
+        if spill <= params.max_spill:
+            break
     area = float(component.sum())
     overlap = _containment(component, prev)
-    spill = _spill(component, beyond_band)
     k = f"slice {slice_index}" if slice_index >= 0 else "the slice"
 
     def stopped(message: str) -> PropagationStep:
