@@ -140,7 +140,7 @@ class MainWindow(QMainWindow):
 
     def workspace(self, cls_name: str) -> QWidget | None:
         """The open workspace of class ``cls_name``, if any."""
-        return next((w for w in self.workspaces if type(w).__name__ == cls_name), None)
+        return next((w for w in self.workspaces if cls_name in (c.__name__ for c in type(w).__mro__)), None)
 
     def _remember(self, root: Path) -> None:
         s = settings()

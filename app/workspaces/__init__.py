@@ -7,7 +7,7 @@ Each entry names a module and a ``QWidget`` subclass built as
 """
 
 WORKSPACES = [
-    ("app.workspaces.slices", "SlicesWorkspace"),
+    ("app.workspaces.slice_editor", "SliceEditorWorkspace"),
     ("app.workspaces.reconstruct", "ReconstructWorkspace"),
     ("app.workspaces.slicer", "SlicerWorkspace"),
     ("app.workspaces.timeline", "TimelineWorkspace"),

@@ -1,0 +1,803 @@
+"""The slice editor: outline muscles in the three steps of the thesis (2.2.5).
+
+1. **Reference.** The catalogue of the thesis' Tables 1.1 and 1.2, the
+   user's notes and reference images per muscle, the strip of superior and
+   inferior neighbour slices, and the muscle's outline on the previous and
+   next slices as a faint overlay.
+2. **Rough outline.** Click a seed: the rough outline appears at once; the
+   threshold sliders re-run it live (debounced, off the GUI thread).
+3. **Refine.** Drag vertices, lasso add and subtract, cut, mark tendon,
+   erase islands, fill holes, smooth, simplify; propagate to the next or
+   previous slice and interpolate between edited ones.
+
+Every edit is a pipeline function's result pushed as an
+:class:`~app.outline_commands.OutlineEditCommand` on the document's one
+undo stack, which saves ``outlines/<muscle>.json`` at once. Bad input (a
+seed outside the image or on a rejected pixel, a threshold that accepts
+everything, a self-intersecting lasso, an empty result) is reported in the
+status bar and leaves the outline unchanged.
+
+Notes live in ``notes/<muscle>.json`` and reference images are copied into
+``references/<muscle>/`` of the study, so a study folder carries its user's
+own anatomy references (the program ships none: atlases are copyrighted).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import threading
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from PySide6.QtCore import QRectF, Qt, Signal
+from PySide6.QtGui import QAction, QActionGroup, QBrush, QColor, QKeySequence, QPen
+from PySide6.QtWidgets import (
+    QButtonGroup, QCheckBox, QComboBox, QDoubleSpinBox, QFormLayout, QGraphicsEllipseItem, QHBoxLayout,
+    QLabel, QMenu, QProgressBar, QPushButton, QSplitter, QStackedWidget, QToolBar, QToolButton, QVBoxLayout,
+    QWidget,
+)
+
+from app.document import StudyDocument
+from app.outline_commands import OutlineStore, push_edits
+from app.shortcuts import SHORTCUTS, show_shortcuts, shortcut
+from app.worker import run_task
+from app.workspaces.slices import SlicesWorkspace
+from pipeline import refine
+from pipeline.errors import MuscleBenchError
+from pipeline.fileio import atomic_write_json
+from pipeline.outline import (
+    OutlineEdit, SliceOutline, check_muscle_name, list_outlined_muscles, now_stamp,
+)
+from pipeline.propagate import interpolate_outlines, propagate_muscle
+from pipeline.rough_outline import RoughOutlineParams, rough_outline
+from pipeline.threshold import study_threshold, threshold_to_dict
+from widgets.lasso_tool import StrokeItem
+from widgets.muscle_catalogue import MuscleCatalogueWidget
+from widgets.outline_items import OutlineItem, STATUS_COLOURS, muscle_colour
+from widgets.slice_strip import SliceStripWidget
+from widgets.threshold_panel import ThresholdPanel
+
+#: Tools: name -> (button text, stroke mode of the StrokeItem or None).
+TOOLS = {
+    "seed": ("Seed", None),
+    "vertex": ("Vertices", None),
+    "lasso_add": ("Lasso +", "lasso"),
+    "lasso_subtract": ("Lasso −", "lasso"),
+    "cut": ("Cut", "cut"),
+    "tendon": ("Tendon", "lasso"),
+}
+
+STEPS = ("1  Reference", "2  Rough outline", "3  Refine")
+CURRENT_COLOUR = QColor(60, 230, 90)
+NEIGHBOUR_COLOURS = (QColor(120, 200, 255), QColor(255, 170, 90))
+
+
+# -- notes and reference images (study files) -----------------------------------
+def notes_path(study, muscle: str) -> Path:
+    return study.root / "notes" / f"{check_muscle_name(muscle)}.json"
+
+
+def load_notes(study, muscle: str) -> str:
+    """The user's notes on ``muscle`` in ``study`` ("" when none)."""
+    path = notes_path(study, muscle)
+    if not path.is_file():
+        return ""
+    try:
+        obj = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise MuscleBenchError(f"{path}: expected a JSON notes file, got {exc}") from None
+    if not isinstance(obj, dict) or not isinstance(obj.get("notes", ""), str):
+        raise MuscleBenchError(f"{path}: expected {{\"notes\": text}}, got {str(obj)[:60]}")
+    return obj.get("notes", "")
+
+
+def save_notes(study, muscle: str, text: str) -> Path:
+    """Write the notes on ``muscle`` atomically to ``notes/<muscle>.json``."""
+    return atomic_write_json(notes_path(study, muscle), {"muscle": muscle, "notes": text, "time": now_stamp()})
+
+
+def references_dir(study, muscle: str) -> Path:
+    return study.root / "references" / check_muscle_name(muscle)
+
+
+def reference_images(study, muscle: str) -> list[Path]:
+    """The reference images attached to ``muscle``, by name."""
+    folder = references_dir(study, muscle)
+    if not folder.is_dir():
+        return []
+    return sorted(p for p in folder.iterdir() if p.is_file() and not p.name.startswith("."))
+
+
+def add_reference_images(study, muscle: str, paths) -> list[Path]:
+    """Copy image files into ``references/<muscle>/`` (never overwriting) and return the copies."""
+    folder = references_dir(study, muscle)
+    folder.mkdir(parents=True, exist_ok=True)
+    copies = []
+    for src in map(Path, paths):
+        if not src.is_file():
+            raise MuscleBenchError(f"reference image {src} does not exist")
+        dest = folder / src.name
+        n = 1
+        while dest.exists():
+            dest = folder / f"{src.stem}-{n}{src.suffix}"
+            n += 1
+        tmp = folder / f".{dest.name}.tmp"
+        shutil.copyfile(src, tmp)
+        tmp.replace(dest)
+        copies.append(dest)
+    return copies
+
+
+def load_catalogue() -> list[dict]:
+    """The thesis' Tables 1.1 and 1.2 from ``resources/muscles.json`` ([] when absent)."""
+    try:
+        text = resources.files("resources").joinpath("muscles.json").read_text(encoding="utf-8")
+    except (FileNotFoundError, OSError):
+        return []
+    obj = json.loads(text)
+    entries = obj.get("muscles", []) if isinstance(obj, dict) else obj
+    out = []
+    for e in entries:
+        if isinstance(e, dict) and e.get("name"):
+            table = str(e.get("table", ""))
+            modelled = e.get("modelled", table == "1.1")
+            out.append({"name": e["name"], "origin": _text(e.get("origin", "")),
+                        "insertion": _text(e.get("insertion", "")), "modelled": bool(modelled), "table": table})
+    return out
+
+
+def _text(value) -> str:
+    return ", ".join(map(str, value)) if isinstance(value, (list, tuple)) else str(value)
+
+
+def study_muscles(study) -> list[str]:
+    """Muscles the study knows: its outline files and, for a phantom, its truth."""
+    names = set(list_outlined_muscles(study))
+    if study.synthetic and (study.root / "truth").is_dir():
+        from pipeline.phantom import load_truth
+
+        try:
+            names |= {m.name for m in load_truth(study).muscles}
+        except (MuscleBenchError, OSError, ValueError):
+            pass
+    return sorted(names)
+
+
+def start_task(parent, connect, fn, *args):
+    """:func:`~app.worker.run_task` that lets ``connect(task)`` hook up the
+    signals before ``fn`` runs, so a fast job's result is never emitted to
+    no one."""
+    gate = threading.Event()
+
+    def gated(*a, progress, cancelled):
+        gate.wait()
+        return fn(*a, progress=progress, cancelled=cancelled)
+
+    task = run_task(gated, *args, parent=parent)
+    connect(task)
+    gate.set()
+    return task
+
+
+def _rough_task(image, seed, params, *, progress, cancelled):
+    progress("rough outline", 0.0)
+    return rough_outline(image, seed, params=params)
+
+
+def _propagate_task(study, outlines, start, stop, threshold, others, *, progress, cancelled):
+    progress("propagate", 0.0)
+    return propagate_muscle(study, outlines, start=start, stop=stop, threshold=threshold, others=others)
+
+
+def _interpolate_task(outlines, shape, pixel_mm, *, progress, cancelled):
+    progress("interpolate", 0.0)
+    return interpolate_outlines(outlines, shape, pixel_mm=pixel_mm)
+
+
+EMPTY = SliceOutline(regions=[])
+
+
+class SliceEditorWorkspace(SlicesWorkspace):
+    """Outline muscles slice by slice (see the module docstring)."""
+
+    title = "Outline"
+    statusText = Signal(str)
+
+    def __init__(self, document: StudyDocument, parent: QWidget | None = None):
+        super().__init__(document, parent)
+        study = document.study
+        self.store = OutlineStore(document, self)
+        self.seeds: dict[tuple[str, int], tuple[float, float]] = {}
+        self.tool = "seed"
+        self._rough_generation = 0
+        self._rough_task = None
+        self._long_task = None
+        self._pending_cut: np.ndarray | None = None
+        self._help_action: QAction | None = None
+        self.messages: list[str] = []
+
+        # -- scene items ------------------------------------------------
+        scene = self.view.scene()
+        self.outline_item = OutlineItem(colour=CURRENT_COLOUR)
+        self.neighbour_items = [OutlineItem(colour=c, faint=True) for c in NEIGHBOUR_COLOURS]
+        self.other_items: list[OutlineItem] = []
+        self.stroke = StrokeItem(study.shape)
+        self.seed_marker = QGraphicsEllipseItem(QRectF(-3, -3, 6, 6))
+        self.seed_marker.setPen(QPen(QColor(255, 255, 0), 0))
+        self.seed_marker.setBrush(QBrush(QColor(255, 60, 60)))
+        self.seed_marker.setZValue(20)
+        self.seed_marker.setFlag(QGraphicsEllipseItem.GraphicsItemFlag.ItemIgnoresTransformations)
+        self.seed_marker.setVisible(False)
+        for item in (self.outline_item, *self.neighbour_items, self.stroke, self.seed_marker):
+            scene.addItem(item)
+
+        # -- panels -----------------------------------------------------
+        self.catalogue = MuscleCatalogueWidget(load_catalogue(), self)
+        self.catalogue.set_study_muscles(study_muscles(study))
+        self.threshold_panel = ThresholdPanel(study_threshold(study), self)
+        self.refine_panel = self._build_refine_panel()
+        self.side = QStackedWidget(self)
+        for page in (self.catalogue, self._wrap_threshold_panel(), self.refine_panel):
+            self.side.addWidget(page)
+        self.side.setMinimumWidth(300)
+        self.strip = SliceStripWidget(study.image, study.n_slices, radius=3, parent=self)
+        self.toolbar = self._build_toolbar()
+        self.progress = QProgressBar(self)
+        self.cancel_button = QPushButton("Cancel", self)
+        progress_row = QHBoxLayout()
+        progress_row.addWidget(self.progress, 1)
+        progress_row.addWidget(self.cancel_button)
+        self.progress.setVisible(False)
+        self.cancel_button.setVisible(False)
+
+        layout: QVBoxLayout = self.layout()
+        layout.removeWidget(self.view)
+        self.splitter = QSplitter(Qt.Orientation.Horizontal, self)
+        self.splitter.addWidget(self.side)
+        self.splitter.addWidget(self.view)
+        self.splitter.setStretchFactor(1, 1)
+        self.splitter.setSizes([360, 1000])
+        layout.insertWidget(0, self.toolbar)
+        layout.insertWidget(1, self.splitter, 1)
+        layout.addLayout(progress_row)
+        layout.addWidget(self.strip)
+
+        # -- wiring -----------------------------------------------------
+        self.view.pixelClicked.connect(self._on_view_pixel_clicked)
+        self.outline_item.dragFinished.connect(self._on_outline_drag_finished)
+        self.outline_item.vertexInsertRequested.connect(self._on_outline_vertex_insert)
+        self.outline_item.vertexDeleteRequested.connect(self._on_outline_vertex_delete)
+        self.stroke.strokeFinished.connect(self._on_stroke_finished)
+        self.threshold_panel.thresholdChanged.connect(self._on_threshold_changed)
+        self.catalogue.muscleSelected.connect(document.set_muscle)
+        self.catalogue.notesEdited.connect(self._on_catalogue_notes_edited)
+        self.catalogue.referenceImagesAdded.connect(self._on_catalogue_images_added)
+        self.strip.sliceClicked.connect(document.set_slice)
+        self.cancel_button.clicked.connect(self._on_cancel_clicked)
+        document.muscleChanged.connect(self._on_document_muscle_changed)
+        document.outlinesChanged.connect(self._on_document_outlines_changed)
+        document.message.connect(self.messages.append)
+
+        if not document.current_muscle:
+            names = study_muscles(study) or self.catalogue.muscle_names()
+            if names:
+                document.set_muscle(names[0])
+        self._on_document_muscle_changed(document.current_muscle)
+        self.set_step(0)
+        self.set_tool("seed")
+        self._install_help_action()
+
+    # -- construction ---------------------------------------------------
+    def _make_action(self, name: str, text: str, slot, *, checkable: bool = False) -> QAction:
+        action = QAction(text, self)
+        action.setObjectName(name)
+        action.setShortcut(shortcut(name))
+        action.setShortcutContext(Qt.ShortcutContext.WidgetWithChildrenShortcut)
+        description = next(d for n, _, _, d in SHORTCUTS if n == name)
+        action.setToolTip(f"{description} ({action.shortcut().toString(QKeySequence.SequenceFormat.NativeText)})")
+        action.setStatusTip(description)
+        action.setCheckable(checkable)
+        action.triggered.connect(slot)
+        self.addAction(action)
+        return action
+
+    def _build_toolbar(self) -> QWidget:
+        bar = QToolBar("Outline steps", self)
+        self.step_buttons = QButtonGroup(self)
+        for i, text in enumerate(STEPS):
+            button = QToolButton(bar)
+            button.setText(f"Step {text}")
+            button.setCheckable(True)
+            self.step_buttons.addButton(button, i)
+            bar.addWidget(button)
+        self.step_buttons.idClicked.connect(self.set_step)
+        bar.addSeparator()
+        bar.addWidget(QLabel(" Muscle ", bar))
+        self.muscle_box = QComboBox(bar)
+        self.muscle_box.setMinimumWidth(180)
+        self.muscle_box.setEditable(False)
+        self.muscle_box.addItems(self.catalogue.muscle_names())
+        self.muscle_box.activated.connect(lambda i: self.document.set_muscle(self.muscle_box.itemText(i)))
+        bar.addWidget(self.muscle_box)
+        bar.addSeparator()
+        self.show_all_box = QCheckBox("All muscles", bar)
+        self.show_all_box.setToolTip("Show every muscle's outline on this slice, each in its colour (A)")
+        self.show_all_box.toggled.connect(self._refresh_overlays)
+        self._make_action("show_all", "All muscles", lambda: self.show_all_box.toggle())
+        bar.addWidget(self.show_all_box)
+        tools = QToolBar("Outline tools", self)
+        self.tool_group = QActionGroup(self)
+        self.tool_group.setExclusive(True)
+        self.tool_actions: dict[str, QAction] = {}
+        for name, (text, _) in TOOLS.items():
+            action = self._make_action(name, text, lambda _=False, n=name: self.set_tool(n), checkable=True)
+            self.tool_group.addAction(action)
+            self.tool_actions[name] = action
+            tools.addAction(action)
+        tools.addSeparator()
+        self.op_actions: dict[str, QAction] = {}
+        for name, text, slot in (
+            ("propagate_backward", "◀ Propagate", lambda: self.propagate(-1)),
+            ("propagate_forward", "Propagate ▶", lambda: self.propagate(1)),
+            ("interpolate", "Interpolate", self.interpolate),
+            ("erase_islands", "Erase islands", lambda: self.apply_refinement("erase_islands")),
+            ("fill_holes", "Fill holes", lambda: self.apply_refinement("fill_holes")),
+            ("smooth", "Smooth", lambda: self.apply_refinement("smooth")),
+            ("simplify", "Simplify", lambda: self.apply_refinement("simplify")),
+            ("delete_outline", "Delete", self.delete_outline),
+        ):
+            action = self._make_action(name, text, slot)
+            self.op_actions[name] = action
+            tools.addAction(action)
+        self.tools_bar = tools
+        box = QWidget(self)
+        rows = QVBoxLayout(box)
+        rows.setContentsMargins(0, 0, 0, 0)
+        rows.setSpacing(0)
+        rows.addWidget(bar)
+        rows.addWidget(tools)
+        return box
+
+    def _wrap_threshold_panel(self) -> QWidget:
+        page = QWidget(self)
+        box = QVBoxLayout(page)
+        box.setContentsMargins(4, 4, 4, 4)
+        hint = QLabel("Click inside the muscle (seed tool, S). The ray runs anterior (up) to the first "
+                      "pixel outside the threshold and follows the border from there. Moving a slider "
+                      "re-runs the outline from the same seed.", page)
+        hint.setWordWrap(True)
+        box.addWidget(hint)
+        box.addWidget(self.threshold_panel, 1)
+        return page
+
+    def _build_refine_panel(self) -> QWidget:
+        page = QWidget(self)
+        form = QFormLayout(page)
+        self.smooth_radius = QDoubleSpinBox(page)
+        self.smooth_radius.setRange(0.3, 10.0)
+        self.smooth_radius.setValue(1.5)
+        self.smooth_radius.setSuffix(" px")
+        self.simplify_tolerance = QDoubleSpinBox(page)
+        self.simplify_tolerance.setRange(0.0, 10.0)
+        self.simplify_tolerance.setValue(0.7)
+        self.simplify_tolerance.setSuffix(" px")
+        self.outline_info = QLabel(page)
+        self.outline_info.setWordWrap(True)
+        legend = QLabel(" ".join(f"<span style='color:{c.name()}'>■</span> {s}" for s, c in STATUS_COLOURS.items()
+                                 if s != "truth"), page)
+        hint = QLabel("Vertices (V): drag a handle, double-click an edge to insert, Ctrl+click to delete. "
+                      "Lasso (L, Shift+L): draw around an area. Cut (C): draw across the join; the seed's "
+                      "side is kept (without a seed on this slice, click the side to keep). Tendon (T): "
+                      "draw around the tendon part. ] and [ propagate, I interpolates.", page)
+        hint.setWordWrap(True)
+        form.addRow(hint)
+        form.addRow("Smoothing", self.smooth_radius)
+        form.addRow("Simplify tolerance", self.simplify_tolerance)
+        form.addRow("This slice", self.outline_info)
+        form.addRow("Status", legend)
+        return page
+
+    def _install_help_action(self) -> None:
+        help_menu = getattr(self.window(), "help_menu", None)
+        if help_menu is None:
+            return
+        self._help_action = QAction("&Keyboard shortcuts", self.window())
+        self._help_action.setShortcut(QKeySequence("F1"))
+        self._help_action.triggered.connect(lambda: show_shortcuts(self.window()))
+        help_menu.insertAction(help_menu.actions()[0] if help_menu.actions() else None, self._help_action)
+
+    def menus(self) -> list[QMenu]:
+        menu = QMenu("&Outline", self)
+        for action in self.tool_actions.values():
+            menu.addAction(action)
+        menu.addSeparator()
+        for action in self.op_actions.values():
+            menu.addAction(action)
+        return [menu]
+
+    def close_workspace(self) -> None:
+        """Stop background work and take the Help entry away (the study is changing)."""
+        self.catalogue.flush_notes()
+        for task in (self._rough_task, self._long_task):
+            if task is not None:
+                task.cancel()
+        if self._help_action is not None:
+            help_menu = getattr(self.window(), "help_menu", None)
+            if help_menu is not None:
+                help_menu.removeAction(self._help_action)
+            self._help_action = None
+
+    # -- state ------------------------------------------------------------
+    @property
+    def muscle(self) -> str:
+        return self.document.current_muscle
+
+    def current_outline(self, k: int | None = None) -> SliceOutline | None:
+        """The current muscle's outline on slice ``k`` (the current slice by default)."""
+        if not self.muscle:
+            return None
+        k = self.document.current_slice if k is None else k
+        return self.store.get(self.muscle).slices.get(int(k))
+
+    def set_step(self, step: int) -> None:
+        """Show step ``step`` (0 reference, 1 rough outline, 2 refine) and pick its tool."""
+        self.step_buttons.button(step).setChecked(True)
+        self.side.setCurrentIndex(step)
+        if step == 1:
+            self.set_tool("seed")
+        elif step == 2 and self.tool == "seed":
+            self.set_tool("vertex")
+
+    def set_tool(self, name: str) -> None:
+        """Make ``name`` (a key of :data:`TOOLS`) the active tool."""
+        if name not in TOOLS:
+            raise MuscleBenchError(f"no tool {name!r}; tools are {', '.join(TOOLS)}")
+        self.tool = name
+        self.tool_actions[name].setChecked(True)
+        self._pending_cut = None
+        self.outline_item.set_editable(name == "vertex")
+        colours = {"lasso_subtract": QColor(255, 90, 90), "tendon": QColor(200, 200, 255), "cut": QColor(255, 255, 0)}
+        self.stroke.set_mode(TOOLS[name][1], colours.get(name, QColor(120, 255, 120)))
+        self.view.viewport().setCursor(Qt.CursorShape.CrossCursor if name != "vertex" else Qt.CursorShape.ArrowCursor)
+
+    def _say(self, text: str) -> None:
+        self.document.message.emit(text)
+
+    # -- refresh ------------------------------------------------------------
+    def _show_slice(self, k: int) -> None:
+        super()._show_slice(k)
+        if hasattr(self, "strip"):
+            self._pending_cut = None
+            self._refresh_overlays()
+
+    def _on_document_muscle_changed(self, name: str) -> None:
+        self.catalogue.select_muscle(name)
+        if name and self.muscle_box.findText(name) < 0:
+            self.muscle_box.addItem(name)
+        self.muscle_box.setCurrentIndex(self.muscle_box.findText(name))
+        if name:
+            try:
+                self.catalogue.set_notes(load_notes(self.document.study, name))
+                self.catalogue.set_reference_images(reference_images(self.document.study, name))
+            except MuscleBenchError as exc:
+                self._say(str(exc))
+        self._refresh_overlays()
+
+    def _on_document_outlines_changed(self, muscle: str) -> None:
+        if muscle not in self.catalogue.muscle_names():
+            self.catalogue.set_study_muscles([*study_muscles(self.document.study), muscle])
+        self._refresh_overlays()
+
+    def _refresh_overlays(self) -> None:
+        k = self.document.current_slice
+        try:
+            outlines = self.store.get(self.muscle) if self.muscle else None
+        except MuscleBenchError as exc:
+            self._say(str(exc))
+            outlines = None
+        slices = outlines.slices if outlines is not None else {}
+        self.outline_item.set_outline(slices.get(k))
+        for item, kk in zip(self.neighbour_items, (k - 1, k + 1)):
+            item.set_outline(slices.get(kk))
+        self.strip.set_outlines(slices)
+        self.strip.set_current(k)
+        seed = self.seeds.get((self.muscle, k))
+        self.seed_marker.setVisible(seed is not None)
+        if seed is not None:
+            self.seed_marker.setPos(seed[0] + 0.5, seed[1] + 0.5)
+        self._refresh_other_muscles(k)
+        current = slices.get(k)
+        if current is None:
+            self.outline_info.setText("no outline")
+        else:
+            mm2 = current.area_px * self.document.study.pixel_mm ** 2
+            self.outline_info.setText(f"{current.status}, {len(current.regions)} part(s), {current.n_points} vertices, "
+                                      f"{mm2:.1f} mm² ({current.tendon_area_px / max(current.area_px, 1e-9):.0%} tendon)"
+                                      f"{', by ' + current.author if current.author else ''}")
+
+    def _refresh_other_muscles(self, k: int) -> None:
+        for item in self.other_items:
+            self.view.scene().removeItem(item)
+        self.other_items = []
+        if not self.show_all_box.isChecked():
+            return
+        names = sorted(set(list_outlined_muscles(self.document.study)) | {self.muscle} - {""})
+        for name in names:
+            if name == self.muscle:
+                continue
+            try:
+                outline = self.store.get(name).slices.get(k)
+            except MuscleBenchError as exc:
+                self._say(str(exc))
+                continue
+            if outline is None:
+                continue
+            item = OutlineItem(outline, colour=muscle_colour(name, names))
+            item.setToolTip(name)
+            self.view.scene().addItem(item)
+            self.other_items.append(item)
+
+    # -- editing ------------------------------------------------------------
+    def commit(self, k: int, after: SliceOutline | None, label: str, *, merge_key=None) -> bool:
+        """Push the current muscle's new outline ``after`` on slice ``k``; False (and a message) on error."""
+        if not self.muscle:
+            self._say("Choose a muscle first (Step 1, the catalogue).")
+            return False
+        try:
+            before = self.current_outline(k)
+            push_edits(self.document, self.store, [OutlineEdit(self.muscle, int(k), before, after, label)],
+                       merge_key=merge_key)
+        except MuscleBenchError as exc:
+            self._say(str(exc))
+            self._refresh_overlays()
+            return False
+        return True
+
+    def _refine(self, label: str, fn, *args, **kwargs) -> bool:
+        """Apply the pipeline refinement ``fn(outline, *args, **kwargs)`` to this slice's outline."""
+        k = self.document.current_slice
+        current = self.current_outline(k)
+        try:
+            after = fn(current if current is not None else EMPTY, *args, **kwargs)
+        except MuscleBenchError as exc:
+            self._say(f"{label}: {exc}")
+            self._refresh_overlays()
+            return False
+        return self.commit(k, after, label)
+
+    def apply_refinement(self, name: str) -> bool:
+        """Erase islands, fill holes, smooth or simplify this slice's outline."""
+        if name == "erase_islands":
+            return self._refine("erase islands", refine.erase_islands)
+        if name == "fill_holes":
+            return self._refine("fill holes", refine.fill_holes)
+        if name == "smooth":
+            return self._refine("smooth", refine.smooth_outline, radius_px=self.smooth_radius.value())
+        if name == "simplify":
+            return self._refine("simplify", refine.simplify_outline, tolerance_px=self.simplify_tolerance.value())
+        raise MuscleBenchError(f"no refinement {name!r}")
+
+    def delete_outline(self) -> bool:
+        k = self.document.current_slice
+        if self.current_outline(k) is None:
+            self._say(f"Slice {k + 1} has no outline of {self.muscle} to delete.")
+            return False
+        return self.commit(k, None, "delete outline")
+
+    # -- seed and rough outline ------------------------------------------
+    def place_seed(self, x: float, y: float) -> None:
+        """Outline the current muscle around seed ``(x, y)`` (outline coordinates) on this slice.
+
+        The work runs off the GUI thread; the outline is pushed when it is
+        done. Re-running from the same seed (a retuned threshold) merges
+        into the same undo step.
+        """
+        if not self.muscle:
+            self._say("Choose a muscle first (Step 1, the catalogue).")
+            return
+        study = self.document.study
+        h, w = study.shape
+        k = self.document.current_slice
+        if not (-0.5 <= x < w - 0.5 and -0.5 <= y < h - 0.5):
+            self._say(f"The seed ({x:.0f}, {y:.0f}) is outside the {w}x{h} image; click inside the muscle.")
+            return
+        try:
+            params = RoughOutlineParams(threshold=self.threshold_panel.threshold())
+        except MuscleBenchError as exc:
+            self._say(str(exc))
+            return
+        self.seed_marker.setPos(x + 0.5, y + 0.5)
+        self.seed_marker.setVisible(True)
+        self._rough_generation += 1
+        generation, muscle = self._rough_generation, self.muscle
+        def connect(task):
+            task.finished.connect(lambda result: self._on_rough_finished(generation, muscle, k, (x, y), result))
+            task.failed.connect(lambda exc: self._on_rough_failed(generation, muscle, k, exc))
+
+        self._rough_task = start_task(self, connect, _rough_task, study.image(k), (x, y), params)
+
+    def _on_rough_finished(self, generation, muscle, k, seed, result) -> None:
+        if generation != self._rough_generation or muscle != self.muscle:
+            return
+        self._rough_task = None
+        self.seeds[(muscle, k)] = seed
+        if self.commit(k, result.outline, "rough outline", merge_key=(muscle, k, seed)):
+            self._say(f"Rough outline of {muscle} on slice {k + 1}: {result.outline.area_px:.0f} px, "
+                      f"{result.outline.n_points} vertices")
+        self._refresh_overlays()
+
+    def _on_rough_failed(self, generation, muscle, k, exc) -> None:
+        if generation != self._rough_generation:
+            return
+        self._rough_task = None
+        if (muscle, k) not in self.seeds:
+            self.seed_marker.setVisible(False)
+        self._say(f"Rough outline: {exc}" if isinstance(exc, ValueError) else f"Rough outline failed: {exc!r}")
+        self._refresh_overlays()
+
+    def _on_threshold_changed(self, threshold) -> None:
+        study = self.document.study
+        study.thresholds = {**(study.thresholds or {}), "outline": threshold_to_dict(threshold)}
+        try:
+            study.save()
+        except OSError as exc:
+            self._say(f"Cannot save the threshold in study.json: {exc}")
+        seed = self.seeds.get((self.muscle, self.document.current_slice))
+        if seed is not None and self.side.currentIndex() == 1:
+            self.place_seed(*seed)
+
+    # -- view events ----------------------------------------------------------
+    def _on_view_pixel_clicked(self, col: float, row: float, button) -> None:
+        if button != Qt.MouseButton.LeftButton or self.tool != "seed":
+            return
+        self.threshold_panel.flush()
+        self.place_seed(col - 0.5, row - 0.5)
+
+    def _vertex_edit(self, label: str, fn, region: int, ring: int, index: int, *xy) -> None:
+        ref = refine.VertexRef(region, ring, index)
+        current = self.current_outline()
+        if current is None:
+            return
+        self._refine(label, lambda outline: fn(outline, ref, *xy))
+
+    def _on_outline_drag_finished(self, region: int, ring: int, index: int, x: float, y: float) -> None:
+        self._vertex_edit("move vertex", refine.move_vertex, region, ring, index, (x, y))
+
+    def _on_outline_vertex_insert(self, region: int, ring: int, index: int, x: float, y: float) -> None:
+        self._vertex_edit("insert vertex", refine.insert_vertex, region, ring, index, (x, y))
+
+    def _on_outline_vertex_delete(self, region: int, ring: int, index: int) -> None:
+        self._vertex_edit("delete vertex", refine.delete_vertex, region, ring, index)
+
+    def _on_stroke_finished(self, mode: str, points: np.ndarray) -> None:
+        self.apply_stroke(self.tool, points)
+
+    def apply_stroke(self, tool: str, points) -> bool:
+        """Apply a drawn stroke with ``tool`` (lasso_add, lasso_subtract, cut, tendon)."""
+        points = np.asarray(points, float).reshape(-1, 2)
+        k = self.document.current_slice
+        if tool == "lasso_add":
+            return self._refine("lasso add", refine.add_lasso, points)
+        if tool == "lasso_subtract":
+            return self._refine("lasso subtract", refine.subtract_lasso, points)
+        if tool == "tendon":
+            return self._refine("mark tendon", refine.mark_tendon_lasso, points)
+        if tool == "cut":
+            is_click = len(points) < 2 or np.ptp(points, axis=0).max() < 2.0
+            if is_click and self._pending_cut is not None:
+                line, self._pending_cut = self._pending_cut, None
+                return self._refine("cut", refine.cut_outline, line, tuple(points[-1]))
+            if is_click:
+                self._say("Cut: draw a line across the join, beyond the outline at both ends.")
+                return False
+            seed = self.seeds.get((self.muscle, k))
+            if seed is None:
+                self._pending_cut = points
+                self._say("Cut: now click the side to keep.")
+                return False
+            return self._refine("cut", refine.cut_outline, points, seed)
+        raise MuscleBenchError(f"no stroke tool {tool!r}")
+
+    # -- propagation and interpolation -------------------------------------
+    def propagate(self, step: int) -> None:
+        """Propagate this slice's outline to the slice ``step`` away (+1 inferior, -1 superior), then go there."""
+        k = self.document.current_slice
+        target = k + step
+        if not 0 <= target < self.document.study.n_slices:
+            self._say(f"There is no slice {target + 1} to propagate to.")
+            return
+        if self.current_outline(k) is None:
+            self._say(f"Slice {k + 1} has no outline of {self.muscle} to propagate.")
+            return
+        try:
+            threshold = self.threshold_panel.threshold()
+        except MuscleBenchError as exc:
+            self._say(str(exc))
+            return
+        study = self.document.study
+        others = [self.store.get(m) for m in list_outlined_muscles(study) if m != self.muscle]
+        self._start_long_task("propagate", _propagate_task, study, self.store.get(self.muscle), k, target,
+                              threshold, others, go_to=target)
+
+    def interpolate(self) -> None:
+        """Interpolate the current muscle on the slices between its outlined ones."""
+        if not self.muscle:
+            self._say("Choose a muscle first (Step 1, the catalogue).")
+            return
+        outlines = self.store.get(self.muscle)
+        keys = [k for k, s in outlines.slices.items() if s.status != "interpolated"]
+        if len(keys) < 2:
+            self._say(f"Interpolating {self.muscle} needs outlines on at least two slices; it has {len(keys)}.")
+            return
+        study = self.document.study
+        self._start_long_task("interpolate", _interpolate_task, outlines, study.shape, study.pixel_mm)
+
+    def _start_long_task(self, label: str, fn, *args, go_to: int | None = None) -> None:
+        if self._long_task is not None:
+            self._say("Still working on the previous request; wait or cancel it.")
+            return
+        muscle = self.muscle
+        before = self.store.get(muscle)
+        def connect(task):
+            task.progress.connect(lambda stage, f: (self.progress.setFormat(f"{label}: {stage} %p%"),
+                                                    self.progress.setValue(int(100 * f))))
+            task.finished.connect(lambda result: self._on_long_finished(label, muscle, before, result, go_to))
+            task.failed.connect(lambda exc: self._on_long_ended(f"{label}: {exc}"))
+            task.cancelledDone.connect(lambda: self._on_long_ended(f"{label}: cancelled; nothing changed"))
+
+        self._long_task = start_task(self, connect, fn, *args)
+        self.progress.setRange(0, 100)
+        self.progress.setValue(0)
+        self.progress.setFormat(f"{label}: %p%")
+        self.progress.setVisible(True)
+        self.cancel_button.setVisible(True)
+
+    def _on_long_ended(self, text: str) -> None:
+        self._long_task = None
+        self.progress.setVisible(False)
+        self.cancel_button.setVisible(False)
+        self._say(text)
+
+    def _on_long_finished(self, label: str, muscle: str, before, result, go_to: int | None) -> None:
+        outlines, reports = result
+        report = reports[-1]["message"] if reports else ""
+        edits = []
+        for k in sorted(set(before.slices) | set(outlines.slices)):
+            old, new = before.slices.get(k), outlines.slices.get(k)
+            if not (old is None and new is None) and not (old is not None and new is not None and old == new):
+                edits.append(OutlineEdit(muscle, k, old, new, label))
+        self._long_task = None
+        self.progress.setVisible(False)
+        self.cancel_button.setVisible(False)
+        if not edits:
+            self._say(f"{label}: nothing changed" + (f" ({report})" if report else ""))
+            return
+        try:
+            push_edits(self.document, self.store, edits, label=f"{label} {muscle} ({len(edits)} slices)")
+        except MuscleBenchError as exc:
+            self._say(f"{label}: {exc}")
+            return
+        self._say(f"{label}: {len(edits)} slice(s) of {muscle} changed" + (f"; {report}" if report else ""))
+        if go_to is not None and go_to in outlines.slices:
+            self.document.set_slice(go_to)
+
+    def _on_cancel_clicked(self) -> None:
+        if self._long_task is not None:
+            self._long_task.cancel()
+
+    # -- notes and references -------------------------------------------------
+    def _on_catalogue_notes_edited(self, muscle: str, text: str) -> None:
+        try:
+            save_notes(self.document.study, muscle, text)
+        except (MuscleBenchError, OSError) as exc:
+            self._say(f"Cannot save the notes on {muscle}: {exc}")
+
+    def _on_catalogue_images_added(self, muscle: str, paths: list) -> None:
+        try:
+            add_reference_images(self.document.study, muscle, paths)
+        except (MuscleBenchError, OSError) as exc:
+            self._say(f"Cannot attach the reference images: {exc}")
+        if muscle == self.muscle:
+            self.catalogue.set_reference_images(reference_images(self.document.study, muscle))

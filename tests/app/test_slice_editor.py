@@ -1,0 +1,368 @@
+"""The slice editor under Xvfb: seed, drag, cut, lasso, undo, and the outline file after every edit."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+from PySide6.QtCore import QPoint, Qt
+
+from app.main_window import MainWindow
+from app.shortcuts import SHORTCUTS, ShortcutsDialog
+from pipeline.evaluate import dice
+from pipeline.outline import Region, SliceOutline, load_outlines, outlines_path, rasterize
+from pipeline.study import Study
+
+
+@pytest.fixture(scope="module")
+def phantom_master(tmp_path_factory):
+    from pipeline.phantom import make_phantom_study
+
+    return make_phantom_study(tmp_path_factory.mktemp("phantom") / "study", slices=12, size=200).root
+
+
+@pytest.fixture
+def phantom(phantom_master, tmp_path):
+    root = tmp_path / "phantom"
+    shutil.copytree(phantom_master, root)
+    return Study.load(root)
+
+
+@pytest.fixture
+def truth(phantom):
+    from pipeline.phantom import load_truth
+
+    return load_truth(phantom)
+
+
+@pytest.fixture
+def editor(qtbot, phantom):
+    """The workspace on its own (no other workspaces), active so its shortcuts work."""
+    from app.document import StudyDocument
+    from app.workspaces.slice_editor import SliceEditorWorkspace
+
+    document = StudyDocument(phantom)
+    ws = SliceEditorWorkspace(document)
+    qtbot.addWidget(ws)
+    ws.resize(1400, 900)
+    ws.show()
+    qtbot.waitExposed(ws)
+    ws.windowHandle().requestActivate()
+    qtbot.waitUntil(ws.isActiveWindow)
+    yield ws, ws
+    ws.close_workspace()
+
+
+@pytest.fixture
+def main_window(qtbot, phantom):
+    w = MainWindow(phantom)
+    qtbot.addWidget(w)
+    w.resize(1400, 900)
+    w.show()
+    qtbot.waitExposed(w)
+    return w, w.workspace("SliceEditorWorkspace")
+
+
+def view_point(ws, x, y) -> QPoint:
+    """Viewport position of outline coordinates ``(x, y)`` (pixel centres on integers)."""
+    p = ws.view.view_pos(x + 0.5, y + 0.5)
+    return QPoint(p.x(), p.y())
+
+
+def drag(qtbot, ws, points):
+    vp = ws.view.viewport()
+    qtbot.mousePress(vp, Qt.MouseButton.LeftButton, pos=view_point(ws, *points[0]))
+    for p in points[1:]:
+        qtbot.mouseMove(vp, view_point(ws, *p))
+    qtbot.mouseRelease(vp, Qt.MouseButton.LeftButton, pos=view_point(ws, *points[-1]))
+
+
+def on_disk(study, muscle):
+    return json.loads(outlines_path(study, muscle).read_text())["slices"]
+
+
+def seed_click(qtbot, window, ws, muscle, k, x, y):
+    window.document.set_muscle(muscle)
+    window.document.set_slice(k)
+    ws.set_step(1)
+    qtbot.mouseClick(ws.view.viewport(), Qt.MouseButton.LeftButton, pos=view_point(ws, x, y))
+    qtbot.waitUntil(lambda: ws.current_outline(k) is not None and ws._rough_task is None, timeout=10000)
+
+
+def test_seed_click_outlines_the_muscle_and_saves_it(editor, qtbot, phantom, truth):
+    window, ws = editor
+    m = truth.muscle("triceps long")
+    k, x, y = m.seed["slice"], m.seed["x"], m.seed["y"]
+    seed_click(qtbot, window, ws, m.name, k, x, y)
+    outline = ws.current_outline(k)
+    mask = rasterize(outline, phantom.shape)
+    assert mask[y, x]
+    # triceps long touches its neighbours, so the rough outline may spill into them; it must hold the muscle
+    assert (mask & (truth.labels[k] == m.label)).sum() / (truth.labels[k] == m.label).sum() > 0.8
+    saved = on_disk(phantom, m.name)
+    assert list(saved) == [str(k)] and saved[str(k)]["status"] == "edited"
+    assert ws.strip.statuses()[k] == "edited"
+    assert ws.outline_item.outline == outline
+    assert window.document.undo_stack.count() == 1
+
+
+def test_drag_a_vertex_is_one_undo_step_and_saved(editor, qtbot, phantom):
+    window, ws = editor
+    window.document.set_muscle("square")
+    k = 2
+    window.document.set_slice(k)
+    square = SliceOutline([Region(np.array([[60, 60], [120, 60], [120, 120], [60, 120]], float))])
+    assert ws.commit(k, square, "test square")
+    ws.set_tool("vertex")
+    ws.view.set_zoom(3.0)
+    ws.view.centerOn(90, 90)
+    qtbot.wait(20)
+    count = window.document.undo_stack.count()
+    drag(qtbot, ws, [(120, 60), (125, 58), (130, 56), (135, 55)])
+    qtbot.waitUntil(lambda: window.document.undo_stack.count() == count + 1)
+    moved = ws.current_outline(k).regions[0].outer
+    corner = moved[np.argmin(np.hypot(moved[:, 0] - 135, moved[:, 1] - 55))]
+    assert np.hypot(corner[0] - 135, corner[1] - 55) < 0.7
+    assert ws.current_outline(k).area_px > square.area_px + 100
+    ring = np.array(on_disk(phantom, "square")[str(k)]["regions"][0]["outer"])
+    assert np.allclose(np.sort(ring, axis=0), np.sort(moved, axis=0), atol=1e-3)
+
+    window.document.undo_stack.undo()
+    assert ws.current_outline(k) == square
+    assert np.allclose(np.sort(np.array(on_disk(phantom, "square")[str(k)]["regions"][0]["outer"]), axis=0),
+                       np.sort(square.regions[0].outer, axis=0))
+    window.document.undo_stack.redo()
+    assert np.allclose(ws.current_outline(k).regions[0].outer, moved)
+
+
+def test_cut_keeps_the_seed_side_and_undo_restores(editor, qtbot, phantom):
+    window, ws = editor
+    window.document.set_muscle("pair")
+    k = 3
+    window.document.set_slice(k)
+    mask = np.zeros(phantom.shape, bool)
+    mask[50:90, 40:80] = True   # left block
+    mask[50:90, 110:150] = True  # right block
+    mask[65:75, 80:110] = True   # the bridge the threshold joined them by
+    from pipeline.outline import outline_from_mask
+
+    joined = outline_from_mask(mask)
+    assert ws.commit(k, joined, "joined")
+    ws.seeds[("pair", k)] = (60.0, 70.0)
+    ws.set_tool("cut")
+    ws.view.set_zoom(2.0)
+    ws.view.centerOn(95, 70)
+    qtbot.wait(20)
+    drag(qtbot, ws, [(95, 55), (95, 62), (95, 70), (95, 78), (95, 86)])
+    qtbot.waitUntil(lambda: ws.current_outline(k) is not joined and ws.current_outline(k).area_px < joined.area_px)
+    cut = rasterize(ws.current_outline(k), phantom.shape)
+    assert cut[70, 60] and not cut[70, 130]
+    left = mask.copy()
+    left[:, 95:] = False
+    assert dice(cut, left) > 0.97
+    assert rasterize(SliceOutline([Region(np.array(r["outer"]), [np.array(h) for h in r["holes"]])
+                                   for r in on_disk(phantom, "pair")[str(k)]["regions"]]), phantom.shape).sum() == cut.sum()
+    window.document.undo_stack.undo()
+    assert np.array_equal(rasterize(load_outlines(phantom, "pair").slices[k], phantom.shape), mask)
+
+
+def test_cut_without_a_seed_asks_for_the_side_to_keep(editor, qtbot, phantom):
+    window, ws = editor
+    window.document.set_muscle("pair")
+    window.document.set_slice(1)
+    mask = np.zeros(phantom.shape, bool)
+    mask[50:90, 40:150] = True
+    from pipeline.outline import outline_from_mask
+
+    assert ws.commit(1, outline_from_mask(mask), "block")
+    ws.set_tool("cut")
+    assert not ws.apply_stroke("cut", [(100, 40), (100, 100)])
+    assert "side to keep" in ws.messages[-1]
+    assert ws.apply_stroke("cut", [(130, 70)])
+    kept = rasterize(ws.current_outline(1), phantom.shape)
+    assert kept[70, 130] and not kept[70, 60]
+
+
+def test_bad_input_leaves_the_outline_unchanged(editor, qtbot, phantom, truth):
+    window, ws = editor
+    m = truth.muscle("biceps")
+    k = m.seed["slice"]
+    seed_click(qtbot, window, ws, m.name, k, m.seed["x"], m.seed["y"])
+    before = ws.current_outline(k)
+    file_before = outlines_path(phantom, m.name).read_bytes()
+    count = window.document.undo_stack.count()
+
+    # a seed on the background (a rejected pixel, far from the muscle colour)
+    with qtbot.waitSignal(window.document.message, timeout=10000,
+                          check_params_cb=lambda text: "rejects" in text or "accepts" in text):
+        qtbot.mouseClick(ws.view.viewport(), Qt.MouseButton.LeftButton, pos=view_point(ws, 3, 3))
+    # a seed outside the image
+    ws.place_seed(-40, 10)
+    assert "outside" in ws.messages[-1]
+    # a self-intersecting lasso (a bow tie)
+    ws.set_tool("lasso_add")
+    assert not ws.apply_stroke("lasso_add", [(10, 10), (40, 40), (40, 10), (10, 40)])
+    assert "crosses itself" in ws.messages[-1]
+    # subtracting everything is an empty result
+    h, w = phantom.shape
+    assert not ws.apply_stroke("lasso_subtract", [(-5, -5), (w + 5, -5), (w + 5, h + 5), (-5, h + 5)])
+    assert "empty" in ws.messages[-1]
+    qtbot.wait(50)
+    assert ws.current_outline(k) == before
+    assert outlines_path(phantom, m.name).read_bytes() == file_before
+    assert window.document.undo_stack.count() == count
+
+
+def test_threshold_retune_merges_into_the_seed_step(editor, qtbot, phantom, truth):
+    window, ws = editor
+    m = truth.muscle("triceps long")
+    k = m.seed["slice"]
+    seed_click(qtbot, window, ws, m.name, k, m.seed["x"], m.seed["y"])
+    first = ws.current_outline(k)
+    ws.threshold_panel.lab_distance.set_value(6.0)
+    ws.threshold_panel.flush()
+    qtbot.waitUntil(lambda: ws.current_outline(k).area_px != first.area_px, timeout=10000)
+    assert ws.current_outline(k).area_px < first.area_px
+    assert window.document.undo_stack.count() == 1
+    assert Study.load(phantom.root).thresholds["outline"]["distance"] == 6.0
+    window.document.undo_stack.undo()
+    assert ws.current_outline(k) is None
+    assert on_disk(phantom, m.name) == {}
+
+
+def test_lasso_tendon_and_refinements_through_the_mouse(editor, qtbot, phantom):
+    window, ws = editor
+    window.document.set_muscle("square")
+    window.document.set_slice(0)
+    square = SliceOutline([Region(np.array([[60, 60], [120, 60], [120, 120], [60, 120]], float))])
+    assert ws.commit(0, square, "square")
+    ws.set_tool("lasso_add")
+    drag(qtbot, ws, [(110, 80), (150, 80), (150, 100), (110, 100)])
+    qtbot.waitUntil(lambda: ws.current_outline(0).area_px > square.area_px)
+    grown = rasterize(ws.current_outline(0), phantom.shape)
+    assert grown[90, 140] and grown.sum() == pytest.approx(60 * 60 + 30 * 20, abs=80)
+    ws.set_tool("tendon")
+    drag(qtbot, ws, [(60, 60), (80, 60), (80, 120), (60, 120)])
+    qtbot.waitUntil(lambda: ws.current_outline(0).tendon_area_px > 0)
+    assert ws.current_outline(0).tendon_area_px == pytest.approx(20 * 60, rel=0.1)
+    assert on_disk(phantom, "square")["0"]["tendon"]
+    n_before = window.document.undo_stack.count()
+    ws.op_actions["smooth"].trigger()
+    assert window.document.undo_stack.count() == n_before + 1
+    for _ in range(window.document.undo_stack.count()):
+        window.document.undo_stack.undo()
+    assert load_outlines(phantom, "square").slices == {}
+
+
+def test_propagate_and_interpolate_mark_the_strip(editor, qtbot, phantom, truth):
+    window, ws = editor
+    m = truth.muscle("triceps long")
+    k = m.seed["slice"]
+    seed_click(qtbot, window, ws, m.name, k, m.seed["x"], m.seed["y"])
+    ws.view.setFocus()
+    qtbot.keyClick(ws.view, Qt.Key.Key_BracketRight)
+    qtbot.waitUntil(lambda: ws.current_outline(k + 1) is not None and ws._long_task is None, timeout=15000)
+    assert ws.current_outline(k + 1).status == "propagated"
+    assert window.document.current_slice == k + 1
+    assert on_disk(phantom, m.name)[str(k + 1)]["status"] == "propagated"
+    assert ws.strip.statuses()[k + 1] == "propagated"
+    truth_next = truth.labels[k + 1] == m.label
+    assert (rasterize(ws.current_outline(k + 1), phantom.shape) & truth_next).sum() > 0.7 * truth_next.sum()
+
+    # interpolate between slice k and an edited copy 3 slices further
+    ws.commit(k + 3, ws.current_outline(k).stamped(), "copy")
+    ws.interpolate()
+    qtbot.waitUntil(lambda: ws._long_task is None, timeout=15000)
+    assert ws.current_outline(k + 2) is not None, ws.messages[-3:]
+    assert ws.current_outline(k + 2).status == "interpolated"
+    assert ws.strip.statuses()[k + 2] == "interpolated"
+    count = window.document.undo_stack.count()
+    window.document.undo_stack.undo()
+    assert window.document.undo_stack.count() == count
+    assert k + 2 not in load_outlines(phantom, m.name).slices
+
+
+def test_strip_click_goes_to_the_slice_and_all_muscles_show(editor, qtbot, phantom):
+    window, ws = editor
+    window.document.set_slice(5)
+    thumb = ws.strip.thumbnails[0]
+    assert thumb.k == 2
+    qtbot.mouseClick(thumb, Qt.MouseButton.LeftButton)
+    assert window.document.current_slice == 2
+    square = SliceOutline([Region(np.array([[20, 20], [50, 20], [50, 50], [20, 50]], float))])
+    for name in ("alpha", "beta", "gamma"):
+        window.document.set_muscle(name)
+        ws.commit(2, square, "square")
+    ws.show_all_box.setChecked(True)
+    assert len(ws.other_items) == 2
+    colours = {item.pen().color().name() for item in ws.other_items}
+    assert len(colours) == 2 and ws.outline_item.pen().color().name() not in colours
+    ws.show_all_box.setChecked(False)
+    assert ws.other_items == []
+
+
+def test_neighbour_outlines_are_faint_overlays(editor, qtbot, phantom):
+    window, ws = editor
+    window.document.set_muscle("square")
+    a = SliceOutline([Region(np.array([[20, 20], [50, 20], [50, 50], [20, 50]], float))])
+    b = SliceOutline([Region(np.array([[70, 70], [90, 70], [90, 90], [70, 90]], float))])
+    ws.commit(4, a, "a")
+    ws.commit(6, b, "b")
+    window.document.set_slice(5)
+    assert ws.outline_item.outline is None
+    assert ws.neighbour_items[0].outline == a and ws.neighbour_items[1].outline == b
+    assert ws.neighbour_items[0].pen().style() == Qt.PenStyle.DashLine
+
+
+def test_notes_and_reference_images_are_kept_in_the_study(editor, qtbot, phantom, tmp_path):
+    from pipeline.imaging import save_png
+
+    window, ws = editor
+    window.document.set_muscle("biceps")
+    ws.catalogue.notes.setPlainText("Lies over the brachialis; tendon at the top.")
+    ws.catalogue.flush_notes()
+    notes = json.loads((phantom.root / "notes" / "biceps.json").read_text())
+    assert notes["notes"] == "Lies over the brachialis; tendon at the top."
+    image = tmp_path / "atlas.png"
+    save_png(image, np.full((20, 30, 3), 200, np.uint8))
+    ws.catalogue.referenceImagesAdded.emit("biceps", [str(image)])
+    copied = phantom.root / "references" / "biceps" / "atlas.png"
+    assert copied.read_bytes() == image.read_bytes()
+    assert ws.catalogue.images.count() == 1
+    window.document.set_muscle("brachialis")
+    assert ws.catalogue.notes.toPlainText() == "" and ws.catalogue.images.count() == 0
+    window.document.set_muscle("biceps")
+    assert ws.catalogue.notes.toPlainText().startswith("Lies over")
+
+
+def test_shortcuts_sheet_lists_every_action_key(editor, qtbot):
+    window, ws = editor
+    dialog = ShortcutsDialog(window)
+    qtbot.addWidget(dialog)
+    assert dialog.table.rowCount() == len(SHORTCUTS)
+    keys = {dialog.table.item(r, 0).text() for r in range(dialog.table.rowCount())}
+    for name, action in {**ws.tool_actions, **ws.op_actions}.items():
+        assert action.shortcut().toString() in keys or action.shortcut().toString(
+            action.shortcut().SequenceFormat.NativeText) in keys
+    ws.view.setFocus()
+    qtbot.keyClick(ws.view, Qt.Key.Key_C)
+    assert ws.tool == "cut"
+    qtbot.keyClick(ws.view, Qt.Key.Key_L, Qt.KeyboardModifier.ShiftModifier)
+    assert ws.tool == "lasso_subtract"
+    qtbot.keyClick(ws.view, Qt.Key.Key_V)
+    assert ws.tool == "vertex"
+
+
+def test_main_window_hosts_the_editor_with_its_help_sheet(main_window, qtbot, phantom, truth):
+    window, ws = main_window
+    assert window.workspace("SlicesWorkspace") is ws
+    assert window.tabs.tabText(0) == "Outline"
+    help_actions = [a for a in window.help_menu.actions() if "Keyboard shortcuts" in a.text()]
+    assert len(help_actions) == 1
+    assert any(m.title() == "&Outline" for m in window.workspace_menus)
+    m = truth.muscle("biceps")
+    seed_click(qtbot, window, ws, m.name, m.seed["slice"], m.seed["x"], m.seed["y"])
+    window.edit_menu.actions()[0].trigger()
+    assert ws.current_outline(m.seed["slice"]) is None
+    window.set_study(Study.load(phantom.root))
+    assert len([a for a in window.help_menu.actions() if "Keyboard shortcuts" in a.text()]) == 1
