@@ -1,0 +1,41 @@
+"""Fixtures shared by the whole suite.
+
+``phantom_study``
+    The default phantom (seed 0, 40 slices, 400 px), made once per session.
+``small_phantom``
+    A small phantom (seed 0, 16 slices, 200 px), made once per session.
+``real_slice_path``
+    The real Visible Human Female slice in ``../shared/data``; the test is
+    skipped where it is absent (a user's clone).
+
+Tests must not write into these studies' folders; copy them first.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from pipeline.phantom import make_phantom_study
+from pipeline.study import Study
+
+REAL_SLICE = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "visible-female-avf1432a.png"
+
+
+@pytest.fixture(scope="session")
+def phantom_study(tmp_path_factory) -> Study:
+    return make_phantom_study(tmp_path_factory.mktemp("phantom") / "study", seed=0)
+
+
+@pytest.fixture(scope="session")
+def small_phantom(tmp_path_factory) -> Study:
+    return make_phantom_study(tmp_path_factory.mktemp("small_phantom") / "study", seed=0, slices=16, size=200)
+
+
+@pytest.fixture(scope="session")
+def real_slice_path() -> Path:
+    path = REAL_SLICE.resolve()
+    if not path.is_file():
+        pytest.skip("the real Visible Human slice is not in ../shared/data (a user's clone)")
+    return path
