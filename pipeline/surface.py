@@ -192,11 +192,12 @@ def polydata(points: np.ndarray, faces: np.ndarray) -> pv.PolyData:
 
 def triangles_of(mesh: pv.PolyData) -> np.ndarray:
     """The ``(M, 3)`` vertex indices of a triangle mesh's faces."""
-    if mesh.n_cells == 0:
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    if faces.size == 0:
         return np.zeros((0, 3), dtype=np.int64)
-    if not mesh.is_all_triangles:
-        raise MuscleBenchError("mesh must hold triangles only")
-    return np.asarray(mesh.faces, dtype=np.int64).reshape(-1, 4)[:, 1:]
+    if faces.size % 4 or np.any(faces[::4] != 3):
+        raise MuscleBenchError("mesh must hold triangles only (triangulate it first)")
+    return faces.reshape(-1, 4)[:, 1:]
 
 
 def signed_volume(points: np.ndarray, faces: np.ndarray) -> float:
@@ -351,102 +352,31 @@ def sample_surface(mesh: pv.PolyData, n: int, *, seed: int = 0) -> np.ndarray:
     return (1.0 - r1) * a[tri] + r1 * (1.0 - r2) * b[tri] + r1 * r2 * c[tri]
 
 
-def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    return np.einsum("...i,...i->...", x, y)
-
-
-def closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Closest point to each ``p`` on the triangle ``(a, b, c)`` (all ``(..., 3)``).
-
-    Ericson's region test (Real-Time Collision Detection, 5.1.5), vectorised:
-    the point lies in a vertex, edge or face region of the triangle, tested in
-    Ericson's order (later assignments below win, so they are the earlier
-    tests).
-    """
-    ab, ac = b - a, c - a
-    ap, bp, cp = p - a, p - b, p - c
-    d1, d2 = _dot(ab, ap), _dot(ac, ap)
-    d3, d4 = _dot(ab, bp), _dot(ac, bp)
-    d5, d6 = _dot(ab, cp), _dot(ac, cp)
-    va = d3 * d6 - d5 * d4
-    vb = d5 * d2 - d1 * d6
-    vc = d1 * d4 - d3 * d2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        denom = va + vb + vc
-        v = np.where(denom != 0, vb / denom, 0.0)
-        w = np.where(denom != 0, vc / denom, 0.0)
-        out = a + ab * v[..., None] + ac * w[..., None]
-        e43, e56 = d4 - d3, d5 - d6
-        t = np.where(e43 + e56 != 0, e43 / (e43 + e56), 0.0)
-        cond = (va <= 0) & (e43 >= 0) & (e56 >= 0)
-        out = np.where(cond[..., None], b + (c - b) * t[..., None], out)
-        t = np.where(d2 - d6 != 0, d2 / (d2 - d6), 0.0)
-        cond = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
-        out = np.where(cond[..., None], a + ac * t[..., None], out)
-        cond = (d6 >= 0) & (d5 <= d6)
-        out = np.where(cond[..., None], c, out)
-        t = np.where(d1 - d3 != 0, d1 / (d1 - d3), 0.0)
-        cond = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
-        out = np.where(cond[..., None], a + ab * t[..., None], out)
-        cond = (d3 >= 0) & (d4 <= d3)
-        out = np.where(cond[..., None], b, out)
-        cond = (d1 <= 0) & (d2 <= 0)
-        out = np.where(cond[..., None], a, out)
-    return out
-
-
 class SurfaceDistance:
-    """Exact distances from points to a triangle mesh, vectorised.
+    """Exact distances from points to a triangle mesh.
 
-    A k-d tree on the triangles' centroids proposes candidates; the closest
-    point on each candidate is computed exactly. The answer is proven right
-    when the farthest candidate centroid is farther than the best distance
-    plus the largest triangle's circumradius; the points where that fails are
-    searched again among every triangle within that bound.
+    VTK's cell locator finds, for every point, the closest point on the
+    closest triangle (a compiled loop, about 10 microseconds a point).
 
     Parameters
     ----------
     mesh : pyvista.PolyData
         The triangle mesh measured against.
-    candidates : int
-        Nearest triangles tried first for every point.
     """
 
-    def __init__(self, mesh: pv.PolyData, *, candidates: int = 12):
-        from scipy.spatial import cKDTree
-
-        faces = triangles_of(mesh)
-        if faces.shape[0] == 0:
+    def __init__(self, mesh: pv.PolyData):
+        if triangles_of(mesh).shape[0] == 0:
             raise MuscleBenchError("cannot measure distances to a mesh with no triangles")
-        p = np.asarray(mesh.points, dtype=float)
-        self._a, self._b, self._c = p[faces[:, 0]], p[faces[:, 1]], p[faces[:, 2]]
-        centroid = (self._a + self._b + self._c) / 3.0
-        self._reach = float(
-            np.max(np.linalg.norm(np.stack([self._a, self._b, self._c]) - centroid, axis=2))
-        )
-        self._tree = cKDTree(centroid)
-        self._k = int(min(candidates, faces.shape[0]))
+        self._mesh = mesh
 
     def closest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Closest points on the mesh and their distances: ``(N, 3)``, ``(N,)``."""
         q = np.asarray(points, dtype=float).reshape(-1, 3)
-        dist_c, idx = self._tree.query(q, k=self._k)
-        idx = idx.reshape(q.shape[0], -1)
-        dist_c = dist_c.reshape(q.shape[0], -1)
-        best_p, best_d = self._best(q, idx)
-        retry = np.flatnonzero((dist_c[:, -1] <= best_d + self._reach) & (self._k < self._tree.n))
-        for i, found in zip(retry, self._tree.query_ball_point(q[retry], best_d[retry] + self._reach)):
-            cand = np.asarray(found, dtype=np.int64)[None, :]
-            bp, bd = self._best(q[i : i + 1], cand)
-            best_p[i], best_d[i] = bp[0], bd[0]
-        return best_p, best_d
-
-    def _best(self, q: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        cp = closest_on_triangles(q[:, None, :], self._a[idx], self._b[idx], self._c[idx])
-        d = np.linalg.norm(cp - q[:, None, :], axis=2)
-        j = np.argmin(d, axis=1)
-        rows = np.arange(q.shape[0])
-        return cp[rows, j], d[rows, j]
+        if q.shape[0] == 0:
+            return np.zeros((0, 3)), np.zeros(0)
+        _, cp = self._mesh.find_closest_cell(q, return_closest_point=True)
+        cp = np.asarray(cp, dtype=float).reshape(-1, 3)
+        return cp, np.linalg.norm(cp - q, axis=1)
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """Distances ``(N,)`` from ``points`` to the mesh."""
