@@ -17,7 +17,7 @@ def describe_pixel(study, k: int, col: float, row: float) -> str | None:
     h, w = study.shape
     if not (0 <= c < w and 0 <= r < h):
         return None
-    x, y, z = study.pixel_to_world([c + 0.5], [r + 0.5], [k])[0]
+    x, y, z = study.pixel_to_world([c], [r], [k])[0]  # the affine maps pixel centres
     rgb = study.image(k)[r, c]
     return (f"px ({c}, {r})   mm ({x:.2f}, {y:.2f}, {z:.2f})   "
             f"RGB ({int(rgb[0])}, {int(rgb[1])}, {int(rgb[2])})")

@@ -50,7 +50,7 @@ def test_status_bar_reports_pixel_mm_and_rgb(window, qtbot):
     text = window.cursor_label.text()
     assert "px (30, 20)" in text
     assert "RGB (30, 20, 80)" in text
-    assert "mm (15.25, 10.25, 6.00)" in text
+    assert "mm (15.00, 10.00, 6.00)" in text  # pixel centres: x = col * 0.5 mm
 
 
 def test_screenshot_is_not_blank(window, tmp_path):
