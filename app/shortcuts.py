@@ -21,7 +21,6 @@ SHORTCUTS: list[tuple[str, str, str, str]] = [
     ("lasso_add", "L", "Tools", "Lasso add: draw around an area to add (lighter tendon)"),
     ("lasso_subtract", "Shift+L", "Tools", "Lasso subtract: draw around an area to remove (a vessel)"),
     ("cut", "C", "Tools", "Cut: draw a line across a join; the seed's side is kept"),
-    ("brush", "B", "Tools", "Brush: paint to add to the outline"),
     ("tendon", "T", "Tools", "Tendon: draw around the tendon part of the outline"),
     ("propagate_forward", "]", "Outline", "Propagate the outline to the next (inferior) slice"),
     ("propagate_backward", "[", "Outline", "Propagate the outline to the previous (superior) slice"),

@@ -53,6 +53,7 @@ class MuscleCatalogueWidget(QWidget):
         super().__init__(parent)
         self.entries = [dict(e) for e in entries]
         self._study_muscles: list[str] = []
+        self._aliases: dict[str, str] = {}
         self._muscle = ""
         self._notes_muscle = ""
 
@@ -120,14 +121,20 @@ class MuscleCatalogueWidget(QWidget):
         return [self.table.item(r, 0).text() for r in range(self.table.rowCount())]
 
     def set_study_muscles(self, names: list[str]) -> None:
-        """Add the study's muscles that the catalogue does not list."""
+        """Add the study's muscles that the catalogue does not list.
+
+        A study muscle that the catalogue lists under another capitalisation
+        takes the catalogue row, under the study's spelling (which names its
+        outline file).
+        """
         known = {e["name"].lower() for e in self.entries}
+        self._aliases = {n.lower(): n for n in names if n.lower() in known}
         self._study_muscles = sorted(n for n in set(names) if n.lower() not in known)
         self._fill()
 
     def _fill(self) -> None:
         self.table.blockSignals(True)
-        rows = [(e["name"], e.get("origin", ""), e.get("insertion", ""),
+        rows = [(self._aliases.get(e["name"].lower(), e["name"]), e.get("origin", ""), e.get("insertion", ""),
                  "yes" if e.get("modelled") else "no", e.get("table", "")) for e in self.entries]
         rows += [(n, "(in this study)", "", "", "") for n in self._study_muscles]
         self.table.setRowCount(len(rows))

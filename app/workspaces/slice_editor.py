@@ -488,7 +488,15 @@ class SliceEditorWorkspace(SlicesWorkspace):
     def _on_document_outlines_changed(self, muscle: str) -> None:
         if muscle not in self.catalogue.muscle_names():
             self.catalogue.set_study_muscles([*study_muscles(self.document.study), muscle])
+            self._sync_muscle_box()
         self._refresh_overlays()
+
+    def _sync_muscle_box(self) -> None:
+        self.muscle_box.blockSignals(True)
+        self.muscle_box.clear()
+        self.muscle_box.addItems(self.catalogue.muscle_names())
+        self.muscle_box.setCurrentIndex(self.muscle_box.findText(self.muscle))
+        self.muscle_box.blockSignals(False)
 
     def _refresh_overlays(self) -> None:
         k = self.document.current_slice

@@ -366,3 +366,19 @@ def test_main_window_hosts_the_editor_with_its_help_sheet(main_window, qtbot, ph
     assert ws.current_outline(m.seed["slice"]) is None
     window.set_study(Study.load(phantom.root))
     assert len([a for a in window.help_menu.actions() if "Keyboard shortcuts" in a.text()]) == 1
+
+
+def test_catalogue_lists_the_thesis_tables_and_the_study_muscles(editor, truth):
+    window, ws = editor
+    names = ws.catalogue.muscle_names()
+    table_rows = [e for e in ws.catalogue.entries]
+    assert len(table_rows) == 31
+    assert sum(e["modelled"] for e in table_rows) == 26
+    assert "Teres minor" in names and "Subclavius" in names
+    assert all(m.name in names for m in truth.muscles)
+    row = names.index("Teres minor")
+    assert ws.catalogue.table.item(row, 1).text() == "Scapula"
+    assert ws.catalogue.table.item(row, 2).text() == "Humerus"
+    ws.catalogue.table.selectRow(row)
+    assert window.document.current_muscle == "Teres minor"
+    assert ws.muscle_box.currentText() == "Teres minor"
