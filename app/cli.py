@@ -29,6 +29,7 @@ COMMAND_MODULES = [
     "propagate",
     "interpolate",
     "evaluate",
+    "reconstruct",
     "render",
     "bench",
 ]

@@ -250,10 +250,11 @@ def decimate_mesh(
             mesh, tolerance_mm=params.tolerance_mm, search_steps=params.search_steps, cancelled=cancelled
         )
         extra = {"search": search}
+    accepted = [t["hausdorff_mm"] for t in extra.get("search", []) if t["accepted"] and t["triangles"] == out.n_cells]
     v_in, v_out = mesh_volume(mesh), mesh_volume(out)
     report = {
         "size_pct": 100.0 * out.n_cells / n_in,
-        "hausdorff_mm": vertex_hausdorff(mesh, out),
+        "hausdorff_mm": accepted[0] if accepted else vertex_hausdorff(mesh, out),
         "volume_change_pct": 100.0 * (v_out - v_in) / v_in if v_in else 0.0,
         **extra,
     }

@@ -169,7 +169,6 @@ def _vtk_surface(mask: np.ndarray, params: SurfaceParams) -> tuple[np.ndarray, n
         alg.SetValue(0, 1)
         alg.SetBackgroundLabel(0)
         alg.SetOutputMeshTypeToTriangles()
-        alg.SetOutputStyleToBoundary()
         alg.SetSmoothing(params.nets_iterations > 0)
         alg.SetNumberOfIterations(max(params.nets_iterations, 1))
     alg.SetInputData(image)

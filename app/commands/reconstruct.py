@@ -1,0 +1,100 @@
+"""``musclebench reconstruct STUDY MUSCLE``: outlines to the raw, smoothed, high and low meshes.
+
+The mask stack comes from the muscle's outlines, or with ``--from-truth``
+from a phantom study's truth labels. The meshes, the label volume
+(``.nrrd`` and ``.seg.nrrd``) and any ``--export`` files go to the study's
+``meshes/`` folder, all or nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from app.cli import UsageError, add_json_flag, emit
+from pipeline.decimation import DECIMATION_METHODS
+from pipeline.smoothing import SMOOTHING_METHODS
+from pipeline.surface import SURFACE_METHODS
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("reconstruct", help="build a muscle's surface meshes from its outlines")
+    p.add_argument("study")
+    p.add_argument("muscle")
+    p.add_argument("--surface", choices=SURFACE_METHODS, help="surface method (default: flying-edges)")
+    p.add_argument("--smooth", choices=SMOOTHING_METHODS, help="smoothing (default: thesis patch fit)")
+    p.add_argument("--tolerance", type=float, metavar="MM", help="low-resolution decimation tolerance (default 0.25)")
+    p.add_argument("--decimate", choices=DECIMATION_METHODS, help="decimation (default: quadric)")
+    p.add_argument("--interpolate", type=int, metavar="N", help="odd slices per slice spacing by shape-based interpolation")
+    p.add_argument("--thesis", action="store_true", help="every stage exactly as the thesis (mc, exact patch fit, Schroeder)")
+    p.add_argument("--export", default="", metavar="FMTS", help="also export the low mesh: comma list of stl,ply,obj")
+    p.add_argument("--from-truth", action="store_true", help="use the phantom's truth labels instead of the outlines")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def _mask_stack(args: argparse.Namespace, study):
+    if args.from_truth:
+        from pipeline.phantom import load_truth
+
+        if not study.synthetic:
+            raise UsageError(f"{study.root}: --from-truth needs a phantom study (this one is not synthetic)")
+        truth = load_truth(study)
+        by_name = {m.name: m for m in truth.muscles}
+        if args.muscle not in by_name:
+            raise UsageError(f"no muscle {args.muscle!r} in the phantom's truth; it has {', '.join(by_name)}")
+        return truth.labels == by_name[args.muscle].label
+    from pipeline.outline import outline_mask_stack
+
+    return outline_mask_stack(study, args.muscle)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pipeline.reconstruct import ReconstructParams, reconstruct, write_reconstruction
+    from pipeline.study import Study
+
+    study = Study.load(args.study)
+    if args.thesis:
+        if any(v is not None for v in (args.surface, args.smooth, args.decimate, args.tolerance, args.interpolate)):
+            raise UsageError("--thesis fixes every stage: leave out --surface, --smooth, --decimate, --tolerance, --interpolate")
+        params = ReconstructParams.thesis()
+    else:
+        params = ReconstructParams.from_options(
+            surface=args.surface,
+            smooth=args.smooth,
+            decimate=args.decimate,
+            tolerance_mm=args.tolerance,
+            interpolation=args.interpolate,
+        )
+    export = tuple(f for f in (s.strip() for s in args.export.split(",")) if f)
+    mask = _mask_stack(args, study)
+    try:
+        rec = reconstruct(mask, study.affine, params)
+    except ValueError as exc:
+        raise UsageError(f"{args.muscle}: {exc}") from exc
+    paths = write_reconstruction(study, args.muscle, rec, export=export)
+    for warning in rec.warnings:
+        print(f"musclebench reconstruct: warning: {args.muscle}: {warning}", file=sys.stderr)
+    obj = {
+        "muscle": args.muscle,
+        "stages": [
+            {k: s.to_dict()[k] for k in ("name", "seconds", "vertices", "triangles", "volume_mm3", "report")}
+            for s in rec.stages
+        ],
+        "meshes": {name: str(paths[name]) for name in ("raw", "smoothed", "high", "low")},
+        "files": {name: str(path) for name, path in paths.items()},
+        "warnings": rec.warnings,
+    }
+
+    def text() -> str:
+        lines = [f"{args.muscle}:"]
+        for s in rec.stages:
+            lines.append(
+                f"  {s.name:<10} {s.seconds:7.3f} s  {s.vertices:>7} vertices  {s.triangles:>7} triangles"
+                f"  {s.volume_mm3:12.1f} mm^3"
+            )
+        lines += [f"  {name}: {path}" for name, path in paths.items()]
+        return "\n".join(lines)
+
+    emit(args, obj, text)
+    return 0

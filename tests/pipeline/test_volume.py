@@ -1,0 +1,98 @@
+"""Mask stacks to cropped volumes: checks, cropping, shape-based interpolation."""
+
+import numpy as np
+import pytest
+
+from pipeline.errors import MuscleBenchError
+from pipeline.volume import VolumeParams, check_mask_stack, crop_mask_stack, interpolate_slices
+
+AFFINE = np.array([[0.5, 0, 0, 10.0], [0, 0.5, 0, -4.0], [0, 0, -4.0, 30.0], [0, 0, 0, 1]])
+
+
+def world_of_voxels(mask, affine):
+    k, r, c = np.nonzero(mask)
+    return (np.column_stack([c, r, k, np.ones_like(k)]) @ affine.T)[:, :3]
+
+
+def cone(k=9, size=60):
+    """A cone along k: radius 4 px on slice 1 growing by 2 px a slice."""
+    rows, cols = np.mgrid[0:size, 0:size]
+    radius = np.where((np.arange(k) >= 1) & (np.arange(k) <= k - 2), 2.0 + 2.0 * np.arange(k), 0.0)
+    return ((rows - 30) ** 2 + (cols - 28) ** 2)[None] < radius[:, None, None] ** 2
+
+
+def test_crop_keeps_world_positions_and_leaves_empty_faces():
+    mask = cone()
+    vol = crop_mask_stack(mask, AFFINE, params=VolumeParams(margin=3))
+    before = world_of_voxels(mask, AFFINE)
+    after = world_of_voxels(vol.mask, vol.affine)
+    np.testing.assert_allclose(np.sort(before, axis=0), np.sort(after, axis=0))
+    m = vol.mask
+    assert not (m[0].any() or m[-1].any() or m[:, 0].any() or m[:, -1].any() or m[:, :, 0].any() or m[:, :, -1].any())
+    # radius 16 px on slice 7: rows 15 to 45, 31 rows, plus 3 each side
+    assert m.shape[1] == 31 + 6
+    assert vol.voxel_volume_mm3 == pytest.approx(0.5 * 0.5 * 4.0)
+    assert vol.warnings == ()
+
+
+def test_muscle_on_the_border_is_padded_and_warned():
+    mask = np.zeros((4, 20, 20), bool)
+    mask[:, 0:6, 5:10] = True
+    vol = crop_mask_stack(mask, AFFINE)
+    assert not vol.mask[:, 0].any() and not vol.mask[0].any()
+    assert vol.mask.sum() == mask.sum()
+    assert len(vol.warnings) == 1 and "top row" in vol.warnings[0] and "first slice" in vol.warnings[0]
+    np.testing.assert_allclose(np.sort(world_of_voxels(mask, AFFINE), axis=0),
+                               np.sort(world_of_voxels(vol.mask, vol.affine), axis=0))
+
+
+@pytest.mark.parametrize(
+    "build, message",
+    [
+        (lambda m: m, "no outlines"),
+        (lambda m: m.__setitem__((3, slice(5, 9), slice(5, 9)), True) or m, "only slice 3"),
+        (lambda m: (m.__setitem__((slice(2, 4), slice(5, 9), slice(5, 9)), True),
+                    m.__setitem__((6, slice(5, 9), slice(5, 9)), True)) and m, "slices 4, 5 have no outline"),
+        (lambda m: (m.__setitem__((2, slice(1, 4), slice(1, 4)), True),
+                    m.__setitem__((3, slice(10, 14), slice(10, 14)), True)) and m, "slices 2 and 3 do not overlap"),
+    ],
+)
+def test_bad_mask_stacks_are_rejected_with_the_slices_named(build, message):
+    mask = build(np.zeros((8, 16, 16), bool))
+    with pytest.raises(MuscleBenchError, match=message):
+        check_mask_stack(mask)
+
+
+def test_bad_params_and_affine():
+    with pytest.raises(MuscleBenchError, match="odd"):
+        VolumeParams(interpolation=2)
+    with pytest.raises(MuscleBenchError, match="margin"):
+        VolumeParams(margin=0)
+    with pytest.raises(MuscleBenchError, match="singular"):
+        crop_mask_stack(cone(), np.diag([1.0, 1.0, 0.0, 1.0]))
+    with pytest.raises(MuscleBenchError, match="shape"):
+        crop_mask_stack(np.zeros((4, 4)), AFFINE)
+
+
+def test_shape_based_interpolation_morphs_the_cross_section():
+    mask = cone()
+    vol = crop_mask_stack(mask, AFFINE, params=VolumeParams(interpolation=3))
+    base = crop_mask_stack(mask, AFFINE)
+    assert vol.mask.shape[0] == (base.mask.shape[0] - 1) * 3 + 1
+    np.testing.assert_array_equal(vol.mask[::3], base.mask)
+    assert vol.affine[2, 2] == pytest.approx(-4.0 / 3.0)
+    # fine slice 10 is original slice 2 1/3 (the crop starts at slice -1): radius 6 2/3 px
+    k_fine = 3 * 3 + 1
+    area = vol.mask[k_fine].sum()
+    assert area == pytest.approx(np.pi * (6 + 2 / 3) ** 2, rel=0.06)
+    # the end caps: the first outlined slice is repeated once outward, not morphed to nothing
+    first = np.flatnonzero(vol.mask.reshape(vol.mask.shape[0], -1).any(axis=1))[0]
+    np.testing.assert_array_equal(vol.mask[first], vol.mask[first + 1])
+    assert vol.mask[first - 1].sum() == 0
+
+
+def test_interpolation_factor_one_is_identity():
+    mask = cone()
+    fine, affine = interpolate_slices(mask, AFFINE, factor=1)
+    np.testing.assert_array_equal(fine, mask)
+    np.testing.assert_allclose(affine, AFFINE)
