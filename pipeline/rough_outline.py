@@ -46,6 +46,7 @@ from pipeline.threshold import (
     TendonColour,
     Threshold,
     accept_with_tendon,
+    lab_distance_below,
     prefilter_image,
     seed_reference,
 )
@@ -286,7 +287,8 @@ def rough_outline(
         filtered = filtered_window(image, rows, cols, th.prefilter)
         lr, lc = sr - rows.start, sc - cols.start
         if reference is None and th.needs_reference:
-            reference = seed_reference(filtered, (lr, lc), th.radius)
+            pale = None if tendon is None else lab_distance_below(filtered, tendon.mean_lab, tendon.distance)
+            reference = seed_reference(filtered, (lr, lc), th.radius, exclude=pale)
         accepted, pale = accept_with_tendon(filtered, th, reference, tendon)
         if not accepted[lr, lc]:
             rgb = tuple(int(v) for v in image[sr, sc])

@@ -92,7 +92,7 @@ class NeighbourhoodBoxThreshold:
 class LabThreshold:
     """Accept pixels whose CIE Lab colour is within ``distance`` of the neighbourhood's mean."""
 
-    distance: float = 16.0
+    distance: float = 18.0
     radius: int = 5
     prefilter: str = "bilateral"
 
@@ -195,12 +195,19 @@ def colour_reference(filtered: np.ndarray, sample: np.ndarray) -> ColourReferenc
     return ColourReference(tuple(rgb.mean(axis=0)), tuple(rgb.std(axis=0)), tuple(lab.mean(axis=0)), int(len(rgb)))
 
 
-def seed_reference(filtered: np.ndarray, seed_rc: tuple[int, int], radius: int) -> ColourReference:
-    """Statistics of the square of half-size ``radius`` around ``seed_rc`` (row, col)."""
+def seed_reference(filtered: np.ndarray, seed_rc: tuple[int, int], radius: int, *,
+                   exclude: np.ndarray | None = None) -> ColourReference:
+    """Statistics of the square of half-size ``radius`` around ``seed_rc`` (row, col).
+
+    ``exclude`` (an ``(H, W)`` bool mask, e.g. the tendon-coloured pixels)
+    leaves pixels out of the sample, unless that would leave fewer than 5.
+    """
     r, c = seed_rc
     h, w = filtered.shape[:2]
     sample = np.zeros((h, w), bool)
     sample[max(0, r - radius):r + radius + 1, max(0, c - radius):c + radius + 1] = True
+    if exclude is not None and (sample & ~exclude).sum() >= 5:
+        sample &= ~exclude
     return colour_reference(filtered, sample)
 
 

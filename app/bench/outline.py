@@ -5,10 +5,16 @@ synthetic slice of the same size (a dark ellipse in yellow fat). Baselines
 run in the same process: scikit-image's equivalent of the rough outline
 (threshold, flood fill, find contours on the whole slice) and OpenCV's
 (inRange, floodFill, findContours).
+
+Unless ``quick``, it also outlines every muscle of the default phantom the
+way a user would (:func:`pipeline.evaluate.outline_phantom_muscle`: a seed
+click, a tendon colour click, propagation both ways, one cut where two
+muscles join) and prints the Dice table and the user's actions per muscle.
 """
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -40,6 +46,33 @@ def _best_ms(fn, repeats: int) -> float:
         fn()
         best = min(best, time.perf_counter() - t)
     return best * 1e3
+
+
+def phantom_table() -> dict:
+    """Per-muscle Dice (per-slice mean and 3D) and user actions on the default phantom, with a printed table."""
+    import tempfile
+
+    from pipeline.evaluate import outline_phantom_muscle
+    from pipeline.phantom import load_truth, make_phantom_study
+
+    with tempfile.TemporaryDirectory() as tmp:
+        study = make_phantom_study(Path(tmp) / "phantom", seed=0)
+        truth = load_truth(study)
+        rows = []
+        for m in truth.muscles:
+            t = time.perf_counter()
+            r = outline_phantom_muscle(study, m.name, truth=truth)
+            rows.append({
+                "name": m.name, "dice_mean": round(r["dice_mean"], 4), "dice_min": round(r["dice_min"], 4),
+                "dice_3d": round(r["dice_3d"], 4), "slices": f"{r['slices_outlined']}/{r['slices_in_truth']}",
+                "actions": r["actions"], "cut_slice": r["cut_slice"], "touches": list(m.touches),
+                "seconds": round(time.perf_counter() - t, 2),
+            })
+    lines = [f"{'muscle':<18} {'Dice mean':>9} {'min':>6} {'3D':>6} {'slices':>7} {'actions':>7}  cut"]
+    lines += [f"{r['name']:<18} {r['dice_mean']:>9.3f} {r['dice_min']:>6.2f} {r['dice_3d']:>6.3f} {r['slices']:>7} "
+              f"{r['actions']:>7}  {'' if r['cut_slice'] is None else r['cut_slice']}" for r in rows]
+    print("\n".join(lines), file=sys.stderr)
+    return {"phantom_dice": rows, "phantom_targets": {"dice_mean_alone": 0.97, "dice_mean_touching_pair": 0.93}}
 
 
 def run(quick: bool = False) -> dict:
@@ -76,7 +109,9 @@ def run(quick: bool = False) -> dict:
     opencv_ms = _best_ms(opencv_box, repeats)
     shifted = np.roll(image, (2, 3), axis=(0, 1))
     propagate_ms = _best_ms(lambda: propagate_outline(shifted, found.outline), repeats)
+    phantom = {} if quick else phantom_table()
     return {
+        **phantom,
         "slice": name,
         "shape": list(image.shape[:2]),
         "outline_area_px": float(found.outline.area_px),

@@ -65,3 +65,50 @@ def test_bad_names_and_statuses():
         MuscleOutlines("../etc")
     with pytest.raises(MuscleBenchError, match="status"):
         SliceOutline([], status="guessed")
+
+
+_EDITOR = """
+import sys
+import numpy as np
+from pipeline.outline import OutlineEdit, commit_edit, load_outlines, outline_from_mask
+from pipeline.study import Study
+
+study = Study.load(sys.argv[1])
+outlines = load_outlines(study, "biceps")
+start = len(outlines.slices)
+for i in range(start, start + 100000):
+    mask = np.zeros(study.shape, bool)
+    mask[2:4 + i % 30, 3:5 + i % 40] = True
+    edit = OutlineEdit("biceps", i, None, outline_from_mask(mask, author=f"edit {i}"), "rough outline")
+    outlines = commit_edit(study, outlines, edit)
+    print(i, flush=True)
+"""
+
+
+def test_sigkill_right_after_an_edit_loses_nothing(study):
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    from pipeline.outline import outlines_path
+
+    applied = -1
+    for kill_after in (5, 40, 97):
+        proc = subprocess.Popen([sys.executable, "-c", _EDITOR, str(study.root)], stdout=subprocess.PIPE, text=True,
+                                cwd=os.getcwd())
+        for line in proc.stdout:
+            applied = int(line)
+            if applied >= kill_after:
+                os.kill(proc.pid, signal.SIGKILL)
+                break
+        proc.wait()
+        assert proc.returncode == -signal.SIGKILL
+        json.loads(outlines_path(study, "biceps").read_text())  # readable, complete JSON
+        back = load_outlines(study, "biceps")
+        for i in range(applied + 1):  # every edit the editor reported applied is on disk, exactly
+            mask = np.zeros(study.shape, bool)
+            mask[2:4 + i % 30, 3:5 + i % 40] = True
+            assert back.slices[i].author == f"edit {i}"
+            assert np.array_equal(rasterize(back.slices[i], study.shape), mask)
+        assert not [p for p in study.outlines_dir.iterdir() if p.name != "biceps.json" and not p.name.startswith(".")]
