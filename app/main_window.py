@@ -119,7 +119,7 @@ class MainWindow(QMainWindow):
             self.workspaces.append(ws)
             self.tabs.addTab(ws, getattr(ws, "title", class_name))
             if hasattr(ws, "statusText"):
-                ws.statusText.connect(self.cursor_label.setText)
+                ws.statusText.connect(lambda text, ws=ws: self._on_workspace_status(ws, text))
             for menu in getattr(ws, "menus", lambda: [])():
                 self.menuBar().insertMenu(self.help_menu.menuAction(), menu)
                 self.workspace_menus.append(menu)
@@ -129,6 +129,10 @@ class MainWindow(QMainWindow):
             f"{study.root}: {study.n_slices} slices of {study.shape[1]}x{study.shape[0]} px, "
             f"{study.pixel_mm:g} mm pixels, {study.slice_spacing_mm:g} mm apart", 10000)
         self._remember(study.root)
+
+    def _on_workspace_status(self, ws: QWidget, text: str) -> None:
+        if self.tabs.currentWidget() is ws:
+            self.cursor_label.setText(text)
 
     def open_study(self, path: str | Path) -> bool:
         """Open the study at ``path``; errors go to a dialog. True when opened."""

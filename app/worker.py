@@ -3,7 +3,9 @@
 ``run_task(fn, ...)`` calls ``fn(*args, progress=..., cancelled=..., **kwargs)``
 in a thread pool. ``progress(stage, fraction)`` and ``cancelled()`` are the
 callbacks the pipeline functions take; the task's signals arrive on the GUI
-thread.
+thread. The job starts on the next turn of the event loop, so the caller
+connects the task's signals first and a fast job's result is never emitted
+to no one.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from __future__ import annotations
 import threading
 from typing import Any, Callable
 
-from PySide6.QtCore import QObject, QRunnable, QThreadPool, Signal
+from PySide6.QtCore import QObject, QRunnable, QThreadPool, QTimer, Signal
 
 from pipeline.errors import CancelledError
 
@@ -31,8 +33,15 @@ class Task(QObject):
         self.done = threading.Event()
 
     def cancel(self) -> None:
-        """Ask the job to stop at its next check."""
+        """Ask the job to stop at its next check (a job not started yet never starts)."""
         self._cancel.set()
+
+    def _start(self, runnable: QRunnable) -> None:
+        if self.is_cancelled():
+            self.cancelledDone.emit()
+            self.done.set()
+            return
+        QThreadPool.globalInstance().start(runnable)
 
     def is_cancelled(self) -> bool:
         return self._cancel.is_set()
@@ -63,7 +72,9 @@ class _Runnable(QRunnable):
 
 
 def run_task(fn: Callable[..., Any], *args, parent: QObject | None = None, **kwargs) -> Task:
-    """Start ``fn`` in the global thread pool and return its :class:`Task`."""
+    """Start ``fn`` in the global thread pool on the next event-loop turn and
+    return its :class:`Task` (connect its signals now)."""
     task = Task(parent)
-    QThreadPool.globalInstance().start(_Runnable(task, fn, args, kwargs))
+    runnable = _Runnable(task, fn, args, kwargs)
+    QTimer.singleShot(0, task, lambda: task._start(runnable))
     return task
