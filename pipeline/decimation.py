@@ -24,7 +24,7 @@ import numpy as np
 import pyvista as pv
 
 from pipeline.errors import CancelledError, MuscleBenchError
-from pipeline.surface import SurfaceDistance, mesh_volume, polydata, triangles_of
+from pipeline.surface import SurfaceDistance, mesh_topology, mesh_volume, polydata, triangles_of
 
 #: The decimation methods, by their CLI names.
 DECIMATION_METHODS = ("schroeder", "quadric")
@@ -167,7 +167,9 @@ def decimate_quadric(
     """Quadric edge collapse to about the fewest triangles within a tolerance.
 
     A count is accepted when :func:`vertex_hausdorff` between the reduced and
-    the input meshes is at most ``tolerance_mm``. The search starts at 10% of
+    the input meshes is at most ``tolerance_mm`` and the reduction keeps the
+    input's topology (closed, manifold, same Euler characteristic: quadric
+    collapse does not guarantee it). The search starts at 10% of
     the input and steps in log-count space along the line through the
     last two trials (the distance falls about as the inverse of the count),
     bracketing the tolerance; it stops after ``search_steps`` trials or when
@@ -184,6 +186,7 @@ def decimate_quadric(
     faces = triangles_of(mesh)
     n = faces.shape[0]
     to_input = SurfaceDistance(mesh)
+    topo_in = mesh_topology(mesh)
     floor = max(8, int(0.002 * n))
     best = (points, faces, n)
     rejected = floor
@@ -193,9 +196,14 @@ def decimate_quadric(
         if cancelled is not None and cancelled():
             raise CancelledError("decimation cancelled")
         p, f = _quadric(points, faces, count)
-        distance = vertex_hausdorff(mesh, polydata(p, f), distance_to_a=to_input)
-        ok = distance <= tolerance_mm
-        search.append({"triangles": int(f.shape[0]), "hausdorff_mm": distance, "accepted": bool(ok)})
+        candidate = polydata(p, f)
+        topo = mesh_topology(candidate)
+        same_topology = topo["closed"] == topo_in["closed"] and topo["manifold"] and topo["euler"] == topo_in["euler"]
+        distance = vertex_hausdorff(mesh, candidate, distance_to_a=to_input)
+        ok = distance <= tolerance_mm and same_topology
+        search.append(
+            {"triangles": int(f.shape[0]), "hausdorff_mm": distance, "topology_kept": bool(same_topology), "accepted": bool(ok)}
+        )
         if ok and count < best[2]:
             best = (p, f, count)
         elif not ok:

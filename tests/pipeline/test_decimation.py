@@ -1,0 +1,77 @@
+"""Schroeder and quadric decimation: tolerances, topology, size."""
+
+import numpy as np
+import pytest
+import pyvista as pv
+
+from pipeline.decimation import DecimationParams, decimate_mesh
+from pipeline.errors import CancelledError, MuscleBenchError
+from pipeline.surface import SurfaceDistance, mesh_topology, mesh_volume
+
+
+@pytest.fixture(scope="module")
+def ellipsoid():
+    sphere = pv.Sphere(radius=1.0, theta_resolution=120, phi_resolution=120).triangulate().clean()
+    sphere.points = sphere.points * np.array([20.0, 12.0, 40.0])
+    return sphere
+
+
+@pytest.fixture(scope="module")
+def torus():
+    return pv.ParametricTorus(ringradius=20.0, crosssectionradius=6.0, u_res=120, v_res=60, w_res=1).triangulate().clean()
+
+
+@pytest.mark.parametrize("tolerance", [0.1, 0.25])
+def test_schroeder_keeps_vertices_and_stays_near_the_input(ellipsoid, tolerance):
+    result = decimate_mesh(ellipsoid, params=DecimationParams(method="schroeder", tolerance_mm=tolerance))
+    low = result.mesh
+    # vertex decimation removes vertices, never moves them
+    assert SurfaceDistance(ellipsoid)(low.points).max() < 1e-9
+    # the tolerance is per removal, against the current mesh, so it does not
+    # bound the distance to the input: the report measures that distance
+    back = SurfaceDistance(low)(ellipsoid.points).max()
+    assert result.report["hausdorff_mm"] == pytest.approx(back, rel=1e-9)
+    assert back > tolerance
+    assert result.report["size_pct"] < 40
+    topo = mesh_topology(low, thorough=True)
+    assert topo["closed"] and topo["manifold"] and topo["genus"] == 0
+    assert len(result.report["triangles_per_pass"]) == 3
+
+
+@pytest.mark.parametrize("tolerance", [0.1, 0.25])
+def test_quadric_meets_its_tolerance(ellipsoid, tolerance):
+    result = decimate_mesh(ellipsoid, params=DecimationParams(method="quadric", tolerance_mm=tolerance))
+    low = result.mesh
+    assert result.report["hausdorff_mm"] <= tolerance
+    assert SurfaceDistance(low)(ellipsoid.points).max() <= tolerance + 1e-9
+    assert SurfaceDistance(ellipsoid)(low.points).max() <= tolerance + 1e-9
+    assert result.report["size_pct"] < 30
+    assert abs(result.report["volume_change_pct"]) < 1.0
+    assert mesh_topology(low, thorough=True)["closed"]
+
+
+def test_looser_tolerance_gives_fewer_triangles(ellipsoid):
+    sizes = [
+        decimate_mesh(ellipsoid, params=DecimationParams(method=m, tolerance_mm=t)).report["size_pct"]
+        for m in ("schroeder", "quadric")
+        for t in (0.1, 0.25)
+    ]
+    assert sizes[1] < sizes[0] and sizes[3] < sizes[2]
+
+
+@pytest.mark.parametrize("method", ["schroeder", "quadric"])
+def test_topology_of_a_torus_is_preserved(torus, method):
+    low = decimate_mesh(torus, params=DecimationParams(method=method, tolerance_mm=0.25)).mesh
+    topo = mesh_topology(low, thorough=True)
+    assert topo["closed"] and topo["manifold"] and topo["genus"] == 1
+    if method == "quadric":
+        assert mesh_volume(low) == pytest.approx(mesh_volume(torus), rel=0.02)
+
+
+def test_cancel_and_bad_params(ellipsoid):
+    with pytest.raises(CancelledError):
+        decimate_mesh(ellipsoid, params=DecimationParams(method="quadric"), cancelled=lambda: True)
+    with pytest.raises(MuscleBenchError, match="tolerance"):
+        DecimationParams(tolerance_mm=0)
+    with pytest.raises(MuscleBenchError, match="decimation method"):
+        DecimationParams(method="clustering")
