@@ -61,10 +61,9 @@ def outline_rings_world(study, muscle: str, source: str, truth=None) -> list[np.
     """The muscle's outline rings (outer and holes) in world mm at their slice
     heights: its saved outlines, or the phantom's labels traced.
 
-    Outline vertices are pixel-corner coordinates (pixel ``c`` spans
-    ``[c, c + 1)``) while the affine maps sample indices (pixel centres), so
-    half a pixel is taken off before mapping: the rings then lie on the
-    reconstructed surface.
+    Outline vertices are in pixel-centre coordinates (pixel ``c`` centred on
+    ``c``), the indices the study's affine maps, so the rings lie exactly on
+    the marching-cubes surface of the same outlines.
     """
     from pipeline.outline import load_outlines, outline_from_mask
 
@@ -78,7 +77,7 @@ def outline_rings_world(study, muscle: str, source: str, truth=None) -> list[np.
         for region in outline.regions:
             for ring in region.rings:
                 ring = np.asarray(ring, float)
-                rings.append(study.pixel_to_world(ring[:, 0] - 0.5, ring[:, 1] - 0.5, np.full(len(ring), k)))
+                rings.append(study.pixel_to_world(ring[:, 0], ring[:, 1], np.full(len(ring), k)))
     return rings
 
 

@@ -106,4 +106,18 @@ def test_outline_rings_follow_the_saved_outlines(phantom):
     ring = rings[0]
     np.testing.assert_allclose(ring[:, 2], phantom.z_mm[k])
     outer = np.asarray(outline.regions[0].outer, float)
-    np.testing.assert_allclose(ring[:, 0], (outer[:, 0] - 0.5) * phantom.pixel_mm)
+    np.testing.assert_allclose(ring[:, 0], outer[:, 0] * phantom.pixel_mm)  # the affine maps pixel centres
+
+
+def test_outline_rings_lie_on_the_raw_surface(phantom):
+    """Marching cubes puts the surface exactly where the outlines cross it."""
+    from scipy.spatial import cKDTree
+
+    from pipeline.reconstruct import ReconstructParams, reconstruct
+
+    truth = load_truth(phantom)
+    mask = truth.labels == truth.muscle(MUSCLE).label
+    raw = reconstruct(mask, phantom.affine, ReconstructParams()).meshes["raw"]
+    rings = np.concatenate(outline_rings_world(phantom, MUSCLE, SOURCE_TRUTH, truth))
+    distances = cKDTree(raw.points).query(rings)[0]
+    assert distances.max() < 1e-6
