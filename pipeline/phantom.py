@@ -459,6 +459,32 @@ class Anatomy:
             f = np.maximum(f, np.minimum(gap - gj, 0.5 * (gi - gj + gap)))
         return f
 
+    def muscle_functions(self, x, y, z: float) -> np.ndarray:
+        """``f_i`` of every muscle at the same points, ``(M, ...)``.
+
+        Equal to :meth:`muscle_function` for each ``i``, but the bone, fascia
+        and vessel terms and each muscle's own shape are evaluated once for
+        all muscles, which is what rasterising a slice needs.
+        """
+        yy = np.asarray(y, float)
+        raw = np.stack([m.raw_distance(x, yy, z) if 0 < float(m.s_at(z)) < 1 else np.full(np.shape(yy), FAR_MM)
+                        for m in self.muscles])
+        u = self.u_at(z)
+        common = np.maximum(self.gap_bone_mm - self.bone_distance(x, yy, z),
+                            self.compartment_distance(x, yy, z) + self.gap_fascia_mm)
+        for v in self.vessels:
+            common = np.maximum(common, self.gap_vessel_mm - v.distance(x, yy, u))
+        out = raw.copy()
+        for i, mi in enumerate(self.muscles):
+            if not 0 < float(mi.s_at(z)) < 1:
+                continue
+            f = np.maximum(raw[i], common)
+            for j in self._neighbours(i, z):
+                gap = self.pair_gap(i, j)
+                f = np.maximum(f, np.minimum(gap - raw[j], 0.5 * (raw[i] - raw[j] + gap)))
+            out[i] = f
+        return out
+
     def tendon_mask(self, i: int, x, y, z: float, inside):
         """Which of the points ``inside`` muscle ``i`` are its tendon."""
         mi = self.muscles[i]
@@ -496,13 +522,13 @@ class Anatomy:
         dt = (t[1] - t[0]) if steps > 1 else t[0] * 2
         return float(((inside * t).sum(axis=1) * r**2).sum() * dt * (2 * np.pi / angles))
 
-    def volume_mm3(self, i: int, *, nodes: int = 32, tendon: bool = False) -> float:
+    def volume_mm3(self, i: int, *, nodes: int = 40, tendon: bool = False) -> float:
         """Volume (mm^3) of muscle ``i``: Gauss-Legendre integral of its area along z."""
         mi = self.muscles[i]
         xg, wg = np.polynomial.legendre.leggauss(nodes)
         half = 0.5 * mi.length_mm
         zs = mi.z_bottom + half * (xg + 1)
-        return float(sum(w * self.area_mm2(i, z, tendon=tendon, angles=192, steps=72) for z, w in zip(zs, wg)) * half)
+        return float(sum(w * self.area_mm2(i, z, tendon=tendon, angles=160, steps=48) for z, w in zip(zs, wg)) * half)
 
     def to_json(self) -> dict:
         return {
@@ -623,17 +649,6 @@ def _arm_box(anatomy: Anatomy, z: float, xs: np.ndarray, ys: np.ndarray) -> tupl
     return slice(int(r0), int(r1)), slice(int(c0), int(c1))
 
 
-def _muscle_box(m: MuscleShape, z: float, xs: np.ndarray, ys: np.ndarray) -> tuple[slice, slice] | None:
-    """Rows and columns of the pixels muscle ``m`` can cover on plane ``z``."""
-    s = float(m.s_at(z))
-    (cx, cy), r = m.shape.centre_at(s), m.shape.max_radius(s) + 1.0
-    c0, c1 = np.searchsorted(xs, [cx - r, cx + r])
-    r0, r1 = np.searchsorted(ys, [cy - r, cy + r])
-    if c1 <= c0 or r1 <= r0:
-        return None
-    return slice(int(r0), int(r1)), slice(int(c0), int(c1))
-
-
 def rasterize_slice(anatomy: Anatomy, z: float, xs: np.ndarray,
                     ys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Truth of one slice: which pixel centres lie in which muscle, tendon and tissue.
@@ -666,14 +681,13 @@ def rasterize_slice(anatomy: Anatomy, z: float, xs: np.ndarray,
     bone = anatomy.bone_distance(x, y, z)
     t[bone < 0] = TISSUES["cortex"]
     t[bone < -anatomy.cortex_mm] = TISSUES["marrow"]
+    functions = anatomy.muscle_functions(x, y, z)
+    lab, ten = labels[rows, cols], tendon[rows, cols]
     for i, m in enumerate(anatomy.muscles):
-        box = _muscle_box(m, z, xs, ys) if 0 < float(m.s_at(z)) < 1 else None
-        if box is None:
-            continue
-        bx, by = np.meshgrid(xs[box[1]], ys[box[0]])
-        inside = anatomy.muscle_function(i, bx, by, z) < 0
-        labels[box][inside] = m.label
-        tendon[box] |= anatomy.tendon_mask(i, bx, by, z, inside)
+        inside = functions[i] < 0
+        if inside.any():
+            lab[inside] = m.label
+            ten |= anatomy.tendon_mask(i, x, y, z, inside)
     tissue[labels > 0] = TISSUES["muscle"]
     tissue[tendon] = TISSUES["tendon"]
     u = anatomy.u_at(z)
@@ -697,11 +711,11 @@ def _unit_noise(rng: np.random.Generator, shape: tuple[int, int], sigma_px: floa
     if sigma_px >= 3:
         step = max(1, int(sigma_px // 1.5))
         small = (max(2, shape[0] // step + 2), max(2, shape[1] // step + 2))
-        n = cv2.GaussianBlur(rng.standard_normal(small).astype(np.float32), (0, 0), sigma_px / step,
+        n = cv2.GaussianBlur(rng.standard_normal(small, dtype=np.float32), (0, 0), sigma_px / step,
                              borderType=cv2.BORDER_REFLECT)
         n = cv2.resize(n, (small[1] * step, small[0] * step), interpolation=cv2.INTER_CUBIC)[: shape[0], : shape[1]]
     else:
-        n = rng.standard_normal(shape).astype(np.float32)
+        n = rng.standard_normal(shape, dtype=np.float32)
         if sigma_px > 0:
             n = cv2.GaussianBlur(n, (0, 0), sigma_px, borderType=cv2.BORDER_REFLECT)
     return (n - n.mean()) / max(float(n.std()), 1e-6)
@@ -715,22 +729,30 @@ def _oriented_noise(rng: np.random.Generator, shape: tuple[int, int], angle: flo
     along = xx * np.cos(angle) + yy * np.sin(angle)
     across = -xx * np.sin(angle) + yy * np.cos(angle)
     kernel = np.exp(-0.5 * ((along / long_px) ** 2 + (across / short_px) ** 2))
-    n = cv2.filter2D(rng.standard_normal(shape).astype(np.float32), -1, kernel / kernel.sum(),
+    n = cv2.filter2D(rng.standard_normal(shape, dtype=np.float32), -1, kernel / kernel.sum(),
                      borderType=cv2.BORDER_REFLECT)
     return (n - n.mean()) / max(float(n.std()), 1e-6)
 
 
-def _lobule_septa(rng: np.random.Generator, shape: tuple[int, int], spacing_px: float) -> np.ndarray:
-    """Thin lines between random fat lobules (a Voronoi diagram), as a 0..1 weight."""
+def _fat_lobules(rng: np.random.Generator, shape: tuple[int, int], spacing_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """Random fat lobules (a Voronoi diagram of random seeds).
+
+    Returns the thin lines between lobules as a 0..1 weight and a tone of
+    unit spread that is constant over each lobule.
+    """
     count = max(4, int(shape[0] * shape[1] / spacing_px**2))
+    rows, cols = rng.integers(0, shape[0], count), rng.integers(0, shape[1], count)
     seeds = np.ones(shape, bool)
-    seeds[rng.integers(0, shape[0], count), rng.integers(0, shape[1], count)] = False
+    seeds[rows, cols] = False
+    ids = np.zeros(shape, np.int64)
+    ids[rows, cols] = np.arange(count)
     _, (ri, ci) = ndimage.distance_transform_edt(seeds, return_indices=True)
-    owner = ri * shape[1] + ci
+    lobule = ids[ri, ci]
     edge = np.zeros(shape, bool)
-    edge[:-1] |= owner[:-1] != owner[1:]
-    edge[:, :-1] |= owner[:, :-1] != owner[:, 1:]
-    return cv2.GaussianBlur(edge.astype(np.float32), (0, 0), 0.6)
+    edge[:-1] |= lobule[:-1] != lobule[1:]
+    edge[:, :-1] |= lobule[:, :-1] != lobule[:, 1:]
+    tone = rng.standard_normal(count).astype(np.float32)[lobule]
+    return cv2.GaussianBlur(edge.astype(np.float32), (0, 0), 0.6), tone
 
 
 def paint_slice(anatomy: Anatomy, colours: dict, labels: np.ndarray, tendon: np.ndarray, tissue: np.ndarray,
@@ -762,24 +784,29 @@ def paint_slice(anatomy: Anatomy, colours: dict, labels: np.ndarray, tendon: np.
         mask = t == TISSUES[name]
         crop[mask] = value[mask] if np.ndim(value) == 3 else value
 
-    lobule_px = 5.0 * mm
-    septa = _lobule_septa(rng, cshape, lobule_px)[..., None]
-    fat = col("fat") + _unit_noise(rng, cshape, 0.6 * lobule_px)[..., None] * col("fat_std") * 0.7 + grain * col("fat_std") * 0.3
-    put("fat", fat * (1 - 0.8 * septa) + col("fat_septum") * 0.8 * septa)
-    put("connective", col("connective") + _unit_noise(rng, cshape, 1.2)[..., None] * 10.0)
+    lobule_px = 7.0 * mm
+    septa, lobule_tone = _fat_lobules(rng, cshape, lobule_px)
+    septa = septa[..., None]
+    fat = (col("fat") + (0.75 * lobule_tone + 0.45 * _unit_noise(rng, cshape, 0.5 * lobule_px))[..., None] * col("fat_std")
+           + grain * col("fat_std") * 0.3)
+    put("fat", fat * (1 - 0.7 * septa) + col("fat_septum") * 0.7 * septa)
+    put("connective", fat - col("fat") + col("connective"))
     put("skin", col("skin") + grain * 8.0)
     put("cortex", col("cortex") + _unit_noise(rng, cshape, 0.8)[..., None] * np.float32([9, 9, 7]))
     put("marrow", col("marrow") + _unit_noise(rng, cshape, 1.5 * mm)[..., None] * np.float32([18, 12, 9]))
-    band = _unit_noise(rng, cshape, 1.1 * mm)
-    perimysium = (np.clip(1 - np.abs(band) / 0.15, 0, 1) * np.clip(_unit_noise(rng, cshape, 4.0 * mm) + 0.2, 0, 1))[..., None]
-    fine = rng.standard_normal(cshape + (1,)).astype(np.float32)
-    streaks = [_oriented_noise(rng, cshape, angle, 2.4, 0.8)[..., None] for angle in (0.5, 2.1)]
-    muscle = perimysium * col("perimysium") + fine * col("muscle_noise")
+    band = _unit_noise(rng, cshape, 0.9 * mm)
+    perimysium = (np.clip(1 - np.abs(band) / 0.12, 0, 1)
+                  * np.clip(_unit_noise(rng, cshape, 3.0 * mm) + 0.4, 0, 1))[..., None]
+    fine = rng.standard_normal(cshape + (1,), dtype=np.float32)
+    tone = _unit_noise(rng, cshape, 5.0 * mm)[..., None]
+    streaks = [_oriented_noise(rng, cshape, angle, 2.0, 0.6) for angle in (0.5, 2.1)]
+    palette = np.zeros((256, 3), np.float32)
     for m in anatomy.muscles:
-        mask = lab == m.label
-        if mask.any():
-            value = np.asarray(m.colour, np.float32) + streaks[m.label % 2] * col("muscle_texture")
-            crop[mask] = value[mask] + muscle[mask]
+        palette[m.label] = m.colour
+    inside = lab > 0
+    streak = np.where(lab % 2 == 1, streaks[1], streaks[0])[inside][:, None]
+    crop[inside] = (palette[lab[inside]] + streak * col("muscle_texture") + perimysium[inside] * col("perimysium")
+                    + fine[inside] * col("muscle_noise") + tone[inside] * col("muscle_tone"))
     if ten.any():
         soft = cv2.GaussianBlur(ten.astype(np.float32), (0, 0), 0.8)
         weight = np.where(lab > 0, np.clip(soft * 1.6 - 0.2, 0, 1), 0.0)[..., None]
@@ -796,7 +823,7 @@ def paint_slice(anatomy: Anatomy, colours: dict, labels: np.ndarray, tendon: np.
     sigma = float(colours["blur_sigma_px"])
     if sigma > 0:
         img = cv2.GaussianBlur(img, (0, 0), sigma)
-    img += rng.standard_normal(img.shape).astype(np.float32) * float(colours["noise_std"])
+    img += rng.standard_normal(img.shape, dtype=np.float32) * np.float32(colours["noise_std"])
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
