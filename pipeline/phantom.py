@@ -787,7 +787,7 @@ def paint_slice(anatomy: Anatomy, colours: dict, labels: np.ndarray, tendon: np.
     lobule_px = 7.0 * mm
     septa, lobule_tone = _fat_lobules(rng, cshape, lobule_px)
     septa = septa[..., None]
-    fat = (col("fat") + (0.75 * lobule_tone + 0.45 * _unit_noise(rng, cshape, 0.5 * lobule_px))[..., None] * col("fat_std")
+    fat = (col("fat") + (0.5 * lobule_tone + 0.45 * _unit_noise(rng, cshape, 0.5 * lobule_px))[..., None] * col("fat_std")
            + grain * col("fat_std") * 0.3)
     put("fat", fat * (1 - 0.7 * septa) + col("fat_septum") * 0.7 * septa)
     put("connective", fat - col("fat") + col("connective"))
