@@ -917,7 +917,7 @@ class PhantomMuscle:
         grid = pv.ImageData(dimensions=(len(xs), len(ys), len(zs)), spacing=(resolution_mm,) * 3,
                             origin=(xs[0], ys[0], zs[0]))
         grid.point_data["f"] = values.ravel()
-        mesh = grid.contour([0.0], scalars="f", method="flying_edges").triangulate().clean()
+        mesh = grid.contour([0.0], scalars="f", method="flying_edges").triangulate().clean(polys_to_lines=False, lines_to_points=False)
         mesh.field_data["muscle"] = np.array([self.name])
         mesh.field_data["synthetic"] = np.array([1])
         return mesh
