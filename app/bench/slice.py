@@ -1,19 +1,32 @@
 """Benchmark of automatic slicing (issue 6): 30 planes on a ~20,000-triangle
-bent capsule, against pyvista's own ``mesh.slice`` over the same planes.
+bent capsule, against pyvista's own ``mesh.slice`` over the same planes, and
+its accuracy on the phantom's muscles.
 
 The baseline only cuts (VTK's cutter, one call per plane, no loop ordering,
 centroids or refinement), so the ratio says how many of those plain cut
 sweeps one complete :func:`pipeline.slicing.auto_slice` costs.
+
+``python -m app.bench.slice phantom [--planes N] [--resolution MM]`` prints the
+accuracy table of :func:`phantom_table`: per phantom muscle, the slice areas
+against the true cross-sections, the posed rest model's volume against the
+true volume, the centroid-to-offset distances and the refinements.
 """
 
 from __future__ import annotations
 
+import argparse
+import json
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import pyvista as pv
+from scipy.interpolate import CubicSpline
+from scipy.spatial import ConvexHull
 
-from pipeline.slicing import auto_slice
+from pipeline.slicing import auto_slice, plane_frame, slice_mesh
 
 
 def bent_capsule(
@@ -100,3 +113,153 @@ def run(quick: bool = False) -> dict:
         "ratio_per_iteration_to_one_pyvista_sweep": round(best / result.iterations / base, 2),
         "target_ms": 1000,
     }
+
+
+def true_cross_sections(surface: pv.PolyData, centreline: np.ndarray, centroids: np.ndarray) -> np.ndarray:
+    """Areas (mm^2) of the true cross-sections at the given centroids.
+
+    Each is the cut of the true ``surface`` by the plane through the centroid
+    perpendicular to the true ``centreline``'s tangent at its point closest
+    to the centroid (the centreline is interpolated by a cubic spline in arc
+    length), keeping the loop around the centroid.
+    """
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(centreline, axis=0), axis=1))]
+    spline = CubicSpline(arc, centreline)
+    dense = np.linspace(0.0, arc[-1], 4000)
+    points, tangents = spline(dense), spline(dense, 1)
+    nearest = np.argmin(np.linalg.norm(points[None, :, :] - centroids[:, None, :], axis=2), axis=1)
+    return np.array(
+        [slice_mesh(surface, c, tangents[i], line_point=c).area_mm2 for c, i in zip(centroids, nearest)]
+    )
+
+
+def is_convex(points: np.ndarray, normal: np.ndarray, area_mm2: float, *, tol: float = 0.01) -> bool:
+    """Whether a slice's polygon equals its convex hull: the hull's area is
+    within ``tol`` (relative) of the polygon's."""
+    frame = plane_frame(normal)[:2, :3]
+    flat = (points - points.mean(axis=0)) @ frame.T
+    return bool(ConvexHull(flat).volume <= (1.0 + tol) * area_mm2)
+
+
+def boundary_mean(points: np.ndarray) -> np.ndarray:
+    """The mean of a closed polygon's boundary weighted by length (the mean of
+    its edges' midpoints weighted by their lengths): unlike the plain mean of
+    the points, it does not depend on how unevenly the points are spaced."""
+    nxt = np.roll(points, -1, axis=0)
+    length = np.linalg.norm(nxt - points, axis=1)
+    return (0.5 * (points + nxt) * length[:, None]).sum(axis=0) / length.sum()
+
+
+def slicing_accuracy(
+    surface: pv.PolyData,
+    centreline: np.ndarray,
+    volume_mm3: float,
+    *,
+    name: str = "muscle",
+    n_planes: int = 12,
+    lat: int = 40,
+    long: int = 40,
+    convex_tol: float = 0.01,
+) -> dict:
+    """Auto-slice one true muscle surface and measure the result against its truth.
+
+    Returns
+    -------
+    dict
+        ``area_errors_pct`` (each slice against :func:`true_cross_sections`),
+        ``max_area_error_pct`` (largest magnitude), ``volume_error_pct`` (the
+        closed surface of the rest pose of the wireframe built from the
+        slices, ``lat`` x ``long``, against ``volume_mm3``),
+        ``mesh_volume_error_pct`` (the surface itself against it), the
+        centroid-to-offset distances (mm) of the convex slices and of all,
+        ``iterations``, ``converged``, ``seconds`` (auto-slicing only).
+    """
+    from pipeline.measures import measure
+    from pipeline.muscle_model import pose
+    from pipeline.wireframe import build_wireframe
+
+    t0 = time.perf_counter()
+    result = auto_slice(surface, n_planes)
+    seconds = time.perf_counter() - t0
+    centroids = np.array([s.centroid for s in result.slices])
+    truth = true_cross_sections(surface, centreline, centroids)
+    areas = np.array([s.area_mm2 for s in result.slices])
+    errors = 100.0 * (areas / truth - 1.0)
+    offsets = np.array([np.linalg.norm(s.centroid - s.offset) for s in result.slices])
+    boundary = np.array([np.linalg.norm(s.centroid - boundary_mean(s.points)) for s in result.slices])
+    convex = np.array([is_convex(s.points, s.normal, s.area_mm2, tol=convex_tol) for s in result.slices])
+    wireframe = build_wireframe(result.to_muscle(name), lat=lat, long=long)
+    model_volume = measure(pose(wireframe, wireframe.origin, wireframe.insertion)).surface_volume_mm3
+    return {
+        "muscle": name,
+        "triangles": int(surface.n_cells),
+        "planes": len(result.slices),
+        "area_errors_pct": [round(float(e), 2) for e in errors],
+        "max_area_error_pct": round(float(np.abs(errors).max()), 2),
+        "volume_error_pct": round(100.0 * (model_volume / volume_mm3 - 1.0), 2),
+        "mesh_volume_error_pct": round(100.0 * (float(pv.PolyData(surface.points, faces=surface.faces).volume) / volume_mm3 - 1.0), 2),
+        "convex_slices": int(convex.sum()),
+        "max_offset_convex_mm": round(float(offsets[convex].max()), 3) if convex.any() else None,
+        "max_offset_mm": round(float(offsets.max()), 3),
+        "max_boundary_offset_convex_mm": round(float(boundary[convex].max()), 3) if convex.any() else None,
+        "iterations": result.iterations,
+        "converged": result.converged,
+        "seconds": round(seconds, 2),
+    }
+
+
+def phantom_table(*, seed: int = 0, n_planes: int = 12, resolution_mm: float = 0.4, study_root=None) -> list[dict]:
+    """:func:`slicing_accuracy` for every muscle of the phantom (generated in
+    a temporary folder unless ``study_root`` holds one), on its exact surface
+    sampled at ``resolution_mm``."""
+    from pipeline.phantom import load_truth, make_phantom_study
+    from pipeline.study import Study
+
+    with tempfile.TemporaryDirectory() as tmp:
+        study = Study.load(study_root) if study_root else make_phantom_study(Path(tmp) / "phantom", seed=seed)
+        truth = load_truth(study)
+        return [
+            slicing_accuracy(
+                m.surface(resolution_mm=resolution_mm), m.centreline, m.volume_mm3, name=m.name, n_planes=n_planes
+            )
+            for m in truth.muscles
+        ]
+
+
+def _print_table(rows: list[dict]) -> None:
+    print(f"{'muscle':18s} {'tris':>7s} {'area err max %':>14s} {'volume err %':>12s} "
+          f"{'convex':>6s} {'offset convex mm':>16s} {'boundary convex mm':>18s} {'offset all mm':>13s} "
+          f"{'iter':>4s} {'conv':>5s} {'s':>6s}")
+    for r in rows:
+        convex = "-" if r["max_offset_convex_mm"] is None else f"{r['max_offset_convex_mm']:.3f}"
+        boundary = "-" if r["max_boundary_offset_convex_mm"] is None else f"{r['max_boundary_offset_convex_mm']:.3f}"
+        print(f"{r['muscle']:18s} {r['triangles']:7d} {r['max_area_error_pct']:14.2f} {r['volume_error_pct']:12.2f} "
+              f"{r['convex_slices']:6d} {convex:>16s} {boundary:>18s} {r['max_offset_mm']:13.3f} {r['iterations']:4d} "
+              f"{str(r['converged']):>5s} {r['seconds']:6.2f}")
+        print(f"{'':18s} area errors %: {' '.join(f'{e:+.1f}' for e in r['area_errors_pct'])}")
+
+
+def main(argv=None) -> int:
+    """``python -m app.bench.slice [phantom] [--json] ...``: the speed figures,
+    or the phantom accuracy table."""
+    parser = argparse.ArgumentParser(prog="python -m app.bench.slice")
+    parser.add_argument("what", nargs="?", choices=["speed", "phantom"], default="speed")
+    parser.add_argument("--planes", type=int, default=12)
+    parser.add_argument("--resolution", type=float, default=0.4, metavar="MM")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--study", default=None, help="an existing phantom study (else one is generated)")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    if args.what == "speed":
+        print(json.dumps(run(), indent=2))
+        return 0
+    rows = phantom_table(seed=args.seed, n_planes=args.planes, resolution_mm=args.resolution, study_root=args.study)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        _print_table(rows)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

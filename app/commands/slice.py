@@ -1,5 +1,11 @@
-"""``musclebench slice MESH OUT.points --planes N``: automatic slicing of a
-muscle surface into a ``.points`` file (SPEC section 5)."""
+"""``musclebench slice MESH OUT.points --planes N [--study STUDY --muscle NAME]``:
+automatic slicing of a muscle surface into a ``.points`` file (SPEC section 5).
+
+With a study and a muscle, each plane's tendon value is the fraction of its
+cross-section that is tendon (:func:`pipeline.slicing.tendon_fractions`), from
+the muscle's tendon outlines in the study, or, when it has no outlines, from
+the phantom's ground truth.
+"""
 
 from __future__ import annotations
 
@@ -8,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from app.cli import add_json_flag, emit
+from app.cli import UsageError, add_json_flag, emit
 from pipeline.errors import MuscleBenchError
 from pipeline.points_format import write_points
-from pipeline.slicing import auto_slice
+from pipeline.slicing import auto_slice, tendon_fractions
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -22,6 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--origin", choices=["superior", "inferior"], default="superior", help="which end is the origin")
     p.add_argument("--size", type=float, default=1.0, help="scale of the plane matrices (default 1)")
     p.add_argument("--tol", type=float, default=0.1, metavar="MM", help="refinement tolerance (default 0.1 mm)")
+    p.add_argument("--study", metavar="STUDY", help="study folder whose outlines (or phantom truth) give the tendon values")
+    p.add_argument("--muscle", metavar="NAME", help="the muscle in --study (default: the output file's name)")
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -39,13 +47,48 @@ def read_mesh(path: str | Path):
         raise MuscleBenchError(f"{path}: expected a mesh pyvista reads (.vtp, .stl, .ply, .obj), got {exc}") from exc
 
 
+def study_masks(root: str | Path, muscle: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+    """The tendon and whole-muscle masks ``(K, H, W)`` of ``muscle`` in the study
+    at ``root``, its affine, and where they came from: ``"outlines"`` when the
+    muscle has outlines, else ``"phantom truth"``.
+
+    Raises
+    ------
+    MuscleBenchError
+        When the muscle has no outlines and the study is no phantom with a
+        muscle of that name.
+    """
+    from pipeline.outline import load_outlines, outline_mask_stack, tendon_mask_stack
+    from pipeline.study import Study
+
+    study = Study.load(root)
+    if load_outlines(study, muscle).slices:
+        return tendon_mask_stack(study, muscle), outline_mask_stack(study, muscle), study.affine, "outlines"
+    from pipeline.phantom import load_truth
+
+    if not (Path(study.root) / "truth").is_dir():
+        raise MuscleBenchError(f"{root}: expected outlines of {muscle!r} or a phantom's truth, got neither")
+    truth = load_truth(study)
+    label = truth.muscle(muscle).label
+    whole = truth.labels == label
+    return truth.tendon & whole, whole, study.affine, "phantom truth"
+
+
 def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix.lower() != ".points":
         raise MuscleBenchError(f"{out}: expected an output file ending in .points")
+    if args.muscle and not args.study:
+        raise UsageError("slice: --muscle needs --study (the study whose outlines give the tendon values)")
     mesh = read_mesh(args.mesh)
     result = auto_slice(mesh, args.planes, origin=args.origin, tol_mm=args.tol, size=args.size)
-    muscle = result.to_muscle(out.stem)
+    tendon, source = None, None
+    if args.study:
+        tendon_mask, muscle_mask, affine, source = study_masks(args.study, args.muscle or out.stem)
+        if not muscle_mask.any():
+            raise MuscleBenchError(f"{args.study}: expected pixels of {args.muscle or out.stem!r} in its {source}, got none")
+        tendon = tendon_fractions(result.slices, tendon_mask, muscle_mask, affine)
+    muscle = result.to_muscle(out.stem, tendon)
     write_points(out, muscle)
     offsets = [float(np.linalg.norm(s.centroid - s.offset)) for s in result.slices]
     obj = {
@@ -53,6 +96,8 @@ def run(args: argparse.Namespace) -> int:
         "planes": len(result.slices),
         "length_mm": muscle.length_mm,
         "areas_mm2": [s.area_mm2 for s in result.slices],
+        "tendon": [p.tendon for p in muscle.planes],
+        "tendon_source": source,
         "max_centroid_offset_mm": max(offsets),
         "iterations": result.iterations,
         "converged": result.converged,
@@ -61,7 +106,9 @@ def run(args: argparse.Namespace) -> int:
     text = (
         f"wrote {out}: {obj['planes']} planes, line of action {obj['length_mm']:.2f} mm, "
         f"areas {min(obj['areas_mm2']):.1f} to {max(obj['areas_mm2']):.1f} mm^2, "
-        f"{result.iterations} refinements" + "".join(f"\nwarning: {w}" for w in result.warnings)
+        f"{result.iterations} refinements"
+        + (f", tendon from the {source} {min(obj['tendon']):.2f} to {max(obj['tendon']):.2f}" if source else "")
+        + "".join(f"\nwarning: {w}" for w in result.warnings)
     )
     emit(args, obj, text)
     return 0

@@ -138,16 +138,22 @@ def test_plane_frame_carries_a_given_axis():
 def test_auto_slice_bent_capsule_converges_on_the_arc(capsule):
     mesh, arc = capsule
     result = auto_slice(mesh, 30)
-    assert result.converged and result.iterations <= 8
+    assert result.converged and result.iterations <= 5
     assert result.history[-1]["max_move_mm"] < 0.1
-    assert result.history[-1]["length_mm"] == pytest.approx(40 * np.pi / 2 + 10, abs=0.2)
+    # tip to tip along the smoothed centreline, which cuts the bend slightly near the ends
+    assert result.history[-1]["length_mm"] == pytest.approx(40 * np.pi / 2 + 10, abs=0.5)
     centroids = result.line_of_action
     assert centroids[0, 2] > centroids[-1, 2]  # superior end first
     body = slice(2, -2)  # the end planes lie in the round tips, where no analytic centreline is defined
     distance = cKDTree(arc).query(centroids[body])[0]
     assert distance.max() < 0.2
     areas = np.array([s.area_mm2 for s in result.slices[body]])
-    np.testing.assert_allclose(areas, np.pi * 25, rtol=0.02)
+    np.testing.assert_allclose(areas, np.pi * 25, rtol=0.01)
+    # the planes are perpendicular to the arc: exactly in the middle, within a few degrees near the ends
+    angle = np.arctan2(-centroids[:, 2], centroids[:, 0])
+    arc_tangent = np.column_stack([-np.sin(angle), 0 * angle, -np.cos(angle)])
+    tilt = np.degrees(np.arccos(np.abs(np.einsum("ij,ij->i", arc_tangent, [s.normal for s in result.slices]))))
+    assert tilt[body].max() < 7.0 and tilt[10:20].max() < 1.0
     spacing = np.linalg.norm(np.diff(np.array([s.origin for s in result.slices]), axis=0), axis=1)
     np.testing.assert_allclose(spacing, spacing.mean(), rtol=0.02)
     for s in result.slices[1:-1]:
