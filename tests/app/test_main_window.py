@@ -68,3 +68,47 @@ def test_bad_study_shows_a_dialog_and_keeps_running(window, tmp_path, qtbot):
     assert window.open_study(tmp_path / "bad") is False
     assert "study.json" in app.errors.last_error
     assert window.document.study.name == "gradient"
+
+
+def test_opens_on_the_phantom_when_there_is_no_study(qtbot, phantom_study, monkeypatch):
+    """With no study given and none remembered, the workbench opens the phantom."""
+    import shutil
+
+    import app.main_window as mw
+
+    target = mw.data_dir() / "phantom-seed0"
+    shutil.copytree(phantom_study.root, target)  # as if generated on an earlier run
+    study = mw.initial_study(None)
+    assert study.root == target and study.synthetic
+    w = MainWindow(study)
+    qtbot.addWidget(w)
+    w.show()
+    qtbot.waitExposed(w)
+    assert "synthetic" in w.windowTitle()
+    from pipeline.phantom import load_truth
+
+    ws = w.workspace("SlicesWorkspace")
+    seed = load_truth(study).muscles[0].seed  # a pixel inside a muscle
+    k, col, row = seed["slice"], seed["x"], seed["y"]
+    w.document.set_slice(k)
+    np.testing.assert_array_equal(ws.view.image, study.image(k))
+    pos = ws.view.view_pos(col + 0.5, row + 0.5)
+    qtbot.mouseMove(ws.view.viewport(), QPoint(pos.x(), pos.y()))
+    r, g, b = (int(v) for v in study.image(k)[row, col])
+    qtbot.waitUntil(lambda: f"px ({col}, {row})" in w.cursor_label.text())
+    assert f"RGB ({r}, {g}, {b})" in w.cursor_label.text()
+    assert r < 120 and r > b, "the seed pixel is dark red-brown muscle"
+    assert settings_last_study() == str(target.resolve())
+
+
+def settings_last_study():
+    from app.main_window import settings
+
+    return settings().value("last_study")
+
+
+def test_missing_study_on_the_command_line_exits_2(capsys, tmp_path):
+    from app.cli import main
+
+    assert main(["gui", str(tmp_path / "nowhere")]) == 2
+    assert "study.json is missing" in capsys.readouterr().err
