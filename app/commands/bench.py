@@ -10,7 +10,7 @@ import argparse
 import importlib
 import json
 
-from app.cli import UsageError, add_json_flag, emit
+from app.cli import add_json_flag, emit
 
 #: Benchmark name -> module of :mod:`app.bench`.
 BENCHMARKS = {
@@ -31,25 +31,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _available() -> dict[str, object]:
-    found = {}
-    for name, module in BENCHMARKS.items():
-        try:
-            found[name] = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
-    return found
+def _module(name: str):
+    return importlib.import_module(BENCHMARKS[name])
 
 
 def run(args: argparse.Namespace) -> int:
-    available = _available()
     if args.name == "all":
-        results = {name: mod.run(quick=args.quick) for name, mod in available.items()}
+        results = {name: _module(name).run(quick=args.quick) for name in BENCHMARKS}
         emit(args, results, lambda: "\n".join(f"{k}: {json.dumps(v, indent=2)}" for k, v in results.items()))
         return 0
-    if args.name not in available:
-        raise UsageError(f"benchmark {args.name!r} is not built yet")
-    result = available[args.name].run(quick=args.quick)
-    emit(args, result)
+    emit(args, _module(args.name).run(quick=args.quick))
     return 0
