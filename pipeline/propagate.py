@@ -96,7 +96,7 @@ class PropagateParams:
     min_overlap: float = 0.5
     snap: bool = False
     fill_holes_px: float = 400.0
-    min_area_px: float = 12.0
+    min_area_px: float = 4.0
     max_growth: float = 2.0
     neck_px: int = 2
     max_spill: float = 0.35
@@ -159,7 +159,15 @@ def _containment(new: np.ndarray, prev: np.ndarray) -> float:
     return int(np.count_nonzero(new & prev)) / n if n else 0.0
 
 
-def _best_component(mask: np.ndarray, previous: np.ndarray) -> np.ndarray:
+def _best_component(mask: np.ndarray, previous: np.ndarray, *, min_containment: float = 0.0) -> np.ndarray:
+    """The 4-connected component of ``mask`` that overlaps ``previous`` most.
+
+    With ``min_containment``, components of which less than that fraction
+    lies on ``previous`` are passed over while one that does exists: where
+    a muscle ends beside another, the other one's strip spreading into the
+    ended muscle's place may overlap the previous outline more than the
+    ending muscle's own tip, which lies wholly inside it.
+    """
     labels, n = ndimage.label(mask)
     if n == 0:
         return mask
@@ -167,6 +175,12 @@ def _best_component(mask: np.ndarray, previous: np.ndarray) -> np.ndarray:
     votes[0] = 0
     if votes.max() == 0:
         return np.zeros_like(mask)
+    if min_containment > 0:
+        sizes = np.bincount(labels.ravel(), minlength=n + 1)
+        contained = votes >= min_containment * np.maximum(sizes, 1)
+        contained[0] = False
+        if contained.any() and not contained[int(np.argmax(votes))]:
+            votes = np.where(contained, votes, 0)
     return labels == int(np.argmax(votes))
 
 
@@ -242,7 +256,7 @@ def _grow(prev, prev_rival, targets, colour_ok, free, reach, params, lab):
         nearer_prev = ndimage.distance_transform_edt(~prev) <= ndimage.distance_transform_edt(~prev_rival)
         rival_new = _components_touching(joined & ~nearer_prev, prev_rival)
         accepted = joined & nearer_prev
-    component = _best_component(accepted, prev)
+    component = _best_component(accepted, prev, min_containment=params.min_overlap)
     if lab is not None and component.any():
         snap_allowed = allowed if rival_new is None else allowed & ~rival_new
         component = _best_component(_snap(component, lab, snap_allowed, reach), prev)

@@ -288,7 +288,8 @@ def rough_outline(
         lr, lc = sr - rows.start, sc - cols.start
         if reference is None and th.needs_reference:
             pale = None if tendon is None else lab_distance_below(filtered, tendon.mean_lab, tendon.distance)
-            reference = seed_reference(filtered, (lr, lc), th.radius, exclude=pale)
+            within = th.distance if isinstance(th, LabThreshold) else None
+            reference = seed_reference(filtered, (lr, lc), th.radius, exclude=pale, within=within)
         accepted, pale = accept_with_tendon(filtered, th, reference, tendon)
         if not accepted[lr, lc]:
             rgb = tuple(int(v) for v in image[sr, sc])

@@ -196,18 +196,38 @@ def colour_reference(filtered: np.ndarray, sample: np.ndarray) -> ColourReferenc
 
 
 def seed_reference(filtered: np.ndarray, seed_rc: tuple[int, int], radius: int, *,
-                   exclude: np.ndarray | None = None) -> ColourReference:
+                   exclude: np.ndarray | None = None, within: float | None = None) -> ColourReference:
     """Statistics of the square of half-size ``radius`` around ``seed_rc`` (row, col).
 
     ``exclude`` (an ``(H, W)`` bool mask, e.g. the tendon-coloured pixels)
     leaves pixels out of the sample, unless that would leave fewer than 5.
+
+    ``within`` (a Lab distance, Delta E) keeps only the square's pixels of
+    the seed's own colour: starting from the seed pixel's colour, the
+    pixels within ``within`` of the current mean are averaged, three times
+    (mean shift). Where the muscle is thinner than the square (a rim of
+    muscle around tendon, a tapering end), the plain mean mixes in the
+    tissue around it and may end up rejecting the very pixel clicked; the
+    shifted mean stays on the muscle's colour, and on a uniform patch it is
+    the plain mean.
     """
     r, c = seed_rc
     h, w = filtered.shape[:2]
     sample = np.zeros((h, w), bool)
-    sample[max(0, r - radius):r + radius + 1, max(0, c - radius):c + radius + 1] = True
+    rows, cols = slice(max(0, r - radius), r + radius + 1), slice(max(0, c - radius), c + radius + 1)
+    sample[rows, cols] = True
     if exclude is not None and (sample & ~exclude).sum() >= 5:
         sample &= ~exclude
+    if within is not None:
+        lab = rgb_to_lab(filtered[rows, cols])
+        keep = sample[rows, cols]
+        centre = lab[r - rows.start, c - cols.start]
+        for _ in range(3):
+            near = keep & (((lab - centre) ** 2).sum(axis=-1) <= float(within) ** 2)
+            if near.sum() < 5:
+                break
+            centre = lab[near].mean(axis=0)
+            sample[rows, cols] = near
     return colour_reference(filtered, sample)
 
 

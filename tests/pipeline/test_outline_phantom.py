@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from pipeline.errors import MuscleBenchError
 from pipeline.evaluate import dice, outline_phantom_muscle, shared_border_polyline, tendon_click
 from pipeline.outline import MuscleOutlines, outline_from_mask, rasterize, rasterize_tendon
 from pipeline.phantom import TISSUES, load_truth
@@ -48,15 +49,23 @@ def test_tendon_sample_makes_the_tendon_part(phantom_study, truth):
     image = phantom_study.image(k)
     muscle = truth.labels[k] == m.label
     depth = ndimage.distance_transform_edt(muscle & (truth.tissue[k] == TISSUES["muscle"]))
-    # a click on the dark rim of muscle: deep in it, on a pixel of the plain muscle colour
+    # a click on the dark rim of muscle (3 px thick here): deep in it, on a pixel of the plain muscle
+    # colour; where the threshold rejects the pixel clicked, the user clicks the next likeliest one
     rows, cols = np.nonzero(depth >= 0.7 * depth.max())
     off = np.abs(image[rows, cols].astype(float) - image[muscle & (truth.tissue[k] == TISSUES["muscle"])].mean(axis=0))
-    best = int(np.argmin(off.sum(axis=1)))
-    row, col = rows[best], cols[best]
     tendon = sample_tendon_colour(image, (click["x"], click["y"]))
     assert tendon.mean_lab[0] > 55  # light
-    plain = rough_outline(image, (col, row))
-    found = rough_outline(image, (col, row), tendon=tendon)
+    clicks = 0
+    for i in np.argsort(off.sum(axis=1)):
+        clicks += 1
+        try:
+            plain = rough_outline(image, (cols[i], rows[i]))
+            found = rough_outline(image, (cols[i], rows[i]), tendon=tendon)
+        except MuscleBenchError as exc:
+            assert "rejects" in str(exc)
+            continue
+        break
+    assert clicks <= 10, "the rim's plain muscle pixels should mostly be accepted"
     assert dice(rasterize(plain.outline, phantom_study.shape), muscle) < 0.8
     assert dice(rasterize(found.outline, phantom_study.shape), muscle) > 0.95
     assert dice(rasterize_tendon(found.outline, phantom_study.shape), muscle & truth.tendon[k]) > 0.9
