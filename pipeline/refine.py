@@ -3,8 +3,8 @@
 These are the thesis' third editing step (section 2.2.5: separate contiguous
 muscles the threshold joined, remove vessels, include lighter tendon) and the
 rest of SPEC section 3: move, insert and delete vertices; add or subtract a
-lasso; cut along a polyline keeping the seed's side; erase islands; fill
-holes; smooth; simplify; mark the tendon part by lasso or by lightness.
+lasso; paint or erase with a brush; cut along a polyline keeping the seed's side;
+erase islands; fill holes; smooth; simplify; mark the tendon part by lasso or by lightness.
 
 Area operations work on a mask of the outline's neighbourhood (a local frame,
 so no image size is needed) and trace the result back, so every result is a
@@ -297,6 +297,82 @@ def cut_outline(outline: SliceOutline, polyline, seed) -> SliceOutline:
     if not result.any() or not (seed_part & line).any() or (seed_part & ~line & ~result).sum() == 0:
         raise MuscleBenchError("the cut line does not divide the outline; draw it across the whole join")
     return replace_mask(outline, result, frame, "the cut")
+
+
+def stroke_mask(polyline, radius_px: float, frame: Frame) -> np.ndarray:
+    """The pixels of ``frame`` whose centres lie within ``radius_px`` of ``polyline`` (a thick round-capped line).
+
+    ``polyline`` is ``(N, 2)`` ``(x, y)`` pixel coordinates, ``N >= 1`` (one
+    point paints a disk). Each segment is measured only on its own bounding
+    box, so the cost follows the stroke, not the frame.
+    """
+    p = np.asarray(polyline, float).reshape(-1, 2) - frame.offset
+    if len(p) == 1:
+        p = np.vstack([p, p])
+    h, w = frame.shape
+    inside = np.zeros((h, w), bool)
+    r = float(radius_px)
+    for (ax, ay), (bx, by) in zip(p[:-1], p[1:]):
+        c0, c1 = max(int(np.floor(min(ax, bx) - r)), 0), min(int(np.ceil(max(ax, bx) + r)) + 1, w)
+        r0, r1 = max(int(np.floor(min(ay, by) - r)), 0), min(int(np.ceil(max(ay, by) + r)) + 1, h)
+        if c0 >= c1 or r0 >= r1:
+            continue
+        yy, xx = np.mgrid[r0:r1, c0:c1].astype(np.float64)
+        dx, dy = bx - ax, by - ay
+        t = np.clip(((xx - ax) * dx + (yy - ay) * dy) / max(dx * dx + dy * dy, 1e-12), 0.0, 1.0)
+        inside[r0:r1, c0:c1] |= (xx - ax - t * dx) ** 2 + (yy - ay - t * dy) ** 2 <= r * r
+    return inside
+
+
+def paint_stroke(outline: SliceOutline, polyline, radius_px: float, shape: tuple[int, int], *,
+                 erase: bool = False) -> SliceOutline:
+    """Paint (or with ``erase=True`` rub out) a brush stroke on the outline.
+
+    The brush's quick fix for a border a few pixels off: every pixel whose
+    centre lies within ``radius_px`` of the stroke is added to the outline
+    (or removed from it), clipped to the ``(rows, cols)`` image ``shape``,
+    and the result is traced back into polygons. The tendon part stays
+    inside the new outline.
+
+    Parameters
+    ----------
+    outline : SliceOutline
+        May be empty when painting (the stroke becomes the outline).
+    polyline : (N, 2) array_like
+        The stroke, ``(x, y)`` pixel coordinates; one point paints a disk.
+    radius_px : float
+        The brush radius, ``0.5`` to ``200`` px.
+    shape : (rows, cols)
+        The image size.
+
+    Raises
+    ------
+    MuscleBenchError
+        Bad points or radius, a stroke wholly outside the image, or an
+        erasure that would leave the outline empty.
+    """
+    p = np.asarray(polyline, float)
+    if p.ndim != 2 or p.shape[1] != 2 or len(p) < 1:
+        raise MuscleBenchError(f"brush stroke: expected (N, 2) points (x, y), got shape {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise MuscleBenchError("brush stroke: expected finite coordinates, got NaN or infinity")
+    if not (isinstance(radius_px, (int, float, np.floating)) and np.isfinite(radius_px) and 0.5 <= radius_px <= 200):
+        raise MuscleBenchError(f"brush radius must be a number of pixels from 0.5 to 200, got {radius_px!r}")
+    h, w = (int(v) for v in shape)
+    margin = int(np.ceil(radius_px)) + 2
+    has_outline = bool(outline.regions)
+    frame = _frame_for(outline, p, margin=margin) if has_outline else Frame.around(p, margin=margin)
+    brush = stroke_mask(p, radius_px, frame)
+    ys = np.arange(frame.y0, frame.y0 + frame.shape[0])
+    xs = np.arange(frame.x0, frame.x0 + frame.shape[1])
+    brush &= ((ys >= 0) & (ys < h))[:, None] & ((xs >= 0) & (xs < w))[None, :]
+    if not brush.any():
+        raise MuscleBenchError(f"the brush stroke lies outside the {w}x{h} image; the outline is unchanged")
+    if erase and not has_outline:
+        raise MuscleBenchError("there is no outline on this slice to erase from")
+    mask = frame.rasterize(outline.regions) if has_outline else np.zeros(frame.shape, bool)
+    mask = (mask & ~brush) if erase else (mask | brush)
+    return replace_mask(outline, mask, frame, "erasing with the brush" if erase else "painting")
 
 
 def erase_islands(outline: SliceOutline, *, min_area_px: float | None = None) -> SliceOutline:

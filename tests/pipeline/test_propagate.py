@@ -38,3 +38,16 @@ def test_interpolation_between_two_edited_slices():
     filled, reports = interpolate_outlines(o, shape)
     assert [r["slice"] for r in reports] == [1]
     assert dice(rasterize(filled.slices[1], shape), _ellipse(shape, 30, 30, 15, 15)) > 0.95
+
+
+def test_an_ending_muscle_keeps_its_tip_not_the_neighbour_spreading_into_its_place():
+    shape = (90, 90)
+    prev = _ellipse(shape, 40, 40, 16, 16)
+    neighbour_before = _ellipse(shape, 40, 75, 30, 16) & ~_ellipse(shape, 40, 40, 19, 19)
+    tip = _ellipse(shape, 38, 30, 2.5, 2.5)
+    neighbour_after = _ellipse(shape, 40, 70, 32, 20) & ~_ellipse(shape, 40, 30, 6, 6)  # has moved up into the gap
+    step = propagate_outline(_image(tip | neighbour_after), outline_from_mask(prev),
+                             previous_image=_image(prev | neighbour_before))
+    assert (neighbour_after & prev).sum() > 2 * tip.sum()  # the strip overlaps the previous outline more
+    assert step.ok, step.message
+    assert np.array_equal(rasterize(step.outline, shape), tip)

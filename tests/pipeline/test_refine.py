@@ -64,3 +64,34 @@ def test_tendon_by_lightness_and_lasso():
     assert abs(t.tendon_area_px - 100) < 5
     t2 = refine.mark_tendon_lasso(o, [(30, 10), (40, 10), (40, 20), (30, 20)])
     assert t2.tendon_area_px == pytest.approx(100, abs=3)
+
+
+def test_brush_paints_and_erases_a_thick_stroke():
+    o = _two_blobs()
+    before = rasterize(o, SHAPE)
+    # a horizontal stroke of radius 2 from x = 45 to 55 on row 20: right of the squares
+    painted = refine.paint_stroke(o, [(45, 20), (55, 20)], 2.0, SHAPE)
+    mask = rasterize(painted, SHAPE)
+    yy, xx = np.mgrid[: SHAPE[0], : SHAPE[1]]
+    dist = np.hypot(np.maximum(np.maximum(45 - xx, xx - 55), 0), yy - 20)
+    assert np.array_equal(mask, before | (dist <= 2.0))
+    assert painted.status == "edited"
+    erased = refine.paint_stroke(o, [(15, 15), (15, 25)], 1.0, SHAPE, erase=True)
+    rubbed = np.hypot(xx - 15, np.maximum(np.maximum(15 - yy, yy - 25), 0)) <= 1.0
+    assert np.array_equal(rasterize(erased, SHAPE), before & ~rubbed)
+    assert rubbed.sum() == 3 * 11 + 2  # a 3 px wide band and its two round caps
+    disk = refine.paint_stroke(refine.SliceOutline(regions=[]), [(58, 38)], 3.0, SHAPE)  # clipped at the corner
+    assert np.array_equal(rasterize(disk, SHAPE), np.hypot(xx - 58, yy - 38) <= 3.0)
+    with pytest.raises(MuscleBenchError, match="outside"):
+        refine.paint_stroke(o, [(100, 100), (120, 100)], 2.0, SHAPE)
+    with pytest.raises(MuscleBenchError, match="radius"):
+        refine.paint_stroke(o, [(10, 10)], 0.0, SHAPE)
+    with pytest.raises(MuscleBenchError, match="empty"):
+        refine.paint_stroke(refine.erase_islands(o), [(5, 20), (45, 20)], 30.0, SHAPE, erase=True)
+
+
+def test_brush_keeps_the_tendon_inside_the_outline():
+    o = refine.mark_tendon_lasso(_two_blobs(), [(30, 10), (40, 10), (40, 20), (30, 20)])
+    erased = refine.paint_stroke(o, [(35, 5), (35, 35)], 2.0, SHAPE, erase=True)
+    assert erased.tendon_area_px == pytest.approx(100 - 5 * 10, abs=1)  # a 5 px wide band through the 10 x 10 tendon
+    assert rasterize(erased, SHAPE).sum() == rasterize(o, SHAPE).sum() - 5 * 20
