@@ -20,6 +20,8 @@ SHORTCUTS: list[tuple[str, str, str, str]] = [
     ("vertex", "V", "Tools", "Edit vertices: drag a handle; double-click an edge to insert; Ctrl+click to delete"),
     ("lasso_add", "L", "Tools", "Lasso add: draw around an area to add (lighter tendon)"),
     ("lasso_subtract", "Shift+L", "Tools", "Lasso subtract: draw around an area to remove (a vessel)"),
+    ("brush", "B", "Tools", "Brush: paint the stroke into the outline (radius in the Refine panel)"),
+    ("brush_erase", "Shift+B", "Tools", "Brush erase: rub the stroke out of the outline"),
     ("cut", "C", "Tools", "Cut: draw a line across a join; the seed's side is kept"),
     ("tendon", "T", "Tools", "Tendon: draw around the tendon part of the outline"),
     ("propagate_forward", "]", "Outline", "Propagate the outline to the next (inferior) slice"),

@@ -6,7 +6,8 @@ neighbourhood, and the thesis' fixed RGB box (0 to 50 on each channel).
 Moving a slider emits ``thresholdChanged(threshold)`` after a short pause
 (debounced), so a live preview recomputes once the hand rests rather than
 on every pixel of slider travel. The panel builds the threshold dataclass;
-its validation is the pipeline's.
+its validation and every default (a kind's sliders start at its dataclass'
+defaults) are the pipeline's.
 """
 
 from __future__ import annotations
@@ -85,24 +86,25 @@ class ThresholdPanel(QWidget):
 
         lab = QWidget(self)
         form = QFormLayout(lab)
-        self.lab_distance = _LabelledSlider(1, 80, 16, scale=0.5, fmt="{:.1f} ΔE", parent=lab)
-        self.lab_radius = _LabelledSlider(1, 25, 5, fmt="{:.0f} px", parent=lab)
+        lab_default, box_default, rgb_default = LabThreshold(), NeighbourhoodBoxThreshold(), RGBBoxThreshold()
+        self.lab_distance = _LabelledSlider(1, 80, lab_default.distance, scale=0.5, fmt="{:.1f} ΔE", parent=lab)
+        self.lab_radius = _LabelledSlider(1, 25, lab_default.radius, fmt="{:.0f} px", parent=lab)
         form.addRow("Distance", self.lab_distance)
         form.addRow("Seed patch", self.lab_radius)
         self.pages.addWidget(lab)
 
         box = QWidget(self)
         form = QFormLayout(box)
-        self.box_k = _LabelledSlider(0.5, 10, 2.5, scale=0.1, fmt="{:.1f} σ", parent=box)
-        self.box_radius = _LabelledSlider(1, 25, 5, fmt="{:.0f} px", parent=box)
+        self.box_k = _LabelledSlider(0.5, 10, box_default.k, scale=0.1, fmt="{:.1f} σ", parent=box)
+        self.box_radius = _LabelledSlider(1, 25, box_default.radius, fmt="{:.0f} px", parent=box)
         form.addRow("Width", self.box_k)
         form.addRow("Seed patch", self.box_radius)
         self.pages.addWidget(box)
 
         rgb = QWidget(self)
         form = QFormLayout(rgb)
-        self.rgb_lo = [_LabelledSlider(0, 255, 0, fmt="{:.0f}", parent=rgb) for _ in range(3)]
-        self.rgb_hi = [_LabelledSlider(0, 255, 50, fmt="{:.0f}", parent=rgb) for _ in range(3)]
+        self.rgb_lo = [_LabelledSlider(0, 255, v, fmt="{:.0f}", parent=rgb) for v in rgb_default.lo]
+        self.rgb_hi = [_LabelledSlider(0, 255, v, fmt="{:.0f}", parent=rgb) for v in rgb_default.hi]
         for name, lo, hi in zip("RGB", self.rgb_lo, self.rgb_hi):
             form.addRow(f"{name} from", lo)
             form.addRow(f"{name} to", hi)

@@ -6,9 +6,10 @@
    next slices as a faint overlay.
 2. **Rough outline.** Click a seed: the rough outline appears at once; the
    threshold sliders re-run it live (debounced, off the GUI thread).
-3. **Refine.** Drag vertices, lasso add and subtract, cut, mark tendon,
-   erase islands, fill holes, smooth, simplify; propagate to the next or
-   previous slice and interpolate between edited ones.
+3. **Refine.** Drag vertices, lasso add and subtract, paint and erase with
+   the brush, cut, mark tendon (lasso or lightness), erase islands, fill
+   holes, smooth, simplify; propagate to the next or previous slice and
+   interpolate between edited ones, with a per-slice report of each run.
 
 Every edit is a pipeline function's result pushed as an
 :class:`~app.outline_commands.OutlineEditCommand` on the document's one
@@ -24,6 +25,7 @@ own anatomy references (the program ships none: atlases are copyrighted).
 
 from __future__ import annotations
 
+import inspect
 import json
 import shutil
 import threading
@@ -34,9 +36,9 @@ import numpy as np
 from PySide6.QtCore import QRectF, Qt, Signal
 from PySide6.QtGui import QAction, QActionGroup, QBrush, QColor, QKeySequence, QPen
 from PySide6.QtWidgets import (
-    QButtonGroup, QCheckBox, QComboBox, QDoubleSpinBox, QFormLayout, QGraphicsEllipseItem, QHBoxLayout,
-    QLabel, QMenu, QProgressBar, QPushButton, QSplitter, QStackedWidget, QToolBar, QToolButton, QVBoxLayout,
-    QWidget,
+    QAbstractItemView, QButtonGroup, QCheckBox, QComboBox, QDoubleSpinBox, QFormLayout, QGraphicsEllipseItem,
+    QGroupBox, QHBoxLayout, QHeaderView, QLabel, QMenu, QProgressBar, QPushButton, QSlider, QSplitter,
+    QStackedWidget, QTableWidget, QTableWidgetItem, QToolBar, QToolButton, QVBoxLayout, QWidget,
 )
 
 from app.document import StudyDocument
@@ -65,11 +67,15 @@ TOOLS = {
     "vertex": ("Vertices", None),
     "lasso_add": ("Lasso +", "lasso"),
     "lasso_subtract": ("Lasso −", "lasso"),
+    "brush": ("Brush", "brush"),
+    "brush_erase": ("Brush −", "brush"),
     "cut": ("Cut", "cut"),
     "tendon": ("Tendon", "lasso"),
 }
 
 STEPS = ("1  Reference", "2  Rough outline", "3  Refine")
+#: The tendon lightness slider's start (CIE L*): :func:`pipeline.refine.mark_tendon_lightness`'s default.
+TENDON_LIGHTNESS = inspect.signature(refine.mark_tendon_lightness).parameters["min_lightness"].default
 CURRENT_COLOUR = QColor(60, 230, 90)
 NEIGHBOUR_COLOURS = (QColor(120, 200, 255), QColor(255, 170, 90))
 
@@ -383,21 +389,99 @@ class SliceEditorWorkspace(SlicesWorkspace):
         self.simplify_tolerance.setRange(0.0, 10.0)
         self.simplify_tolerance.setValue(0.7)
         self.simplify_tolerance.setSuffix(" px")
+        self.brush_radius = QDoubleSpinBox(page)
+        self.brush_radius.setRange(0.5, 60.0)
+        self.brush_radius.setSingleStep(0.5)
+        self.brush_radius.setValue(self.stroke.brush_radius)
+        self.brush_radius.setSuffix(" px")
+        self.brush_radius.setToolTip("Radius of the brush (B paints, Shift+B erases)")
+        self.brush_radius.valueChanged.connect(self._on_brush_radius_changed)
         self.outline_info = QLabel(page)
         self.outline_info.setWordWrap(True)
         legend = QLabel(" ".join(f"<span style='color:{c.name()}'>■</span> {s}" for s, c in STATUS_COLOURS.items()
                                  if s != "truth"), page)
         hint = QLabel("Vertices (V): drag a handle, double-click an edge to insert, Ctrl+click to delete. "
-                      "Lasso (L, Shift+L): draw around an area. Cut (C): draw across the join; the seed's "
-                      "side is kept (without a seed on this slice, click the side to keep). Tendon (T): "
-                      "draw around the tendon part. ] and [ propagate, I interpolates.", page)
+                      "Lasso (L, Shift+L): draw around an area. Brush (B, Shift+B): paint or erase along "
+                      "the stroke. Cut (C): draw across the join; the seed's side is kept (without a seed "
+                      "on this slice, click the side to keep). Tendon (T): draw around the tendon part. "
+                      "] and [ propagate, I interpolates.", page)
         hint.setWordWrap(True)
         form.addRow(hint)
+        form.addRow("Brush radius", self.brush_radius)
         form.addRow("Smoothing", self.smooth_radius)
         form.addRow("Simplify tolerance", self.simplify_tolerance)
+        form.addRow(self._build_tendon_box(page))
         form.addRow("This slice", self.outline_info)
         form.addRow("Status", legend)
+        form.addRow(self._build_report_box(page))
         return page
+
+    def _build_tendon_box(self, parent: QWidget) -> QWidget:
+        box = QGroupBox("Tendon", parent)
+        rows = QFormLayout(box)
+        self.tendon_lightness = QSlider(Qt.Orientation.Horizontal, box)
+        self.tendon_lightness.setRange(5, 95)
+        self.tendon_lightness.setValue(round(TENDON_LIGHTNESS))
+        self.tendon_lightness_label = QLabel(box)
+        self.tendon_lightness_label.setMinimumWidth(48)
+        self.tendon_lightness.valueChanged.connect(
+            lambda v: self.tendon_lightness_label.setText(f"L* ≥ {v}"))
+        self.tendon_lightness_label.setText(f"L* ≥ {self.tendon_lightness.value()}")
+        slider_row = QHBoxLayout()
+        slider_row.addWidget(self.tendon_lightness, 1)
+        slider_row.addWidget(self.tendon_lightness_label)
+        self.tendon_lightness_button = QPushButton("Mark tendon by lightness", box)
+        self.tendon_lightness_button.setToolTip("Mark as tendon the pixels inside this slice's outline at least "
+                                                "as light as the slider (CIE L*); lasso with T to adjust")
+        self.tendon_lightness_button.clicked.connect(lambda: self.mark_tendon_by_lightness())
+        rows.addRow("Lightness", slider_row)
+        rows.addRow(self.tendon_lightness_button)
+        return box
+
+    def _build_report_box(self, parent: QWidget) -> QWidget:
+        box = QGroupBox("Last propagation / interpolation", parent)
+        rows = QVBoxLayout(box)
+        self.report_title = QLabel("nothing run yet", box)
+        self.report_table = QTableWidget(0, 4, box)
+        self.report_table.setHorizontalHeaderLabels(["Slice", "Status", "Area mm²", "Message"])
+        self.report_table.verticalHeader().setVisible(False)
+        self.report_table.setEditTriggers(QAbstractItemView.EditTrigger.NoEditTriggers)
+        self.report_table.setSelectionBehavior(QAbstractItemView.SelectionBehavior.SelectRows)
+        header = self.report_table.horizontalHeader()
+        for col in range(3):
+            header.setSectionResizeMode(col, QHeaderView.ResizeMode.ResizeToContents)
+        header.setSectionResizeMode(3, QHeaderView.ResizeMode.Stretch)
+        self.report_table.setMinimumHeight(140)
+        self.report_table.cellDoubleClicked.connect(self._on_report_table_double_clicked)
+        rows.addWidget(self.report_title)
+        rows.addWidget(self.report_table)
+        return box
+
+    def show_reports(self, title: str, reports: list[dict]) -> None:
+        """List a propagation's or interpolation's per-slice reports (slice, status, area, message)."""
+        self.report_title.setText(title)
+        self.report_table.setRowCount(len(reports))
+        for row, report in enumerate(reports):
+            values = (str(report["slice"] + 1), report["status"], f"{report['area_mm2']:.1f}", report["message"])
+            for col, value in enumerate(values):
+                item = QTableWidgetItem(value)
+                item.setData(Qt.ItemDataRole.UserRole, int(report["slice"]))
+                if col == 1:
+                    colour = STATUS_COLOURS.get(report["status"])
+                    if colour is not None:
+                        item.setForeground(QBrush(colour))
+                if col == 3:
+                    item.setToolTip(value)
+                self.report_table.setItem(row, col, item)
+
+    def _on_report_table_double_clicked(self, row: int, col: int) -> None:
+        item = self.report_table.item(row, 0)
+        if item is not None:
+            self.document.set_slice(int(item.data(Qt.ItemDataRole.UserRole)))
+
+    def _on_brush_radius_changed(self, value: float) -> None:
+        self.stroke.brush_radius = float(value)
+        self.stroke.update()
 
     def _install_help_action(self) -> None:
         help_menu = getattr(self.window(), "help_menu", None)
@@ -458,7 +542,8 @@ class SliceEditorWorkspace(SlicesWorkspace):
         self.tool_actions[name].setChecked(True)
         self._pending_cut = None
         self.outline_item.set_editable(name == "vertex")
-        colours = {"lasso_subtract": QColor(255, 90, 90), "tendon": QColor(200, 200, 255), "cut": QColor(255, 255, 0)}
+        colours = {"lasso_subtract": QColor(255, 90, 90), "brush_erase": QColor(255, 90, 90),
+                   "tendon": QColor(200, 200, 255), "cut": QColor(255, 255, 0)}
         self.stroke.set_mode(TOOLS[name][1], colours.get(name, QColor(120, 255, 120)))
         self.view.viewport().setCursor(Qt.CursorShape.CrossCursor if name != "vertex" else Qt.CursorShape.ArrowCursor)
 
@@ -587,6 +672,18 @@ class SliceEditorWorkspace(SlicesWorkspace):
             return self._refine("simplify", refine.simplify_outline, tolerance_px=self.simplify_tolerance.value())
         raise MuscleBenchError(f"no refinement {name!r}")
 
+    def mark_tendon_by_lightness(self, min_lightness: float | None = None) -> bool:
+        """Mark as tendon the pixels of this slice's outline with L* of at least ``min_lightness``
+        (the slider's value by default); one undo step."""
+        if min_lightness is None:
+            min_lightness = float(self.tendon_lightness.value())
+        k = self.document.current_slice
+        if self.current_outline(k) is None:
+            self._say(f"Slice {k + 1} has no outline of {self.muscle} to mark the tendon in.")
+            return False
+        return self._refine("mark tendon (lightness)", refine.mark_tendon_lightness, self.document.study.image(k),
+                            min_lightness=min_lightness)
+
     def delete_outline(self) -> bool:
         k = self.document.current_slice
         if self.current_outline(k) is None:
@@ -683,9 +780,13 @@ class SliceEditorWorkspace(SlicesWorkspace):
         self.apply_stroke(self.tool, points)
 
     def apply_stroke(self, tool: str, points) -> bool:
-        """Apply a drawn stroke with ``tool`` (lasso_add, lasso_subtract, cut, tendon)."""
+        """Apply a drawn stroke with ``tool`` (lasso_add, lasso_subtract, brush, brush_erase, cut, tendon)."""
         points = np.asarray(points, float).reshape(-1, 2)
         k = self.document.current_slice
+        if tool in ("brush", "brush_erase"):
+            erase = tool == "brush_erase"
+            return self._refine("brush erase" if erase else "brush", refine.paint_stroke, points,
+                                self.brush_radius.value(), self.document.study.shape, erase=erase)
         if tool == "lasso_add":
             return self._refine("lasso add", refine.add_lasso, points)
         if tool == "lasso_subtract":
@@ -771,6 +872,7 @@ class SliceEditorWorkspace(SlicesWorkspace):
     def _on_long_finished(self, label: str, muscle: str, before, result, go_to: int | None) -> None:
         outlines, reports = result
         report = reports[-1]["message"] if reports else ""
+        self.show_reports(f"{label} {muscle}: {len(reports)} slice(s)", reports)
         edits = []
         for k in sorted(set(before.slices) | set(outlines.slices)):
             old, new = before.slices.get(k), outlines.slices.get(k)

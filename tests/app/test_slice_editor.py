@@ -254,6 +254,68 @@ def test_lasso_tendon_and_refinements_through_the_mouse(editor, qtbot, phantom):
     assert load_outlines(phantom, "square").slices == {}
 
 
+def test_brush_paints_and_erases_through_the_mouse(editor, qtbot, phantom):
+    window, ws = editor
+    window.document.set_muscle("square")
+    window.document.set_slice(0)
+    square = SliceOutline([Region(np.array([[60, 60], [120, 60], [120, 120], [60, 120]], float))])
+    assert ws.commit(0, square, "square")
+    before = rasterize(square, phantom.shape)
+    ws.view.setFocus()
+    qtbot.keyClick(ws.view, Qt.Key.Key_B)
+    assert ws.tool == "brush" and ws.stroke.mode == "brush"
+    ws.brush_radius.setValue(4.0)
+    assert ws.stroke.brush_radius == 4.0
+    count = window.document.undo_stack.count()
+    drag(qtbot, ws, [(118, 90), (130, 90), (145, 90)])
+    qtbot.waitUntil(lambda: window.document.undo_stack.count() == count + 1)
+    painted = rasterize(ws.current_outline(0), phantom.shape)
+    assert painted[90, 145] and painted[86, 130] and not painted[80, 130]
+    assert (painted & ~before).sum() == pytest.approx(26 * 9 + 12, abs=30)  # the stroke right of the square
+    assert on_disk(phantom, "square")["0"]["status"] == "edited"
+    qtbot.keyClick(ws.view, Qt.Key.Key_B, Qt.KeyboardModifier.ShiftModifier)
+    assert ws.tool == "brush_erase"
+    drag(qtbot, ws, [(90, 50), (90, 130)])
+    qtbot.waitUntil(lambda: window.document.undo_stack.count() == count + 2)
+    erased = rasterize(ws.current_outline(0), phantom.shape)
+    assert not erased[90, 90] and erased[90, 70] and erased[90, 110]
+    assert len(ws.current_outline(0).regions) == 2  # the square is cut in two
+    window.document.undo_stack.undo()
+    window.document.undo_stack.undo()
+    assert np.array_equal(rasterize(ws.current_outline(0), phantom.shape), before)
+
+
+def test_tendon_by_lightness_is_one_undo_step(editor, qtbot, phantom, truth):
+    window, ws = editor
+    m = truth.muscle("biceps")
+    k = int(np.argmax(((truth.labels == m.label) & truth.tendon).sum(axis=(1, 2))))
+    own = truth.labels[k] == m.label
+    window.document.set_muscle(m.name)
+    window.document.set_slice(k)
+    from pipeline.outline import outline_from_mask, rasterize_tendon
+
+    assert ws.commit(k, outline_from_mask(own), "truth")
+    ws.set_step(2)
+    assert not ws.current_outline(k).tendon
+    ws.tendon_lightness.setValue(55)
+    count = window.document.undo_stack.count()
+    qtbot.mouseClick(ws.tendon_lightness_button, Qt.MouseButton.LeftButton)
+    assert window.document.undo_stack.count() == count + 1
+    marked = rasterize_tendon(ws.current_outline(k), phantom.shape)
+    assert dice(marked, own & truth.tendon[k]) > 0.85
+    assert on_disk(phantom, m.name)[str(k)]["tendon"]
+    window.document.undo_stack.undo()
+    assert not ws.current_outline(k).tendon
+
+
+def test_threshold_panel_starts_at_the_pipeline_default(editor):
+    from pipeline.threshold import DEFAULT_THRESHOLD
+
+    window, ws = editor
+    assert ws.threshold_panel.threshold() == DEFAULT_THRESHOLD
+    assert ws.threshold_panel.lab_distance.value() == DEFAULT_THRESHOLD.distance
+
+
 def test_propagate_and_interpolate_mark_the_strip(editor, qtbot, phantom, truth):
     window, ws = editor
     m = truth.muscle("triceps long")
@@ -266,6 +328,10 @@ def test_propagate_and_interpolate_mark_the_strip(editor, qtbot, phantom, truth)
     assert window.document.current_slice == k + 1
     assert on_disk(phantom, m.name)[str(k + 1)]["status"] == "propagated"
     assert ws.strip.statuses()[k + 1] == "propagated"
+    assert ws.report_table.rowCount() == 1
+    assert [ws.report_table.item(0, c).text() for c in (0, 1)] == [str(k + 2), "propagated"]
+    assert float(ws.report_table.item(0, 2).text()) == pytest.approx(
+        ws.current_outline(k + 1).area_px * phantom.pixel_mm ** 2, abs=0.1)
     truth_next = truth.labels[k + 1] == m.label
     assert (rasterize(ws.current_outline(k + 1), phantom.shape) & truth_next).sum() > 0.7 * truth_next.sum()
 
@@ -276,6 +342,8 @@ def test_propagate_and_interpolate_mark_the_strip(editor, qtbot, phantom, truth)
     assert ws.current_outline(k + 2) is not None, ws.messages[-3:]
     assert ws.current_outline(k + 2).status == "interpolated"
     assert ws.strip.statuses()[k + 2] == "interpolated"
+    assert ws.report_table.rowCount() == 1 and ws.report_table.item(0, 1).text() == "interpolated"
+    assert "interpolated between" in ws.report_table.item(0, 3).text()
     count = window.document.undo_stack.count()
     window.document.undo_stack.undo()
     assert window.document.undo_stack.count() == count
