@@ -10,10 +10,17 @@ Unless ``quick``, it also outlines every muscle of the default phantom the
 way a user would (:func:`pipeline.evaluate.outline_phantom_muscle`: a seed
 click, a tendon colour click, propagation both ways, one cut where two
 muscles join) and prints the Dice table and the user's actions per muscle.
+
+When a display is available (``make bench`` runs under Xvfb) it also drags a
+vertex through the real slice editor (:func:`app.bench.outline_gui.measure_drag`)
+and reports the frame times; without one it says so instead. The machine's
+load average is reported with the figures: other work on the cores shows up
+in every timing.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -75,6 +82,26 @@ def phantom_table() -> dict:
     return {"phantom_dice": rows, "phantom_targets": {"dice_mean_alone": 0.97, "dice_mean_touching_pair": 0.93}}
 
 
+def has_display() -> bool:
+    """Whether Qt can open windows here: an X or Wayland display, or Qt's offscreen platform."""
+    platform = os.environ.get("QT_QPA_PLATFORM", "")
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) or platform in ("offscreen", "minimal")
+
+
+def drag_figures(quick: bool) -> dict:
+    """The slice editor's drag benchmark, or a note saying why it did not run."""
+    if not has_display():
+        return {"drag_note": "no display (DISPLAY is unset): the drag benchmark needs one; "
+                             "run under xvfb-run, as make bench does"}
+    from app.bench.outline_gui import measure_drag
+
+    try:
+        drag = measure_drag(frames=30 if quick else 200)
+    except Exception as exc:  # noqa: BLE001 - a benchmark reports what failed and goes on
+        return {"drag_note": f"the drag benchmark failed: {type(exc).__name__}: {exc}"}
+    return {**drag, "drag_note": "ok"}
+
+
 def run(quick: bool = False) -> dict:
     import cv2
     from skimage.measure import find_contours
@@ -110,7 +137,15 @@ def run(quick: bool = False) -> dict:
     shifted = np.roll(image, (2, 3), axis=(0, 1))
     propagate_ms = _best_ms(lambda: propagate_outline(shifted, found.outline), repeats)
     phantom = {} if quick else phantom_table()
+    drag = drag_figures(quick)
+    load = os.getloadavg()
+    summary = (f"rough_outline_ms {rough_ms:.2f} (target 15), propagate_ms {propagate_ms:.2f} (target 150), "
+               + (f"drag_max_frame_ms {drag['drag_max_frame_ms']:.2f}, drag_mean_frame_ms {drag['drag_mean_frame_ms']:.2f} "
+                  "(target: no frame over 50)" if "drag_max_frame_ms" in drag else drag["drag_note"])
+               + f"; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
+    print(summary, file=sys.stderr)
     return {
+        **drag,
         **phantom,
         "slice": name,
         "shape": list(image.shape[:2]),
@@ -122,5 +157,7 @@ def run(quick: bool = False) -> dict:
         "propagate_ms": round(propagate_ms, 2),
         "ratio_skimage_to_rough": round(skimage_ms / rough_ms, 2),
         "ratio_opencv_to_rough": round(opencv_ms / rough_ms, 2),
-        "targets": {"rough_outline_ms": 15.0, "propagate_ms": 150.0},
+        "load_average": [round(v, 2) for v in load],
+        "cpu_count": os.cpu_count(),
+        "targets": {"rough_outline_ms": 15.0, "propagate_ms": 150.0, "drag_max_frame_ms": 50.0},
     }

@@ -42,3 +42,15 @@ def test_bad_input_exits_2(tmp_path, capsys):
     assert "outside" in capsys.readouterr().err
     assert main(["propagate", str(study.root), "biceps", "--from", "0", "--to", "2"]) == 2
     assert main(["evaluate", str(study.root), "--json"]) == 2
+
+
+def test_outline_bench_says_why_the_drag_benchmark_did_not_run(monkeypatch):
+    from app.bench import outline
+
+    for name in ("DISPLAY", "WAYLAND_DISPLAY", "QT_QPA_PLATFORM"):
+        monkeypatch.delenv(name, raising=False)
+    assert not outline.has_display()
+    note = outline.drag_figures(quick=True)
+    assert set(note) == {"drag_note"} and "xvfb-run" in note["drag_note"]
+    monkeypatch.setenv("DISPLAY", ":99")
+    assert outline.has_display()
