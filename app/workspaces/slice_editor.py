@@ -462,7 +462,11 @@ class SliceEditorWorkspace(SlicesWorkspace):
         self.report_title.setText(title)
         self.report_table.setRowCount(len(reports))
         for row, report in enumerate(reports):
-            values = (str(report["slice"] + 1), report["status"], f"{report['area_mm2']:.1f}", report["message"])
+            message = report["message"]
+            prefix = f"slice {report['slice']}: "
+            if message.startswith(prefix):  # the pipeline counts slices from 0, the editor from 1
+                message = message[len(prefix):]
+            values = (str(report["slice"] + 1), report["status"], f"{report['area_mm2']:.1f}", message)
             for col, value in enumerate(values):
                 item = QTableWidgetItem(value)
                 item.setData(Qt.ItemDataRole.UserRole, int(report["slice"]))
