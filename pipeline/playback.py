@@ -282,6 +282,12 @@ class Scene:
         copy._paths = dict(self._paths)
         return copy
 
+    def adopt_wireframes(self, other: "Scene") -> None:
+        """Take the wireframes ``other`` (a :meth:`snapshot` a worker filled,
+        see :func:`prepare_scene_mesh`) has built, so this scene need not
+        build them again."""
+        self._wireframes.update(other._wireframes)
+
     # -- model --------------------------------------------------------------
     def wireframe(self, name: str) -> Wireframe:
         """Muscle ``name``'s wireframe at the current resolution (cached)."""
@@ -391,14 +397,20 @@ def _frame_rotations(per_muscle: list[np.ndarray | None], index: int):
 # Meshes updated in place
 
 
-def actor_material() -> dict[str, object]:
-    """Lighting of the muscle surface from thesis Table 4.1, as
-    :meth:`pyvista.Plotter.add_mesh` keywords.
+def actor_material() -> dict[str, float]:
+    """Lighting coefficients of the muscle surface from thesis Table 4.1.
 
     The per-vertex colour (point data ``"RGB"``, the diffuse mix by tendon
     value) carries the muscle-to-tendon colour; VTK has one specular colour
     and power per actor, so these are the muscle material's (the tendon
-    parts are a minority of each muscle).
+    parts are a minority of each muscle). Shading is smooth from the model's
+    own normals (point data ``"Normals"``), never recomputed by VTK.
+
+    Returns
+    -------
+    dict
+        ``ambient``, ``diffuse``, ``specular`` (0 to 1) and
+        ``specular_power``, as :meth:`pyvista.Plotter.add_mesh` names them.
     """
     m = load_materials()["muscle"]
     diffuse = m["diffuse"]
@@ -408,7 +420,6 @@ def actor_material() -> dict[str, object]:
         "diffuse": 0.85,
         "specular": float(np.clip(np.mean(m["specular"]), 0.0, 1.0)),
         "specular_power": float(m["shininess"]),
-        "smooth_shading": True,
     }
 
 
@@ -470,13 +481,56 @@ class SceneMesh:
         self._normals[:, :grid] = poses.normals.reshape(self.n_muscles, grid, 3)
         self._normals[:, grid] = -poses.slice_normals[:, 0]
         self._normals[:, grid + 1] = poses.slice_normals[:, -1]
+        # Only the two arrays that changed are marked: the mapper then
+        # re-uploads their buffers and keeps the triangle index buffer.
         self.surface.GetPoints().Modified()
         self.surface.GetPointData().GetNormals().Modified()
-        self.surface.Modified()
         self.lines.points[:] = poses.centres.reshape(-1, 3)
         self.lines.GetPoints().Modified()
         self.ends.points[:] = np.vstack([poses.origins, poses.insertions])
         self.ends.GetPoints().Modified()
+
+
+def prepare_scene_mesh(scene: Scene, index: int = 0, *, progress: ProgressFn | None = None,
+                       cancelled: CancelledFn | None = None) -> SceneMesh | None:
+    """Build everything drawing ``scene`` needs after its resolution or its
+    chosen muscles changed, off the GUI thread.
+
+    Builds (and caches in ``scene``) each chosen muscle's wireframe, their
+    stack, and a :class:`SceneMesh` of frame ``index``, or of the first frame
+    the model can pose when that one is skipped. Building the wireframes of
+    31 muscles takes about half a second, so a view runs this in a worker on
+    a :meth:`Scene.snapshot` and then adopts the result
+    (:meth:`Scene.adopt_wireframes`).
+
+    Parameters
+    ----------
+    scene : Scene
+        A scene nobody else is changing meanwhile (a snapshot).
+    index : int
+        The frame to draw first.
+    progress, cancelled : callable, optional, keyword-only
+        Worker callbacks; cancelling raises :class:`CancelledError`.
+
+    Returns
+    -------
+    SceneMesh or None
+        None when every frame is skipped.
+    """
+    names = scene.chosen
+    for k, name in enumerate(names):
+        _check_cancel(cancelled)
+        scene.wireframe(name)
+        if progress is not None:
+            progress("building wireframes", (k + 1) / len(names))
+    _check_cancel(cancelled)
+    skipped = scene.skipped_frames()
+    if skipped.all():
+        return None
+    index = min(max(int(index), 0), scene.params.frames - 1)
+    if skipped[index]:
+        index = int(np.argmin(skipped))
+    return SceneMesh(scene.frame(index).poses)
 
 
 def _grid_lines(n_muscles: int, n_long: int, n_lat: int, stride: int) -> np.ndarray:

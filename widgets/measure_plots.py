@@ -3,8 +3,12 @@
 Three stacked axes: length; total and muscle-only volume; the cross-section
 areas of chosen slices. The curves are drawn once per timeline
 (:meth:`MeasurePlots.set_series`); following the playhead only moves three
-vertical lines, redrawn by blitting over a cached background at a bounded
-rate (:data:`MAX_REDRAW_HZ`), so the plots never stall playback.
+vertical lines, redrawn over a cached background at a bounded rate
+(:data:`MAX_REDRAW_HZ`), so the plots never stall playback. The redrawn
+buffer is shown by asking Qt to repaint the canvas on its next paint
+(``update``), not at once (matplotlib's ``blit`` repaints synchronously):
+Qt then shows it together with the 3D view's frame in one composition of
+the window, instead of composing the whole window a second time.
 """
 
 from __future__ import annotations
@@ -159,7 +163,7 @@ class MeasurePlots(QWidget):
         else:
             self.canvas.restore_region(self._background)
             self._draw_playheads()
-            self.canvas.blit(self.figure.bbox)
+            self.canvas.update()
         self._dirty = False
         self._last_blit = time.perf_counter()
         self.blit_count += 1

@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 import pyvista as pv
-from PySide6.QtCore import QTimer, Signal
+from PySide6.QtCore import Qt, QTimer, Signal
 from PySide6.QtWidgets import QVBoxLayout, QWidget
 from pyvistaqt import QtInteractor
 
@@ -61,8 +61,33 @@ def loops_polydata(loops: Sequence[np.ndarray], *, closed: bool = True) -> pv.Po
     return poly
 
 
+#: Lightings a view offers: VTK's five-light kit, or one headlight.
+LIGHTINGS = ("light kit", "headlight")
+
+
 class MeshView(QWidget):
     """A pyvistaqt 3D view with named layers.
+
+    Parameters
+    ----------
+    parent : QWidget, optional
+    lighting : {"light kit", "headlight"}, keyword-only
+        Five lights, or one at the camera: every light is a loop over each
+        drawn pixel in VTK's shader, which under software OpenGL is a
+        measurable share of a frame of a large scene.
+    native_window : bool, keyword-only
+        Give the 3D view its own native window. Qt then composes only the
+        view's area when it redraws, instead of the whole top-level window
+        through OpenGL (under software OpenGL, about 12 ms for every change
+        of any label of the window), which matters for views that redraw
+        every frame.
+    gradient_background : bool, keyword-only
+        A dark vertical gradient behind the scene, else its darker colour
+        alone (the gradient is one more pass over every pixel per frame).
+    multi_samples : int, optional, keyword-only
+        Multisample anti-aliasing samples (None: pyvista's theme); 0 for
+        views that redraw every frame, since under software OpenGL each
+        sample costs about as much as a whole frame.
 
     Signals
     -------
@@ -72,11 +97,21 @@ class MeshView(QWidget):
 
     layersChanged = Signal()
 
-    def __init__(self, parent: QWidget | None = None):
+    def __init__(self, parent: QWidget | None = None, *, lighting: str = "light kit", native_window: bool = False,
+                 gradient_background: bool = True, multi_samples: int | None = None):
         super().__init__(parent)
-        self.plotter = QtInteractor(self, auto_update=False)
-        self.plotter.set_background(BACKGROUND_BOTTOM, top=BACKGROUND_TOP)
-        self.plotter.enable_lightkit()
+        if lighting not in LIGHTINGS:
+            raise MuscleBenchError(f"mesh view: expected lighting one of {LIGHTINGS}, got {lighting!r}")
+        self.plotter = QtInteractor(self, auto_update=False, multi_samples=multi_samples)
+        if native_window:
+            self.plotter.interactor.setAttribute(Qt.WidgetAttribute.WA_DontCreateNativeAncestors)
+            self.plotter.interactor.setAttribute(Qt.WidgetAttribute.WA_NativeWindow)
+        self.plotter.set_background(BACKGROUND_BOTTOM, top=BACKGROUND_TOP if gradient_background else None)
+        if lighting == "light kit":
+            self.plotter.enable_lightkit()
+        else:
+            self.plotter.remove_all_lights()
+            self.plotter.add_light(pv.Light(light_type="headlight"))
         self.plotter.add_axes(interactive=False, line_width=2, color="white")
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)

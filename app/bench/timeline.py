@@ -5,16 +5,32 @@ whose 3D view is 800x600, at 40x40 and at 15x15: the timeline bar's clock
 is set far above the drawing rate so every tick draws a frame, and the
 drawn frames per second are measured, with the model's share of each frame
 (posing and the in-place mesh update, against the whole frame with
-rendering). A 10 ms QTimer probe records the longest gap in the event loop
-during playback and during a PNG export. The baseline measured in the same
-run is an empty render of the same view (what the machine's OpenGL costs
-per frame with nothing to draw), reported as a ratio.
+rendering), the process CPU time per frame (posing, rendering in Mesa's
+llvmpipe threads and Qt's composition of the window), and the time of one
+render of the unchanged scene. A 10 ms QTimer probe records the longest gap
+in the event loop during playback and during a PNG export, and how many
+gaps were over 100 ms.
+
+Baselines measured in the same run:
+
+- an empty render of the same view (what the machine's OpenGL costs per
+  frame with nothing to draw), reported as a ratio;
+- the previous drawing path of the timeline: pyvista ``add_mesh`` with smooth
+  shading (a filter that copies the mesh every frame), the five-light kit, a
+  gradient background, wide lines and sphere points, the whole mesh marked
+  modified each frame, and the 3D view composed with the rest of its window
+  (a label changing each frame, as the timeline bar's does), in an 800x600
+  view of a 1500x760 window, playing the same frames.
+
+The machine's load average is reported: the figures are wall-clock times and
+other processes share the cores.
 
 Needs a display (``make bench`` runs it under xvfb-run).
 """
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -23,10 +39,12 @@ import numpy as np
 
 #: Probe period, ms.
 PROBE_MS = 10
+#: An event-loop gap longer than this is a stall, ms.
+STALL_MS = 100.0
 
 
 class _GapProbe:
-    """Longest interval between ticks of a 10 ms QTimer."""
+    """Intervals between ticks of a 10 ms QTimer."""
 
     def __init__(self):
         from PySide6.QtCore import QTimer
@@ -34,22 +52,25 @@ class _GapProbe:
         self.timer = QTimer()
         self.timer.setInterval(PROBE_MS)
         self.timer.timeout.connect(self._tick)
-        self.max_gap_s = 0.0
+        self.gaps: list[float] = []
         self._last = None
 
     def _tick(self):
         now = time.perf_counter()
         if self._last is not None:
-            self.max_gap_s = max(self.max_gap_s, now - self._last)
+            self.gaps.append(now - self._last)
         self._last = now
 
     def start(self):
-        self.max_gap_s, self._last = 0.0, None
+        self.gaps, self._last = [], None
         self.timer.start()
 
-    def stop(self) -> float:
+    def stop(self) -> dict:
+        """Stop; the longest gap, its 99th percentile and the stalls, ms."""
         self.timer.stop()
-        return self.max_gap_s
+        g = np.array(self.gaps or [0.0]) * 1000.0
+        return {"max_event_gap_ms": float(g.max()), "p99_event_gap_ms": float(np.percentile(g, 99)),
+                "gaps_over_100ms": int((g > STALL_MS).sum())}
 
 
 def _spin(app, seconds: float, until=None) -> None:
@@ -59,20 +80,34 @@ def _spin(app, seconds: float, until=None) -> None:
         time.sleep(0.001)
 
 
+def _median_ms(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times) * 1000)
+
+
 def _play(app, ws, res: int, seconds: float, probe: _GapProbe) -> dict:
     ws.lat_spin.setValue(res)
     ws.long_spin.setValue(res)
+    _spin(app, 60, until=lambda: not ws.preparing)
     _spin(app, 0.3)
+    render_ms = _median_ms(ws.plotter.render, 15)
+    _spin(app, 0.2)
     model, total = [], []
     conn = ws.frameDrawn.connect(lambda i, m, t: (model.append(m), total.append(t)))
     ws.bar.set_timeline(ws.bar.n_frames, 1000.0)
     probe.start()
+    cpu = time.process_time()
     start = time.perf_counter()
     ws.bar.play()
     _spin(app, seconds)
     ws.bar.pause()
     elapsed = time.perf_counter() - start
-    gap = probe.stop()
+    cpu = time.process_time() - cpu
+    gaps = probe.stop()
     ws.frameDrawn.disconnect(conn)
     ws.bar.set_timeline(ws.bar.n_frames, 30.0)
     m, t = np.array(model), np.array(total)
@@ -83,8 +118,60 @@ def _play(app, ws, res: int, seconds: float, probe: _GapProbe) -> dict:
         "frame_ms_median": float(np.median(t) * 1000) if len(t) else None,
         "model_ms_median": float(np.median(m) * 1000) if len(m) else None,
         "model_share": float(m.sum() / t.sum()) if len(t) else None,
-        "max_event_gap_ms": gap * 1000,
+        "render_ms_median": render_ms,
+        "cpu_ms_per_frame": cpu * 1000 / max(len(t), 1),
+        **gaps,
     }
+
+
+def _previous_path_fps(app, scene, res: int, seconds: float) -> dict:
+    """Play ``scene`` at ``res`` x ``res`` through the previous drawing setup (module docstring)."""
+    from PySide6.QtWidgets import QHBoxLayout, QLabel, QWidget
+    from pyvistaqt import QtInteractor
+
+    from pipeline.playback import PlaybackParams, SceneMesh, actor_material
+
+    scene.set_params(PlaybackParams(lat=res, long=res, frames=scene.params.frames))
+    mesh = SceneMesh(scene.frame(0).poses)
+    window = QWidget()
+    layout = QHBoxLayout(window)
+    label = QLabel("frame", window)
+    plotter = QtInteractor(window, auto_update=False, multi_samples=0)
+    plotter.setFixedSize(800, 600)
+    layout.addWidget(label)
+    layout.addWidget(plotter.interactor)
+    layout.addWidget(QLabel("side panel " * 4, window))
+    window.resize(1500, 760)
+    window.show()
+    _spin(app, 0.5)
+    try:
+        plotter.set_background((0.07, 0.07, 0.09), top=(0.20, 0.21, 0.24))
+        plotter.enable_lightkit()
+        plotter.add_mesh(mesh.surface, scalars="RGB", rgb=True, smooth_shading=True, reset_camera=False, **actor_material())
+        plotter.add_mesh(mesh.lines, color=(1.0, 0.85, 0.1), line_width=3, reset_camera=False, lighting=False)
+        plotter.add_mesh(mesh.ends, color="white", point_size=9, render_points_as_spheres=True, reset_camera=False)
+        plotter.add_axes(interactive=False, line_width=2, color="white")
+        plotter.view_isometric()
+        plotter.reset_camera()
+        plotter.render()
+        _spin(app, 0.3)
+        frames = 0
+        start = time.perf_counter()
+        while time.perf_counter() - start < seconds:
+            frame = scene.frame(frames % scene.params.frames)
+            mesh.update(frame.poses)
+            mesh.surface.Modified()
+            label.setText(f"frame {frames}")
+            plotter.render()
+            app.processEvents()
+            frames += 1
+        elapsed = time.perf_counter() - start
+    finally:
+        plotter.close()
+        window.close()
+        window.deleteLater()
+        _spin(app, 0.2)
+    return {"frames": frames, "fps": frames / elapsed}
 
 
 def run(quick: bool = False) -> dict:
@@ -97,6 +184,7 @@ def run(quick: bool = False) -> dict:
 
     app = QApplication.instance() or QApplication([])
     seconds = 1.5 if quick else 4.0
+    load_before = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         images = [np.full((32, 32, 3), 40 * k, np.uint8) for k in range(2)]
@@ -107,24 +195,22 @@ def run(quick: bool = False) -> dict:
         ws.show()
         _spin(app, 0.5)
         ws.view.setFixedSize(800, 600)
+        _spin(app, 60, until=lambda: not ws.preparing)
         _spin(app, 0.5)
         size = ws.plotter.window_size
 
         ws.set_checked_muscles([])
-        empty = []
-        for _ in range(20):
-            t = time.perf_counter()
-            ws.plotter.render()
-            empty.append(time.perf_counter() - t)
+        empty_ms = _median_ms(ws.plotter.render, 20)
         ws.set_checked_muscles(list(ws.scene.muscles))
+        _spin(app, 60, until=lambda: not ws.preparing)
         _spin(app, 0.3)
 
         probe = _GapProbe()
-        results = {"view_size": list(size), "muscles": len(ws.scene.chosen),
-                   "empty_render_ms_median": float(np.median(empty) * 1000)}
+        results = {"view_size": list(size), "muscles": len(ws.scene.chosen), "cores": os.cpu_count(),
+                   "empty_render_ms_median": empty_ms}
         for res in (40, 15):
             r = _play(app, ws, res, seconds, probe)
-            r["fps_ratio_to_empty_render"] = r["fps"] * results["empty_render_ms_median"] / 1000.0
+            r["fps_ratio_to_empty_render"] = r["fps"] * empty_ms / 1000.0
             results[f"playback_{res}x{res}"] = r
 
         ws.frames_spin.setValue(30 if quick else 90)
@@ -134,21 +220,28 @@ def run(quick: bool = False) -> dict:
         task = ws.export_frames(tmp / "frames")
         _spin(app, 600, until=lambda: ws.export_task is None)
         export_s = time.perf_counter() - start
-        results["export_png"] = {
+        results["export_png_15x15"] = {
             "frames": ws.scene.params.frames,
             "files": len(list((tmp / "frames").glob("*.png"))),
             "seconds": export_s,
             "fps": ws.scene.params.frames / export_s,
-            "max_event_gap_ms": probe.stop() * 1000,
+            **probe.stop(),
         }
         del task
+
+        for res in (40, 15):
+            base = _previous_path_fps(app, ws.scene.snapshot(), res, seconds)
+            base["speedup_of_workspace"] = results[f"playback_{res}x{res}"]["fps"] / base["fps"]
+            results[f"baseline_previous_path_{res}x{res}"] = base
+        worst = max(results["playback_40x40"]["max_event_gap_ms"], results["playback_15x15"]["max_event_gap_ms"],
+                    results["export_png_15x15"]["max_event_gap_ms"])
         results["targets"] = {
             "fps_40x40_at_least_30": results["playback_40x40"]["fps"] >= 30,
             "fps_15x15_at_least_60": results["playback_15x15"]["fps"] >= 60,
-            "no_gap_over_100ms": max(results["playback_40x40"]["max_event_gap_ms"], results["playback_15x15"]["max_event_gap_ms"],
-                                     results["export_png"]["max_event_gap_ms"]) <= 100,
+            "no_gap_over_100ms": worst <= STALL_MS,
         }
         ws.close_workspace()
         ws.deleteLater()
         _spin(app, 0.2)
+    results["load_average_before_after"] = [round(load_before[0], 2), round(os.getloadavg()[0], 2)]
     return results

@@ -11,10 +11,15 @@ current muscle's measures that follow the playhead, the keyframe editor,
 and the exports.
 
 Every frame comes from :class:`pipeline.playback.Scene`; the view's
-PolyData are overwritten in place (:class:`pipeline.playback.SceneMesh`).
-PNG and movie exports render on the GUI thread one frame per timer tick and
-hand the images to a writer in a worker; the ``.vtp`` series and the
-measures CSV run wholly in a worker. Both show progress and Cancel.
+PolyData are overwritten in place (:class:`pipeline.playback.SceneMesh`), so
+a frame costs one pose of every muscle, one upload of points and normals and
+one render. When the resolution or the chosen muscles change, the new
+wireframes and meshes (half a second for 31 muscles) are built in a worker
+while the view keeps its last frame, then swapped in
+(:func:`pipeline.playback.prepare_scene_mesh`). PNG and movie exports render
+on the GUI thread one frame per timer tick and hand the images to a writer
+in a worker; the ``.vtp`` series and the measures CSV run wholly in a
+worker. Both show progress and Cancel.
 """
 
 from __future__ import annotations
@@ -39,7 +44,7 @@ from app.worker import run_task
 from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.playback import (
     DEFAULT_TRAJECTORY, FrameWriter, PlaybackParams, Scene, SceneMesh, export_measures_csv,
-    export_vtp_series, path_polydata,
+    export_vtp_series, path_polydata, prepare_scene_mesh,
 )
 from pipeline.points_format import read_library
 from pipeline.synthetic_library import write_synthetic_library
@@ -59,6 +64,22 @@ def _spec_floats(text: str, count: int, what: str) -> str:
     if len(parts) != count:
         raise MuscleBenchError(f"trajectory: expected {what} as {count} comma-separated numbers, got {text!r}")
     return ",".join(parts)
+
+
+def default_plotted_slices(n_long: int) -> list[int]:
+    """Slices plotted when the user names none: origin, middle and insertion."""
+    return sorted({0, n_long // 2, n_long - 1})
+
+
+def _prepare_drawing(scene: Scene, index: int, muscle: str | None, slices: list[int] | None, *, progress, cancelled):
+    """Worker: the scene mesh of ``scene`` at frame ``index`` and, for the
+    plots, ``(muscle, slices, series)`` (None without a muscle)."""
+    mesh = prepare_scene_mesh(scene, index, progress=progress, cancelled=cancelled)
+    if muscle is None:
+        return mesh, None
+    if slices is None:
+        slices = default_plotted_slices(scene.params.long)
+    return mesh, (muscle, slices, scene.muscle_series(muscle, slices=slices))
 
 
 def _write_frames(frames: queue.Queue, writer: FrameWriter, total: int, *, progress, cancelled) -> list[Path]:
@@ -98,6 +119,7 @@ class TimelineWorkspace(QWidget):
         self.last_frame = None
         self._keyframes: dict[str, tuple[object, list[Keyframe]]] = {}
         self.export_task = None
+        self.prepare_task = None
         self._export_timer: QTimer | None = None
         self._camera_set = False
         self._closed = False
@@ -209,10 +231,10 @@ class TimelineWorkspace(QWidget):
         left.setMinimumWidth(270)
         left.setMaximumWidth(380)
 
-        self.view = MeshView(self)
+        self.view = MeshView(self, lighting="headlight", native_window=True, gradient_background=False,
+                             multi_samples=0)
         self.view.setMinimumSize(400, 300)
         self.plotter = self.view.plotter
-        self.plotter.ren_win.SetMultiSamples(0)
         self.bar = TimelineBar(self, n_frames=self.frames_spin.value())
         centre = QWidget(self)
         cv = QVBoxLayout(centre)
@@ -341,8 +363,7 @@ class TimelineWorkspace(QWidget):
             if self.scene is not None:
                 self._fill_targets()
                 self.trajectory_label.setText(f"all: {DEFAULT_TRAJECTORY}")
-                self.refresh_plots()
-                self.show_frame(self.bar.frame)
+                self._prepare(self.bar.frame)
             loaded = self.scene is not None
         self._update_enabled()
         return loaded
@@ -425,21 +446,28 @@ class TimelineWorkspace(QWidget):
             self.scene.set_params(self._params())
             if self.bar.n_frames != self.scene.params.frames:
                 self.bar.set_timeline(self.scene.params.frames)
-            self.refresh_plots()
-            self.show_frame(self.bar.frame)
+            if self._mesh_fits():
+                self.refresh_plots()
+                self.show_frame(self.bar.frame)
+            else:
+                self._prepare(self.bar.frame)
 
     def _on_muscle_item_changed(self, _item) -> None:
         if self.scene is None:
             return
         names = self.checked_muscles()
         if not names:
+            self._cancel_prepare()
             self._clear_actors()
             self.plotter.render()
             self.statusText.emit("no muscle chosen")
             return
         with error_dialog(self, "Cannot choose the muscles"):
             self.scene.set_chosen(names)
-            self.show_frame(self.bar.frame)
+            if self._mesh_fits():
+                self.show_frame(self.bar.frame)
+            else:
+                self._prepare(self.bar.frame)
 
     def _on_current_muscle_changed(self) -> None:
         self.refresh_plots()
@@ -550,9 +578,72 @@ class TimelineWorkspace(QWidget):
             self.plotter.remove_actor(name, render=False)
         self.scene_mesh = None
 
-    def _build_actors(self, poses) -> None:
+    def _mesh_fits(self, mesh: SceneMesh | None = None) -> bool:
+        """Whether ``mesh`` (default: the drawn one) has the scene's muscles and resolution."""
+        m, p = self.scene_mesh if mesh is None else mesh, self.scene.params
+        return m is not None and (m.n_muscles, m.n_long, m.n_lat) == (len(self.scene.chosen), p.long, p.lat)
+
+    @property
+    def preparing(self) -> bool:
+        """Whether new wireframes and meshes are being built (the view holds its last frame)."""
+        return self.prepare_task is not None
+
+    def _prepare(self, index: int) -> None:
+        """Build the scene's wireframes, mesh and the current muscle's plot
+        series in a worker, then swap them in (:meth:`_on_prepared`)."""
+        self._cancel_prepare()
+        name = self.current_muscle
+        try:
+            slices = self.plotted_slices() if self.slices_edit.text().strip() else None
+        except MuscleBenchError:
+            slices = None
+        scene, snapshot = self.scene, self.scene.snapshot()
+        task = run_task(_prepare_drawing, snapshot, index, name, slices, parent=self)
+        self.prepare_task = task
+        task.finished.connect(lambda result: self._on_prepared(task, scene, snapshot, result))
+        task.failed.connect(lambda exc: self._on_prepare_failed(task, exc))
+        task.cancelledDone.connect(lambda: self._on_prepare_failed(task, None))
+        task.progress.connect(lambda stage, f: self.statusText.emit(f"{stage}: {100 * f:.0f}%") if task is self.prepare_task else None)
+
+    def _cancel_prepare(self) -> None:
+        if self.prepare_task is not None:
+            self.prepare_task.cancel()
+            self.prepare_task = None
+
+    def _on_prepared(self, task, scene: Scene, snapshot: Scene, result) -> None:
+        """Swap in what a :meth:`_prepare` worker built, unless the scene
+        changed again meanwhile (then a newer worker is running)."""
+        if task is not self.prepare_task or scene is not self.scene or self._closed:
+            return
+        self.prepare_task = None
+        mesh, plotted = result
+        self.scene.adopt_wireframes(snapshot)
+        if mesh is not None and not self._mesh_fits(mesh):
+            self._prepare(self.bar.frame)
+            return
+        if plotted is not None and snapshot.params == self.scene.params and plotted[0] == self.current_muscle:
+            self._show_series(*plotted)
+        else:
+            self.refresh_plots()
+        self.statusText.emit("")
+        if mesh is None:
+            self._clear_actors()
+            self.plotter.render()
+            self.bar.set_warning("every frame is skipped: some muscle's origin meets its insertion throughout")
+            return
+        self._build_actors(mesh)
+        self.show_frame(self.bar.frame)
+
+    def _on_prepare_failed(self, task, exc) -> None:
+        if task is not self.prepare_task:
+            return
+        self.prepare_task = None
+        if exc is not None:
+            show_error(self, "Cannot build the muscles' meshes", exc)
+
+    def _build_actors(self, mesh: SceneMesh) -> None:
         self._clear_actors()
-        self.scene_mesh = SceneMesh(poses)
+        self.scene_mesh = mesh
         add_scene_actors(self.plotter, self.scene_mesh)
         self._update_paths()
         self._on_layers_toggled()
@@ -592,6 +683,11 @@ class TimelineWorkspace(QWidget):
         and shows its warning on the timeline."""
         if self.scene is None or self._closed or not self.scene.chosen or not self.checked_muscles():
             return
+        if self.prepare_task is not None:
+            return
+        if not self._mesh_fits():
+            self._prepare(index)
+            return
         start = time.perf_counter()
         try:
             frame = self.scene.frame(min(index, self.scene.params.frames - 1))
@@ -600,10 +696,7 @@ class TimelineWorkspace(QWidget):
             show_error(self, "Cannot pose the frame", exc)
             return
         if frame.poses is not None:
-            if self.scene_mesh is None or not self.scene_mesh.matches(frame.poses):
-                self._build_actors(frame.poses)
-            else:
-                self.scene_mesh.update(frame.poses)
+            self.scene_mesh.update(frame.poses)
         model_s = time.perf_counter() - start
         self.last_frame = frame
         self.bar.set_warning(frame.warnings[0] if frame.warnings else "")
@@ -617,6 +710,9 @@ class TimelineWorkspace(QWidget):
         """Slices whose areas are plotted: the edit's list, else origin, middle and insertion."""
         n = self.scene.params.long
         text = self.slices_edit.text().replace(" ", "")
+        if not text:
+            return default_plotted_slices(n)
+        text = self.slices_edit.text().replace(" ", "")
         if text:
             try:
                 slices = sorted({int(p) for p in text.split(",") if p})
@@ -626,7 +722,6 @@ class TimelineWorkspace(QWidget):
             if bad:
                 raise MuscleBenchError(f"plots: expected slices in [0, {n - 1}], got {bad}")
             return slices
-        return [0, n // 2, n - 1]
 
     def refresh_plots(self) -> None:
         """Redraw the current muscle's curves over the whole timeline."""
@@ -635,13 +730,15 @@ class TimelineWorkspace(QWidget):
             return
         with error_dialog(self, "Cannot plot the measures"):
             slices = self.plotted_slices()
-            series = self.scene.muscle_series(name, slices=slices)
-            self.plots.set_series(
-                series["times"], title=name, length_mm=series["length_mm"], volume_mm3=series["volume_mm3"],
-                muscle_volume_mm3=series["muscle_volume_mm3"],
-                areas_mm2={f"slice {k}": series[f"area {k}"] for k in slices}, skipped=series["skipped"],
-            )
-            self.plots.set_playhead(self.bar.time_s)
+            self._show_series(name, slices, self.scene.muscle_series(name, slices=slices))
+
+    def _show_series(self, name: str, slices: list[int], series: dict) -> None:
+        self.plots.set_series(
+            series["times"], title=name, length_mm=series["length_mm"], volume_mm3=series["volume_mm3"],
+            muscle_volume_mm3=series["muscle_volume_mm3"],
+            areas_mm2={f"slice {k}": series[f"area {k}"] for k in slices}, skipped=series["skipped"],
+        )
+        self.plots.set_playhead(self.bar.time_s)
 
     # -- exports ------------------------------------------------------------
     def _update_enabled(self) -> None:
@@ -693,16 +790,21 @@ class TimelineWorkspace(QWidget):
                 frames.put(None)
                 self.bar.seek(state["home"])
                 return
-            if frames.full():
+            if frames.full() or self.preparing:
                 return
             self.show_frame(state["next"])
-            frames.put(np.asarray(self.plotter.screenshot(return_img=True))[..., :3].copy())
+            frames.put(self.rendered_image())
             state["next"] += 1
 
         self._export_timer = QTimer(self)
         self._export_timer.timeout.connect(tick)
         self._export_timer.start(0)
         return task
+
+    def rendered_image(self) -> np.ndarray:
+        """The frame the view last rendered, (H, W, 3) uint8, read back
+        without rendering it again (a screenshot would render twice)."""
+        return np.asarray(self.plotter.image)[..., :3].copy()
 
     def cancel_export(self) -> None:
         if self.export_task is not None:
@@ -769,6 +871,7 @@ class TimelineWorkspace(QWidget):
             return
         self.bar.pause()
         self.cancel_export()
+        self._cancel_prepare()
         if self._export_timer is not None:
             self._export_timer.stop()
         self._closed = True

@@ -25,8 +25,14 @@ def workspace(qtbot, gradient_study):
     ws.resize(1300, 700)
     ws.show()
     qtbot.waitExposed(ws)
+    settle(ws, qtbot)
     yield ws
     ws.close_workspace()
+
+
+def settle(ws, qtbot):
+    """Wait until the worker building wireframes and meshes has been swapped in."""
+    qtbot.waitUntil(lambda: not ws.preparing and ws.scene_mesh is not None, timeout=20000)
 
 
 def surface_points(ws):
@@ -74,13 +80,20 @@ def test_scrub_updates_view_and_plots(workspace, qtbot):
     assert "frame 11 / 20" in ws.bar.time_label.text()
 
 
-def test_resolution_and_mode_apply_at_once(workspace):
+def test_resolution_is_built_in_a_worker_and_mode_applies_at_once(workspace, qtbot):
     ws = workspace
+    old = ws.scene_mesh
     ws.lat_spin.setValue(12)
-    assert ws.scene_mesh.n_lat == 12 and ws.scene.params.lat == 12
+    assert ws.scene.params.lat == 12
+    assert ws.preparing and ws.scene_mesh is old  # the view keeps its last frame meanwhile
+    settle(ws, qtbot)
+    assert ws.scene_mesh.n_lat == 12
     assert ws.scene_mesh.surface.n_points == 3 * (9 * 12 + 2)
+    np.testing.assert_allclose(surface_points(ws)[:9 * 12], ws.scene.frame(ws.bar.frame).poses.vertices[0].reshape(-1, 3))
     ws.long_spin.setValue(6)
+    settle(ws, qtbot)
     assert ws.plots.series["area slice 5"].shape == (20,)  # default slices: origin, middle, insertion of 6
+    np.testing.assert_allclose(ws.plots.series["area slice 5"], ws.scene.muscle_series(ws.current_muscle, slices=[5])["area 5"])
     before = ws.plots.series["volume_mm3"].copy()
     ws.mode_box.setCurrentText("thesis")
     assert ws.scene.params.mode == "thesis"
@@ -98,10 +111,11 @@ def test_plots_follow_the_current_muscle(workspace):
     assert {"area slice 2", "area slice 4"} <= set(ws.plots.series)
 
 
-def test_unchecking_a_muscle_drops_it_from_the_view(workspace):
+def test_unchecking_a_muscle_drops_it_from_the_view(workspace, qtbot):
     ws = workspace
     ws.set_checked_muscles(["synthetic spindle 02"])
     assert ws.scene.chosen == ["synthetic spindle 02"]
+    settle(ws, qtbot)
     assert ws.scene_mesh.n_muscles == 1
 
 
@@ -164,6 +178,7 @@ def test_zero_length_frame_shows_a_warning_on_the_timeline(workspace, tmp_path):
     drawn = surface_points(ws)
     ws.bar.seek(10)  # t = 10/19 of the way: between the keyframes, not zero
     ws.frames_spin.setValue(21)
+    assert not ws.preparing  # the frame count alone needs no new meshes
     ws.bar.seek(10)  # exactly the middle keyframe: origin meets insertion
     assert ws.last_frame.skipped
     assert "skipped" in ws.bar.warning_label.text() and name in ws.bar.warning_label.text()
@@ -224,6 +239,8 @@ def test_synthetic_library_button_writes_and_loads(qtbot, gradient_study, tmp_pa
         ws.long_spin.setValue(6)
         assert ws.make_synthetic_library(tmp_path / "lib")
         assert len(ws.scene.muscles) == 31
+        settle(ws, qtbot)
+        assert ws.scene_mesh.n_muscles == 31 and ws.scene_mesh.n_lat == 6
         assert all(n.startswith("synthetic") for n in ws.scene.muscles)
         assert len(list((tmp_path / "lib").glob("*.points"))) == 31
     finally:
