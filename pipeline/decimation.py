@@ -10,9 +10,11 @@ topology preserved is that algorithm (:func:`decimate_schroeder`).
 Quadric edge collapse (Garland and Heckbert 1997, by fast-simplification) is
 the alternative (:func:`decimate_quadric`). It has no distance tolerance of
 its own, so the tolerance is made one: the fewest triangles for which no
-vertex of the smoothed mesh lies farther than the tolerance from the reduced
-surface, and no vertex of the reduced mesh farther from the smoothed one,
-found by a bracketing search on the triangle count.
+vertex of the reduced mesh lies farther than the tolerance from the smoothed
+surface, and no vertex of the smoothed mesh (or all but a chosen fraction)
+farther from the reduced one, found by a bracketing search on the triangle
+count. The collapses are computed once (:class:`QuadricSequence`) and each
+trial replays a prefix of them, so a search costs about one decimation.
 """
 
 from __future__ import annotations
@@ -49,6 +51,11 @@ class DecimationParams:
         (vertices on features are measured against the feature line).
     search_steps : int
         Quadric: most trials of the search on the triangle count.
+    coverage : float
+        Quadric: fraction of the input's vertices that must lie within the
+        tolerance of the reduced surface (1.0: all of them, the Hausdorff
+        distance; below 1 a few outlying vertices, at folds and tunnels, no
+        longer force the whole mesh to stay fine).
     """
 
     method: str = "schroeder"
@@ -56,6 +63,7 @@ class DecimationParams:
     passes: int = 3
     feature_angle: float = 45.0
     search_steps: int = 5
+    coverage: float = 1.0
 
     def __post_init__(self) -> None:
         if self.method not in DECIMATION_METHODS:
@@ -70,6 +78,8 @@ class DecimationParams:
             raise MuscleBenchError(f"feature angle must lie in (0, 180] degrees, got {self.feature_angle}")
         if self.search_steps < 1:
             raise MuscleBenchError(f"quadric search steps must be >= 1, got {self.search_steps}")
+        if not 0.5 <= self.coverage <= 1.0:
+            raise MuscleBenchError(f"quadric coverage must lie in [0.5, 1], got {self.coverage}")
 
 
 @dataclass(frozen=True)
@@ -144,11 +154,67 @@ def decimate_schroeder(
     return current, counts
 
 
-def _quadric(points: np.ndarray, faces: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
-    import fast_simplification
+class QuadricSequence:
+    """The whole quadric edge-collapse sequence of a mesh, replayed to any size.
 
-    p, f = fast_simplification.simplify(points, faces.astype(np.int32), target_count=int(count))
-    return np.asarray(p, dtype=float), np.asarray(f, dtype=np.int64)
+    fast-simplification (Garland and Heckbert's quadrics) is run once down to
+    ``floor`` triangles and records its collapses; the reduction to any
+    larger count is the replay of a prefix of them, the same mesh a direct
+    run to that count gives, at a third of the cost. The high- and the
+    low-resolution sets are then two prefixes of one sequence.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        Closed triangle mesh in mm.
+    floor : int
+        Fewest triangles the sequence reaches.
+    """
+
+    def __init__(self, mesh: pv.PolyData, *, floor: int):
+        import fast_simplification
+
+        self.points = np.asarray(mesh.points, dtype=float)
+        self.faces = triangles_of(mesh).astype(np.int32)
+        _, _, self.collapses = fast_simplification.simplify(
+            self.points, self.faces, target_count=int(min(floor, self.faces.shape[0])), return_collapses=True
+        )
+
+    def reduce(self, triangles: int) -> tuple[np.ndarray, np.ndarray]:
+        """About ``triangles`` triangles (each collapse removes two), flaps removed.
+
+        Returns
+        -------
+        points : (N, 3) ndarray
+        faces : (M, 3) ndarray
+        """
+        import fast_simplification
+
+        steps = int(np.clip((self.faces.shape[0] - triangles) // 2, 0, self.collapses.shape[0]))
+        if steps == 0:
+            return self.points.copy(), self.faces.astype(np.int64)
+        p, f, _ = fast_simplification.replay_simplification(self.points, self.faces, self.collapses[:steps])
+        return remove_flaps(np.asarray(p, dtype=float), np.asarray(f, dtype=np.int64))
+
+
+def remove_flaps(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Drop the triangles that occur twice, and the vertices left unused.
+
+    Quadric collapse does not check the link condition: now and then it folds
+    a triangle onto a neighbour, leaving a two-sided flap hanging from one
+    edge (that edge then has four triangles). Removing both copies restores
+    the closed, manifold surface, and moves no vertex.
+    """
+    key = np.sort(faces, axis=1)
+    _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    keep = counts[inverse.ravel()] == 1
+    if keep.all():
+        return points, faces
+    faces = faces[keep]
+    used = np.unique(faces)
+    remap = np.full(points.shape[0], -1, dtype=np.int64)
+    remap[used] = np.arange(used.size)
+    return points[used], remap[faces]
 
 
 def vertex_hausdorff(a: pv.PolyData, b: pv.PolyData, *, distance_to_a: SurfaceDistance | None = None) -> float:
@@ -157,71 +223,135 @@ def vertex_hausdorff(a: pv.PolyData, b: pv.PolyData, *, distance_to_a: SurfaceDi
     return float(max(np.max(to_a(b.points)), np.max(SurfaceDistance(b)(a.points))))
 
 
+def _same_topology(candidate: pv.PolyData, reference: dict) -> bool:
+    topo = mesh_topology(candidate)
+    return topo["closed"] == reference["closed"] and topo["manifold"] and topo["euler"] == reference["euler"]
+
+
 def decimate_quadric(
     mesh: pv.PolyData,
     *,
     tolerance_mm: float,
+    coverage: float = 1.0,
     search_steps: int = 5,
+    sequence: QuadricSequence | None = None,
+    start_triangles: int | None = None,
     cancelled: Callable[[], bool] | None = None,
 ) -> tuple[pv.PolyData, list[dict]]:
     """Quadric edge collapse to about the fewest triangles within a tolerance.
 
-    A count is accepted when :func:`vertex_hausdorff` between the reduced and
-    the input meshes is at most ``tolerance_mm`` and the reduction keeps the
-    input's topology (closed, manifold, same Euler characteristic: quadric
-    collapse does not guarantee it). The search starts at 10% of
-    the input and steps in log-count space along the line through the
-    last two trials (the distance falls about as the inverse of the count),
-    bracketing the tolerance; it stops after ``search_steps`` trials or when
-    the bracket is within 15%.
+    A count is accepted when the reduction keeps the input's topology
+    (closed, manifold, same Euler characteristic) and its distance is at most
+    ``tolerance_mm``: the distance is the ``coverage`` quantile of the
+    distances from the input's vertices to the reduced surface (1.0: the
+    largest), or the largest from the reduced vertices to the input, which
+    ever is larger. The input's vertices are measured on a fixed subsample
+    of at most :data:`MEASURED_VERTICES`. The distance falls about as a power
+    of the count, so each trial aims at the tolerance along the line through
+    the last two trials in log-log space, within the bracket found so far;
+    the search stops after ``search_steps`` trials or when the bracket is
+    within 15%.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        Closed triangle mesh in mm.
+    tolerance_mm : float
+    coverage : float
+        Fraction of the input's vertices that must lie within the tolerance.
+    search_steps : int
+        Most trials.
+    sequence : QuadricSequence, optional
+        The mesh's collapse sequence, when already computed (shared by the
+        high and low sets).
+    start_triangles : int, optional
+        First count tried (default: 5% of the input).
+    cancelled : callable, optional
+        Checked between trials.
 
     Returns
     -------
     mesh : pyvista.PolyData
         The smallest accepted reduction (the input itself if none is).
     search : list of dict
-        Every count tried, with its distance and whether it was accepted.
+        Every count tried: ``triangles``, ``distance_mm``, ``hausdorff_mm``,
+        ``topology_kept``, ``accepted``.
     """
-    points = np.asarray(mesh.points, dtype=float)
-    faces = triangles_of(mesh)
-    n = faces.shape[0]
-    to_input = SurfaceDistance(mesh)
-    topo_in = mesh_topology(mesh)
+    n = triangles_of(mesh).shape[0]
     floor = max(8, int(0.002 * n))
-    best = (points, faces, n)
+    seq = sequence if sequence is not None else QuadricSequence(mesh, floor=floor)
+    topo_in = mesh_topology(mesh)
+    measured = _measured_vertices(mesh)
+    to_input = SurfaceDistance(mesh)  # its locator serves every trial
+    best: tuple[pv.PolyData, int] = (mesh, n)
     rejected = floor
     search: list[dict] = []
-    count = max(floor, int(0.1 * n))
+    count = int(np.clip(start_triangles if start_triangles else 0.05 * n, floor, n))
     for _ in range(search_steps):
         if cancelled is not None and cancelled():
             raise CancelledError("decimation cancelled")
-        p, f = _quadric(points, faces, count)
-        candidate = polydata(p, f)
-        topo = mesh_topology(candidate)
-        same_topology = topo["closed"] == topo_in["closed"] and topo["manifold"] and topo["euler"] == topo_in["euler"]
-        distance = vertex_hausdorff(mesh, candidate, distance_to_a=to_input)
-        ok = distance <= tolerance_mm and same_topology
+        candidate = polydata(*seq.reduce(count))
+        kept = _same_topology(candidate, topo_in)
+        to_reduced = SurfaceDistance(candidate)(measured)
+        back = float(np.max(to_input(candidate.points)))
+        distance = max(float(np.quantile(to_reduced, coverage)), back)
+        ok = kept and distance <= tolerance_mm
         search.append(
-            {"triangles": int(f.shape[0]), "hausdorff_mm": distance, "topology_kept": bool(same_topology), "accepted": bool(ok)}
+            {
+                "triangles": int(candidate.n_cells),
+                "distance_mm": distance,
+                "hausdorff_mm": max(float(to_reduced.max()), back),
+                "topology_kept": bool(kept),
+                "accepted": bool(ok),
+            }
         )
-        if ok and count < best[2]:
-            best = (p, f, count)
+        if ok and count < best[1]:
+            best = (candidate, count)
         elif not ok:
             rejected = max(rejected, count)
-        if best[2] <= 1.15 * rejected:
+        if best[1] <= 1.15 * rejected:
             break
-        # distance ~ 1 / count: aim a little inside the tolerance, within the bracket
-        guess = count * (distance / (0.9 * tolerance_mm)) if distance > 0 else rejected
-        count = int(np.clip(guess, rejected * 1.05, best[2] / 1.05))
-        if count >= best[2] or count <= rejected:
-            count = int(np.sqrt(rejected * best[2]))
-    return polydata(best[0], best[1]), search
+        count = _next_count(search, tolerance_mm, rejected, best[1])
+    return best[0], search
+
+
+def _next_count(search: list[dict], tolerance_mm: float, rejected: int, accepted: int) -> int:
+    """The count whose distance the last two trials predict is 0.9 of the tolerance."""
+    last = search[-1]
+    slope = 1.0
+    if len(search) >= 2:
+        prev = search[-2]
+        dn = np.log(last["triangles"] / prev["triangles"])
+        dd = np.log(max(last["distance_mm"], 1e-12) / max(prev["distance_mm"], 1e-12))
+        if dn != 0 and dd < 0:
+            slope = float(np.clip(-dd / dn, 0.5, 2.0))
+    ratio = max(last["distance_mm"], 1e-12) / (0.9 * tolerance_mm)
+    guess = last["triangles"] * ratio ** (1.0 / slope)
+    lo, hi = rejected * 1.05, accepted / 1.05
+    if not lo < hi:
+        return int(np.sqrt(rejected * accepted))
+    return int(np.clip(guess, lo, hi))
+
+
+#: Most input vertices whose distance to a trial reduction is measured.
+MEASURED_VERTICES = 6000
+
+
+def _measured_vertices(mesh: pv.PolyData) -> np.ndarray:
+    """A fixed, evenly spread subsample of the mesh's vertices."""
+    points = np.asarray(mesh.points, dtype=float)
+    if points.shape[0] <= MEASURED_VERTICES:
+        return points
+    pick = np.random.default_rng(0).choice(points.shape[0], size=MEASURED_VERTICES, replace=False)
+    return points[np.sort(pick)]
 
 
 def decimate_mesh(
     mesh: pv.PolyData,
     *,
     params: DecimationParams = DecimationParams(),
+    sequence: QuadricSequence | None = None,
+    start_triangles: int | None = None,
     cancelled: Callable[[], bool] | None = None,
 ) -> DecimationResult:
     """Reduce a closed triangle mesh by the chosen method and measure the loss.
@@ -232,14 +362,21 @@ def decimate_mesh(
         The smoothed mesh, in mm.
     params : DecimationParams
         Method, tolerance and passes.
+    sequence : QuadricSequence, optional
+        Quadric: the mesh's collapse sequence, when already computed.
+    start_triangles : int, optional
+        Quadric: the first count tried (e.g. predicted from another set).
     cancelled : callable, optional
-        Checked between passes and bisection steps.
+        Checked between passes and search steps.
 
     Returns
     -------
     DecimationResult
         The reduced mesh; its size as a percentage of the input's triangles,
         its vertex Hausdorff distance to the input, and its volume change.
+        Schroeder measures every vertex of both meshes; quadric every vertex
+        of the reduced mesh and :data:`MEASURED_VERTICES` of the input, and
+        also reports ``distance_mm``, the ``coverage`` quantile it accepted.
     """
     n_in = triangles_of(mesh).shape[0]
     if n_in == 0:
@@ -252,17 +389,26 @@ def decimate_mesh(
             feature_angle=params.feature_angle,
             cancelled=cancelled,
         )
-        extra = {"triangles_per_pass": counts}
+        extra = {"hausdorff_mm": vertex_hausdorff(mesh, out), "triangles_per_pass": counts}
     else:
         out, search = decimate_quadric(
-            mesh, tolerance_mm=params.tolerance_mm, search_steps=params.search_steps, cancelled=cancelled
+            mesh,
+            tolerance_mm=params.tolerance_mm,
+            coverage=params.coverage,
+            search_steps=params.search_steps,
+            sequence=sequence,
+            start_triangles=start_triangles,
+            cancelled=cancelled,
         )
-        extra = {"search": search}
-    accepted = [t["hausdorff_mm"] for t in extra.get("search", []) if t["accepted"] and t["triangles"] == out.n_cells]
+        chosen = [t for t in search if t["accepted"] and t["triangles"] == out.n_cells]
+        if chosen:
+            extra = {"hausdorff_mm": chosen[0]["hausdorff_mm"], "distance_mm": chosen[0]["distance_mm"]}
+        else:
+            extra = {"hausdorff_mm": 0.0, "distance_mm": 0.0}
+        extra["search"] = search
     v_in, v_out = mesh_volume(mesh), mesh_volume(out)
     report = {
         "size_pct": 100.0 * out.n_cells / n_in,
-        "hausdorff_mm": accepted[0] if accepted else vertex_hausdorff(mesh, out),
         "volume_change_pct": 100.0 * (v_out - v_in) / v_in if v_in else 0.0,
         **extra,
     }

@@ -12,8 +12,12 @@ mesh against a true surface.
 Two presets: :meth:`ReconstructParams.thesis` runs every stage exactly as the
 thesis did (marching cubes, the patch fit on every vertex within the radius,
 Schroeder decimation); the default is the chain that measures best on the
-phantom (flying edges, the patch fit on evenly sampled patches, quadric
-decimation within the same tolerances).
+phantom, in accuracy and time (``musclebench bench reconstruct``): the
+shape-based surface (flying edges on each slice's blurred signed distance,
+which morphs between slices instead of leaving the 4 mm ridges), 3D Slicer's
+windowed-sinc smoothing, and one quadric collapse sequence replayed to the
+high- and low-resolution sets within the same tolerances (99% of the
+smoothed vertices within them).
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ from pathlib import Path
 import numpy as np
 import pyvista as pv
 
-from pipeline.decimation import DecimationParams, decimate_mesh
+from pipeline.decimation import DecimationParams, QuadricSequence, decimate_mesh
 from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.fileio import temporary_path
 from pipeline.mesh_io import write_label_nrrd, write_seg_nrrd, write_vtp, export_mesh, EXPORT_FORMATS
@@ -59,9 +63,9 @@ class ReconstructParams:
 
     volume: VolumeParams = VolumeParams()
     surface: SurfaceParams = SurfaceParams()
-    smoothing: SmoothingParams = SmoothingParams()
-    high: DecimationParams = DecimationParams(method="quadric", tolerance_mm=0.1)
-    low: DecimationParams = DecimationParams(method="quadric", tolerance_mm=0.25)
+    smoothing: SmoothingParams = SmoothingParams(method="sinc")
+    high: DecimationParams = DecimationParams(method="quadric", tolerance_mm=0.1, coverage=0.99)
+    low: DecimationParams = DecimationParams(method="quadric", tolerance_mm=0.25, coverage=0.99)
 
     def __post_init__(self) -> None:
         for name, kind in (
@@ -232,7 +236,7 @@ def reconstruct(
     if not isinstance(params, ReconstructParams):
         raise MuscleBenchError(f"params must be ReconstructParams, got {type(params).__name__}")
     report = progress if progress is not None else (lambda stage, fraction: None)
-    weights = {"volume": (0.0, 0.05), "surface": (0.05, 0.15), "smoothing": (0.15, 0.7), "high": (0.7, 0.85), "low": (0.85, 1.0)}
+    weights = {"volume": (0.0, 0.05), "surface": (0.05, 0.15), "smoothing": (0.15, 0.6), "low": (0.6, 0.8), "high": (0.8, 1.0)}
 
     _check_cancel(cancelled, "volume")
     report("volume", 0.0)
@@ -289,22 +293,38 @@ def reconstruct(
     )
 
     meshes = {"raw": raw, "smoothed": smoothed.mesh}
-    for name in ("high", "low"):
+    reduced_stages = {}
+    sequence, sequence_share = None, 0.0
+    n_quadric = sum(getattr(params, name).method == "quadric" for name in ("low", "high"))
+    if n_quadric:
+        t = time.perf_counter()
+        sequence = QuadricSequence(smoothed.mesh, floor=max(8, int(0.002 * smoothed.mesh.n_cells)))
+        sequence_share = (time.perf_counter() - t) / n_quadric
+    # low first: its count predicts where the high set's search starts
+    start = None
+    for name in ("low", "high"):
         _check_cancel(cancelled, name)
         report(name, weights[name][0])
+        level = getattr(params, name)
         t = time.perf_counter()
-        reduced = decimate_mesh(smoothed.mesh, params=getattr(params, name), cancelled=cancelled)
-        meshes[name] = reduced.mesh
-        stages.append(
-            _stage(
-                name,
-                time.perf_counter() - t,
-                reduced.mesh,
-                mesh_volume(reduced.mesh),
-                {**reduced.report, "topology": mesh_topology(reduced.mesh)},
-            )
+        reduced = decimate_mesh(
+            smoothed.mesh, params=level, sequence=sequence, start_triangles=start, cancelled=cancelled
         )
-    report("low", 1.0)
+        seconds = time.perf_counter() - t
+        if level.method == "quadric":
+            # the collapse sequence the sets replay is charged to them equally
+            seconds += sequence_share
+            start = int(reduced.mesh.n_cells * params.low.tolerance_mm / params.high.tolerance_mm)
+        meshes[name] = reduced.mesh
+        reduced_stages[name] = _stage(
+            name,
+            seconds,
+            reduced.mesh,
+            mesh_volume(reduced.mesh),
+            {**reduced.report, "topology": mesh_topology(reduced.mesh)},
+        )
+    stages += [reduced_stages["high"], reduced_stages["low"]]
+    report("high", 1.0)
     return Reconstruction(volume=volume, meshes=meshes, stages=stages, warnings=warnings, params=params)
 
 

@@ -4,8 +4,10 @@ The thesis (section 2.2.7, Garner's *smoothbone*) moves every vertex onto a
 polynomial surface fitted to the vertices within a patch radius, computes
 every new position before any replaces the old one, and runs three passes
 with radii 3.0, 3.5 and 4.0 mm. :func:`polynomial_patch_smooth` does one such
-pass, vectorised: a k-d tree finds each patch, and the normal equations of
-all the local quadratic least-squares fits are summed and solved in batches.
+pass, vectorised: one threaded fixed-k query of a k-d tree finds every patch
+(as a dense block of neighbour indices), and the 6 x 6 normal equations of
+all the local quadratic least-squares fits are built by batched matrix
+products and solved together.
 With ``patch_points`` set, each patch is represented by the means of the
 vertices in cells of a grid about ``radius * sqrt(pi / patch_points)`` wide
 (the same surface sampled evenly over the whole patch, a few dozen points
@@ -30,17 +32,19 @@ from pipeline.surface import polydata, signed_volume, triangles_of
 #: The smoothing methods, by their CLI names.
 SMOOTHING_METHODS = ("thesis", "sinc", "none")
 
-#: Pairs (vertex, patch point) summed at once: bounds the memory of a pass.
-_PAIRS_PER_BATCH = 400_000
+#: Vertex-sample pairs fitted at once: bounds the memory of a pass (~100 MB).
+_PAIRS_PER_BATCH = 1_000_000
+
+#: Neighbours asked of the k-d tree first; rows that fill them are asked again
+#: with twice as many, until every patch is complete.
+_FIRST_K = 48
 
 #: Exponents (of u, w) of the quadratic's terms: 1, u, w, u^2, u w, w^2.
 _BASIS = [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)]
 #: Exponents of the moments the normal equations need.
 _MOMENTS = [(a, b) for a in range(5) for b in range(5 - a)]
 #: ``gram[i, j] = moments[_GRAM_INDEX[i, j]]``.
-_GRAM_INDEX = np.array(
-    [[_MOMENTS.index((ai + aj, bi + bj)) for (aj, bj) in _BASIS] for (ai, bi) in _BASIS]
-)
+_GRAM_INDEX = np.array([[_MOMENTS.index((ai + aj, bi + bj)) for (aj, bj) in _BASIS] for (ai, bi) in _BASIS])
 
 
 @dataclass(frozen=True)
@@ -133,6 +137,36 @@ def _patch_samples(points: np.ndarray, normals: np.ndarray, cell: float) -> tupl
     return mean_p / counts[:, None], sum_n
 
 
+def patch_neighbours(
+    centres: np.ndarray, tree: cKDTree, radius: float
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Every sample within ``radius`` of each centre, as dense index blocks.
+
+    A fixed-``k`` query with an upper distance bound is one compiled call
+    (and threaded); rows whose ``k`` neighbours all lie within the radius may
+    have more, so they are asked again with twice the ``k``.
+
+    Returns
+    -------
+    list of (rows, neighbours)
+        ``rows`` (B,) indices into ``centres``; ``neighbours`` (B, k) sample
+        indices, ``tree.n`` where a row has fewer than ``k`` within the radius.
+        Every centre appears in exactly one block.
+    """
+    n_samples = tree.n
+    rows = np.arange(centres.shape[0])
+    k = min(_FIRST_K, n_samples)
+    blocks = []
+    while rows.size:
+        dist, idx = tree.query(centres[rows], k=k, distance_upper_bound=radius, workers=-1)
+        idx = idx.reshape(rows.size, k)
+        full = np.isfinite(dist.reshape(rows.size, k)[:, -1]) & (k < n_samples)
+        blocks.append((rows[~full], idx[~full]))
+        rows = rows[full]
+        k = min(2 * k, n_samples)
+    return blocks
+
+
 def polynomial_patch_smooth(
     points: np.ndarray,
     faces: np.ndarray,
@@ -182,62 +216,52 @@ def polynomial_patch_smooth(
         sample_p, sample_n = p, normals
     else:
         sample_p, sample_n = _patch_samples(p, normals, radius * np.sqrt(np.pi / patch_points))
-    sample_tree = cKDTree(sample_p)
-    counts = sample_tree.query_ball_point(p, radius, return_length=True)
-    per_batch = max(1, int(_PAIRS_PER_BATCH / max(1.0, float(counts.mean()))))
+    # one padding row (zero normal, far away) stands for "no neighbour"
+    pad_p = np.vstack([sample_p, np.zeros((1, 3))])
+    pad_n = np.vstack([sample_n, np.zeros((1, 3))])
     out = p.copy()
-    for start in range(0, p.shape[0], per_batch):
-        if cancelled is not None and cancelled():
-            raise CancelledError("smoothing cancelled")
-        stop = min(start + per_batch, p.shape[0])
-        out[start:stop] = _fit_batch(p[start:stop], sample_tree, sample_p, sample_n, radius)
+    for rows, neighbours in patch_neighbours(p, cKDTree(sample_p), radius):
+        per_batch = max(1, _PAIRS_PER_BATCH // max(1, neighbours.shape[1]))
+        for start in range(0, rows.size, per_batch):
+            if cancelled is not None and cancelled():
+                raise CancelledError("smoothing cancelled")
+            sel = slice(start, start + per_batch)
+            out[rows[sel]] = _fit_patches(p[rows[sel]], neighbours[sel], pad_p, pad_n, radius)
     return out
 
 
-def _fit_batch(
-    centres: np.ndarray, sample_tree: cKDTree, sample_p: np.ndarray, sample_n: np.ndarray, radius: float
+def _fit_patches(
+    centres: np.ndarray, neighbours: np.ndarray, sample_p: np.ndarray, sample_n: np.ndarray, radius: float
 ) -> np.ndarray:
-    pairs = cKDTree(centres).sparse_distance_matrix(sample_tree, radius, output_type="ndarray")
-    order = np.argsort(pairs["i"], kind="stable")
-    rows = pairs["i"][order].astype(np.int64)
-    cols = pairs["j"][order].astype(np.int64)
-    n_pts = np.bincount(rows, minlength=centres.shape[0])
-    has = n_pts > 0
-    starts = (np.cumsum(n_pts) - n_pts)[has]
+    """Move ``centres`` (B, 3) onto the quadratics fitted to their neighbours (B, k).
 
-    def per_row(values: np.ndarray) -> np.ndarray:
-        """Sum ``values`` ((C, P), one column per pair) over each vertex's pairs."""
-        total = np.zeros((values.shape[0], centres.shape[0]))
-        if values.shape[1]:
-            total[:, has] = np.add.reduceat(values, starts, axis=1)
-        return total
-
-    normal = per_row(np.ascontiguousarray(sample_n[cols].T)).T
+    The per-pair arithmetic runs in float32 (coordinates relative to the
+    centre, scaled by the radius: exact to about 1e-6 of it), the 6 x 6
+    systems are summed and solved in float64.
+    """
+    valid = neighbours < sample_p.shape[0] - 1
+    normal = sample_n[neighbours].sum(axis=1)
     length = np.linalg.norm(normal, axis=1, keepdims=True)
     normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
     helper = np.where(np.abs(normal[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
     t1 = np.cross(normal, helper)
     t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
     t2 = np.cross(normal, t1)
-    d = (sample_p[cols] - centres[rows]).T
-    frame = np.stack([t1, t2, normal], axis=1)[rows]
-    u, w, h = np.einsum("pij,jp->ip", frame, d)
-    u /= radius
-    w /= radius
-    # sums of u^a w^b (a + b <= 4) give the normal equations of the quadratic
-    # fit, sums of h u^a w^b (a + b <= 2) its right-hand side
-    terms = np.empty((len(_MOMENTS) + len(_BASIS), u.size))
-    powers_u = [np.ones_like(u), u, u * u, u * u * u, (u * u) * (u * u)]
-    powers_w = [np.ones_like(w), w, w * w, w * w * w, (w * w) * (w * w)]
-    for c, (a, b) in enumerate(_MOMENTS):
-        np.multiply(powers_u[a], powers_w[b], out=terms[c])
-    for c, (a, b) in enumerate(_BASIS):
-        np.multiply(terms[_MOMENTS.index((a, b))], h, out=terms[len(_MOMENTS) + c])
-    sums = per_row(terms)
-    moments = sums[: len(_MOMENTS)]
-    rhs = sums[len(_MOMENTS) :].T
-    gram = moments[_GRAM_INDEX].transpose(2, 0, 1)
-    n_fit = moments[0]
+    frame = (np.stack([t1, t2, normal], axis=1) / radius).astype(np.float32)
+    d = (sample_p[neighbours] - centres[:, None, :]).astype(np.float32)
+    u, w, h = np.matmul(frame, d.transpose(0, 2, 1)).transpose(1, 0, 2)
+    # the normal equations need the sums of u^a w^b (a + b <= 4) over each
+    # patch, the right-hand side the sums of h u^a w^b (a + b <= 2)
+    pu = [valid.astype(np.float32)]
+    pw = [np.ones_like(w)]
+    for _ in range(4):
+        pu.append(pu[-1] * u)
+        pw.append(pw[-1] * w)
+    moments = np.stack([(pu[a] * pw[b]).sum(axis=1, dtype=np.float64) for a, b in _MOMENTS], axis=1)
+    h = h * pu[0]
+    rhs = radius * np.stack([(h * pu[a] * pw[b]).sum(axis=1, dtype=np.float64) for a, b in _BASIS], axis=1)
+    gram = moments[:, _GRAM_INDEX]
+    n_fit = valid.sum(axis=1)
     height = np.zeros(centres.shape[0])
     full = n_fit >= 6
     if np.any(full):

@@ -19,10 +19,10 @@ from scipy import sparse
 from scipy.sparse import csgraph
 
 from pipeline.errors import MuscleBenchError
-from pipeline.volume import MuscleVolume
+from pipeline.volume import MuscleVolume, slice_distance_volume
 
 #: The surface extraction methods, by their CLI names.
-SURFACE_METHODS = ("flying-edges", "mc", "surface-nets", "discrete-flying-edges")
+SURFACE_METHODS = ("shape-based", "flying-edges", "mc", "surface-nets", "discrete-flying-edges")
 
 
 @dataclass(frozen=True)
@@ -32,13 +32,19 @@ class SurfaceParams:
     Attributes
     ----------
     method : str
-        ``"flying-edges"`` (VTK, the default: the same mesh as marching cubes,
-        faster), ``"mc"`` (scikit-image's marching cubes, the thesis' method),
+        ``"shape-based"`` (the default: flying edges on each slice's blurred
+        in-plane signed distance, :func:`pipeline.volume.slice_distance_volume`,
+        so the surface morphs between slices with no ridges),
+        ``"flying-edges"`` (VTK on the binary volume: the same mesh as
+        marching cubes, faster), ``"mc"`` (scikit-image's marching cubes, the
+        thesis' method),
         ``"surface-nets"`` (VTK, with its own constrained smoothing) or
         ``"discrete-flying-edges"`` (VTK's label variant, what 3D Slicer uses).
     level : float
-        Iso-level between outside (0) and inside (1) for the two contouring
-        methods.
+        Iso-level between outside (0) and inside (1) for the two binary
+        contouring methods.
+    blur_px : float
+        Shape-based: in-plane Gaussian sigma of the distance field, pixels.
     nets_iterations : int
         Smoothing iterations of surface nets (0: the raw voxel-face surface).
     keep_largest : bool
@@ -46,8 +52,9 @@ class SurfaceParams:
         report the others.
     """
 
-    method: str = "flying-edges"
+    method: str = "shape-based"
     level: float = 0.5
+    blur_px: float = 0.6
     nets_iterations: int = 16
     keep_largest: bool = True
 
@@ -56,6 +63,8 @@ class SurfaceParams:
             raise MuscleBenchError(f"surface method must be one of {', '.join(SURFACE_METHODS)}, got {self.method!r}")
         if not 0.0 < self.level < 1.0:
             raise MuscleBenchError(f"surface level must lie strictly between 0 and 1, got {self.level}")
+        if not np.isfinite(self.blur_px) or not 0.0 <= self.blur_px <= 5.0:
+            raise MuscleBenchError(f"shape-based blur must lie in [0, 5] pixels, got {self.blur_px}")
         if self.nets_iterations < 0:
             raise MuscleBenchError(f"surface nets iterations must be >= 0, got {self.nets_iterations}")
 
@@ -113,6 +122,12 @@ def extract_surface(volume: MuscleVolume, *, params: SurfaceParams = SurfacePara
         volume = MuscleVolume(mask=mask, affine=volume.affine @ shift, offset=volume.offset, warnings=volume.warnings)
     if params.method == "mc":
         points, faces = _marching_cubes(mask, params.level)
+    elif params.method == "shape-based":
+        pixel = np.linalg.norm(volume.affine[:3, :2], axis=0)
+        if not np.isclose(pixel[0], pixel[1], rtol=1e-6):
+            raise MuscleBenchError(f"shape-based surfaces need square pixels, got {pixel[0]:g} x {pixel[1]:g} mm")
+        field = slice_distance_volume(mask, pixel_mm=float(pixel[0]), blur_px=params.blur_px)
+        points, faces = _vtk_surface(field, params)
     else:
         points, faces = _vtk_surface(mask, params)
     if faces.shape[0] == 0:
@@ -140,17 +155,18 @@ def _marching_cubes(mask: np.ndarray, level: float) -> tuple[np.ndarray, np.ndar
     return verts[:, ::-1].astype(float), faces.astype(np.int64)
 
 
-def _vtk_surface(mask: np.ndarray, params: SurfaceParams) -> tuple[np.ndarray, np.ndarray]:
+def _vtk_surface(volume: np.ndarray, params: SurfaceParams) -> tuple[np.ndarray, np.ndarray]:
+    """Contour a bool mask, or for shape-based a float32 distance field at 0."""
     enable_vtk_threads()
-    k, h, w = mask.shape
+    k, h, w = volume.shape
     image = pv.ImageData(dimensions=(w, h, k))
-    image.point_data["mask"] = mask.reshape(-1).view(np.uint8)
+    image.point_data["mask"] = volume.reshape(-1).view(np.uint8) if volume.dtype == bool else volume.reshape(-1)
     image.point_data.active_scalars_name = "mask"
-    if params.method == "flying-edges":
+    if params.method in ("flying-edges", "shape-based"):
         from vtkmodules.vtkFiltersCore import vtkFlyingEdges3D
 
         alg = vtkFlyingEdges3D()
-        alg.SetValue(0, params.level)
+        alg.SetValue(0, 0.0 if params.method == "shape-based" else params.level)
         alg.ComputeNormalsOff()
         alg.ComputeGradientsOff()
         alg.ComputeScalarsOff()
@@ -354,8 +370,11 @@ def sample_surface(mesh: pv.PolyData, n: int, *, seed: int = 0) -> np.ndarray:
 class SurfaceDistance:
     """Exact distances from points to a triangle mesh.
 
-    VTK's cell locator finds, for every point, the closest point on the
-    closest triangle (a compiled loop, about 10 microseconds a point).
+    VTK's implicit poly-data distance builds a cell locator on the mesh once
+    and then finds, for a whole array of points in one compiled loop, the
+    closest point on the closest triangle; measuring the same mesh again
+    costs no new locator (the decimation search measures every trial
+    against the smoothed mesh).
 
     Parameters
     ----------
@@ -364,9 +383,13 @@ class SurfaceDistance:
     """
 
     def __init__(self, mesh: pv.PolyData):
+        from vtkmodules.vtkFiltersCore import vtkImplicitPolyDataDistance
+
         if triangles_of(mesh).shape[0] == 0:
             raise MuscleBenchError("cannot measure distances to a mesh with no triangles")
         self._mesh = mesh
+        self._implicit = vtkImplicitPolyDataDistance()
+        self._implicit.SetInput(mesh)
 
     def closest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Closest points on the mesh and their distances: ``(N, 3)``, ``(N,)``."""
@@ -379,7 +402,15 @@ class SurfaceDistance:
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """Distances ``(N,)`` from ``points`` to the mesh."""
-        return self.closest(points)[1]
+        from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
+        from vtkmodules.vtkCommonCore import vtkDoubleArray
+
+        q = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 3))
+        if q.shape[0] == 0:
+            return np.zeros(0)
+        out = vtkDoubleArray()
+        self._implicit.FunctionValue(numpy_to_vtk(q, deep=True), out)
+        return np.abs(vtk_to_numpy(out)).astype(float)
 
 
 def surface_distances(

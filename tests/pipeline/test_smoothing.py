@@ -6,7 +6,7 @@ import pyvista as pv
 
 from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.smoothing import SmoothingParams, polynomial_patch_smooth, smooth_mesh
-from pipeline.surface import extract_surface, mesh_volume, signed_volume, triangles_of
+from pipeline.surface import SurfaceParams, extract_surface, mesh_volume, signed_volume, triangles_of
 from pipeline.volume import crop_mask_stack
 
 PX, SPACING, Z0 = 0.66, 4.0, 60.0
@@ -28,7 +28,7 @@ def raw_capsule():
     pts = np.stack(np.broadcast_arrays(cols[None] * PX, rows[None] * PX, z), axis=-1).reshape(-1, 3)
     mask = (capsule_distance(pts) <= 0).reshape(30, 80, 80)
     affine = np.array([[PX, 0, 0, 0], [0, PX, 0, 0], [0, 0, -SPACING, Z0], [0, 0, 0, 1]])
-    return extract_surface(crop_mask_stack(mask, affine)).mesh
+    return extract_surface(crop_mask_stack(mask, affine), params=SurfaceParams(method="flying-edges")).mesh
 
 
 @pytest.mark.parametrize("patch_points", [None, 40])

@@ -24,7 +24,7 @@ def sphere_stack(radius_mm, voxel_mm, centre=(12.0, 12.0, 12.0), n=50):
     return mask, np.diag([voxel_mm, voxel_mm, voxel_mm, 1.0])
 
 
-@pytest.mark.parametrize("method", ["mc", "flying-edges", "discrete-flying-edges", "surface-nets"])
+@pytest.mark.parametrize("method", ["shape-based", "mc", "flying-edges", "discrete-flying-edges", "surface-nets"])
 def test_sphere_is_closed_outward_and_on_the_true_surface(method):
     mask, affine = sphere_stack(8.0, 0.5)
     result = extract_surface(crop_mask_stack(mask, affine), params=SurfaceParams(method=method))
@@ -49,7 +49,7 @@ def test_flipped_anisotropic_grid_gives_positive_volume_and_world_positions():
     mask = ((cols * px - 26.0) ** 2 + (rows * px - 26.0) ** 2)[None] + dz**2 <= 144.0
     affine = np.array([[px, 0, 0, 0], [0, px, 0, 0], [0, 0, -spacing, z0], [0, 0, 0, 1]])
     mc = extract_surface(crop_mask_stack(mask, affine), params=SurfaceParams(method="mc")).mesh
-    fe = extract_surface(crop_mask_stack(mask, affine)).mesh
+    fe = extract_surface(crop_mask_stack(mask, affine), params=SurfaceParams(method="flying-edges")).mesh
     assert mc.n_points == fe.n_points
     assert mesh_volume(mc) == pytest.approx(mesh_volume(fe), rel=1e-9)
     assert mesh_volume(fe) > 0
@@ -60,10 +60,38 @@ def test_flipped_anisotropic_grid_gives_positive_volume_and_world_positions():
     assert fe.bounds[0] == pytest.approx(26.0 - 12.0, abs=px)
 
 
+def test_shape_based_surface_morphs_between_slices_and_domes_the_caps():
+    # a cone along z, 4 mm slices: the binary surface steps half-way between
+    # slices, the shape-based one follows the cone
+    px, spacing = 0.5, 4.0
+    rows, cols = np.mgrid[0:90, 0:90]
+    z = 40.0 - np.arange(12) * spacing  # 40 ... -4
+    radius = np.where((z > 0) & (z <= 36), 4.0 + 0.5 * z, 0.0)[:, None, None]
+    mask = ((cols * px - 22.0) ** 2 + (rows * px - 22.0) ** 2)[None] < radius**2
+    affine = np.array([[px, 0, 0, 0], [0, px, 0, 0], [0, 0, -spacing, 40.0], [0, 0, 0, 1]])
+    volume = crop_mask_stack(mask, affine)
+    meshes = {m: extract_surface(volume, params=SurfaceParams(method=m)).mesh for m in ("shape-based", "flying-edges")}
+
+    def radial_error(mesh):
+        p = mesh.points[(mesh.points[:, 2] > 6) & (mesh.points[:, 2] < 34)]
+        return np.abs(np.hypot(p[:, 0] - 22.0, p[:, 1] - 22.0) - (4.0 + 0.5 * p[:, 2]))
+
+    shape, binary = radial_error(meshes["shape-based"]), radial_error(meshes["flying-edges"])
+    assert binary.mean() > 0.3  # the steps: +-1 mm of radius between slices
+    assert shape.mean() < 0.15 and shape.mean() < 0.25 * binary.mean()
+    # the caps: flat half a spacing out for binary; a dome reaching 2/3 of a spacing for shape-based
+    assert meshes["flying-edges"].points[:, 2].max() == pytest.approx(36.0 + 2.0)
+    top = meshes["shape-based"].points[:, 2].max()
+    assert 36.0 + 2.0 < top <= 36.0 + 4.0 * 2 / 3 + 0.2
+    for mesh in meshes.values():
+        topo = mesh_topology(mesh, thorough=True)
+        assert topo["closed"] and topo["manifold"] and topo["genus"] == 0
+
+
 def test_separate_pieces_keep_the_largest_and_report_the_others():
     mask, affine = sphere_stack(8.0, 0.5)
     mask[14:18, 2:6, 2:6] = True  # a 2 mm cube beside the sphere, on slices it spans
-    result = extract_surface(crop_mask_stack(mask, affine))
+    result = extract_surface(crop_mask_stack(mask, affine), params=SurfaceParams(method="flying-edges"))
     assert mesh_topology(result.mesh)["components"] == 1
     assert mesh_volume(result.mesh) == pytest.approx(4.0 / 3.0 * np.pi * 512, rel=0.03)
     assert len(result.dropped) == 1
@@ -87,6 +115,8 @@ def test_bad_params():
         SurfaceParams(method="cubes")
     with pytest.raises(MuscleBenchError, match="level"):
         SurfaceParams(level=1.0)
+    with pytest.raises(MuscleBenchError, match="blur"):
+        SurfaceParams(blur_px=-1.0)
 
 
 def test_surface_distance_is_exact_on_a_sphere():
