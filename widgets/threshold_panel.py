@@ -8,18 +8,28 @@ Moving a slider emits ``thresholdChanged(threshold)`` after a short pause
 on every pixel of slider travel. The panel builds the threshold dataclass;
 its validation and every default (a kind's sliders start at its dataclass'
 defaults) are the pipeline's.
+
+Below the sliders, the muscle's tendon colour sample (a
+:class:`~pipeline.threshold.TendonColour` the user clicked on the light
+tendon) is shown as a swatch with its CIE Lab values and a Clear button;
+the panel only shows it and emits ``tendonClearRequested`` (the workspace
+owns the sample and its file).
 """
 
 from __future__ import annotations
 
+import cv2
+import numpy as np
 from PySide6.QtCore import Qt, QTimer, Signal
 from PySide6.QtWidgets import (
-    QComboBox, QFormLayout, QHBoxLayout, QLabel, QSlider, QStackedWidget, QVBoxLayout, QWidget,
+    QComboBox, QFormLayout, QGroupBox, QHBoxLayout, QLabel, QPushButton, QSlider, QStackedWidget, QVBoxLayout,
+    QWidget,
 )
 
 from pipeline.errors import MuscleBenchError
 from pipeline.threshold import (
-    DEFAULT_THRESHOLD, PREFILTERS, LabThreshold, NeighbourhoodBoxThreshold, RGBBoxThreshold, Threshold,
+    DEFAULT_THRESHOLD, PREFILTERS, LabThreshold, NeighbourhoodBoxThreshold, RGBBoxThreshold, TendonColour,
+    Threshold,
 )
 
 #: Combo-box entries: (label, kind).
@@ -30,6 +40,12 @@ KINDS = [
 ]
 
 DEBOUNCE_MS = 180
+
+
+def lab_to_rgb8(lab) -> tuple[int, int, int]:
+    """The sRGB colour (0..255 per channel) of one CIE Lab triple, for a swatch."""
+    rgb = cv2.cvtColor(np.asarray(lab, np.float32).reshape(1, 1, 3), cv2.COLOR_Lab2RGB).reshape(3)
+    return tuple(int(v) for v in np.clip(np.round(rgb * 255.0), 0, 255))
 
 
 class _LabelledSlider(QWidget):
@@ -70,9 +86,12 @@ class ThresholdPanel(QWidget):
     thresholdChanged(threshold)
         The new :data:`~pipeline.threshold.Threshold`, debounced by
         :data:`DEBOUNCE_MS`.
+    tendonClearRequested()
+        The user pressed the tendon colour's Clear button.
     """
 
     thresholdChanged = Signal(object)
+    tendonClearRequested = Signal()
 
     def __init__(self, threshold: Threshold = DEFAULT_THRESHOLD, parent: QWidget | None = None):
         super().__init__(parent)
@@ -121,6 +140,7 @@ class ThresholdPanel(QWidget):
         layout.addLayout(top)
         layout.addWidget(self.pages)
         layout.addWidget(self.error_label)
+        layout.addWidget(self._build_tendon_box())
         layout.addStretch(1)
 
         self._timer = QTimer(self)
@@ -133,6 +153,38 @@ class ThresholdPanel(QWidget):
         self.prefilter_box.currentIndexChanged.connect(self._timer.start)
         for s in (self.lab_distance, self.lab_radius, self.box_k, self.box_radius, *self.rgb_lo, *self.rgb_hi):
             s.slider.valueChanged.connect(self._timer.start)
+
+    def _build_tendon_box(self) -> QGroupBox:
+        box = QGroupBox("Tendon colour", self)
+        self.tendon_swatch = QLabel(box)
+        self.tendon_swatch.setFixedSize(36, 24)
+        self.tendon_label = QLabel(box)
+        self.tendon_label.setWordWrap(True)
+        self.tendon_clear_button = QPushButton("Clear", box)
+        self.tendon_clear_button.setToolTip("Forget this muscle's tendon colour: outlines take the muscle colour only")
+        self.tendon_clear_button.clicked.connect(self.tendonClearRequested)
+        row = QHBoxLayout(box)
+        row.addWidget(self.tendon_swatch)
+        row.addWidget(self.tendon_label, 1)
+        row.addWidget(self.tendon_clear_button)
+        self.set_tendon_colour(None)
+        return box
+
+    def set_tendon_colour(self, tendon: TendonColour | None, where: str = "") -> None:
+        """Show the muscle's tendon colour sample (``None``: no sample), ``where`` it was taken."""
+        self.tendon = tendon
+        self.tendon_swatch.setVisible(tendon is not None)
+        self.tendon_clear_button.setEnabled(tendon is not None)
+        if tendon is None:
+            self.tendon_swatch.setStyleSheet("")
+            self.tendon_label.setText("none: with the Tendon colour tool (K), click the light tendon so the "
+                                      "outline takes it in")
+            return
+        r, g, b = lab_to_rgb8(tendon.mean_lab)
+        self.tendon_swatch.setStyleSheet(f"background-color: rgb({r}, {g}, {b}); border: 1px solid #808080")
+        L, a, bb = tendon.mean_lab
+        self.tendon_label.setText(f"L* {L:.0f}, a* {a:.0f}, b* {bb:.0f}, within {tendon.distance:g} ΔE"
+                                  + (f"<br>{where}" if where else ""))
 
     # -- values -----------------------------------------------------------
     def threshold(self) -> Threshold:

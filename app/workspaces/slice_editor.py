@@ -5,11 +5,21 @@
    inferior neighbour slices, and the muscle's outline on the previous and
    next slices as a faint overlay.
 2. **Rough outline.** Click a seed: the rough outline appears at once; the
-   threshold sliders re-run it live (debounced, off the GUI thread).
+   threshold sliders re-run it live (debounced, off the GUI thread). A
+   click with the Tendon colour tool (K) on the light tendon samples its
+   colour (:func:`pipeline.threshold.sample_tendon_colour`); the sample is
+   kept per muscle in ``study.json`` (``thresholds["tendon"][muscle]``) and
+   passed to every later rough outline and propagation of that muscle, so
+   the outline carries on into the tendinous ends instead of stopping where
+   the dark muscle does.
 3. **Refine.** Drag vertices, lasso add and subtract, paint and erase with
    the brush, cut, mark tendon (lasso or lightness), erase islands, fill
    holes, smooth, simplify; propagate to the next or previous slice and
    interpolate between edited ones, with a per-slice report of each run.
+
+Slices are numbered from 1 for the user (slider, strip, report table,
+status bar); the pipeline's 0-based indices are converted here, including
+in the pipeline's report messages (:func:`one_based_message`).
 
 Every edit is a pipeline function's result pushed as an
 :class:`~app.outline_commands.OutlineEditCommand` on the document's one
@@ -27,6 +37,7 @@ from __future__ import annotations
 
 import inspect
 import json
+import re
 import shutil
 import threading
 from importlib import resources
@@ -50,11 +61,13 @@ from pipeline import refine
 from pipeline.errors import MuscleBenchError
 from pipeline.fileio import atomic_write_json
 from pipeline.outline import (
-    OutlineEdit, SliceOutline, check_muscle_name, list_outlined_muscles, now_stamp,
+    OutlineEdit, SliceOutline, check_muscle_name, list_outlined_muscles, now_stamp, rasterize, rasterize_tendon,
 )
 from pipeline.propagate import interpolate_outlines, propagate_muscle
 from pipeline.rough_outline import RoughOutlineParams, rough_outline
-from pipeline.threshold import study_threshold, threshold_to_dict
+from pipeline.threshold import (
+    TendonColour, rgb_to_lab, sample_tendon_colour, study_threshold, threshold_to_dict,
+)
 from widgets.lasso_tool import StrokeItem
 from widgets.muscle_catalogue import MuscleCatalogueWidget
 from widgets.outline_items import OutlineItem, STATUS_COLOURS, muscle_colour
@@ -64,6 +77,7 @@ from widgets.threshold_panel import ThresholdPanel
 #: Tools: name -> (button text, stroke mode of the StrokeItem or None).
 TOOLS = {
     "seed": ("Seed", None),
+    "tendon_colour": ("Tendon colour", None),
     "vertex": ("Vertices", None),
     "lasso_add": ("Lasso +", "lasso"),
     "lasso_subtract": ("Lasso −", "lasso"),
@@ -76,6 +90,8 @@ TOOLS = {
 STEPS = ("1  Reference", "2  Rough outline", "3  Refine")
 #: The tendon lightness slider's start (CIE L*): :func:`pipeline.refine.mark_tendon_lightness`'s default.
 TENDON_LIGHTNESS = inspect.signature(refine.mark_tendon_lightness).parameters["min_lightness"].default
+#: How much lighter (CIE L*) than the muscle a tendon colour sample must be.
+TENDON_CONTRAST = 10.0
 CURRENT_COLOUR = QColor(60, 230, 90)
 NEIGHBOUR_COLOURS = (QColor(120, 200, 255), QColor(255, 170, 90))
 
@@ -136,6 +152,84 @@ def add_reference_images(study, muscle: str, paths) -> list[Path]:
     return copies
 
 
+# -- the tendon colour sample (study.json) ---------------------------------------
+def load_tendon_colour(study, muscle: str) -> tuple[TendonColour | None, dict]:
+    """The tendon colour sampled for ``muscle`` and where (``{"slice", "x", "y"}``, 0-based), or ``(None, {})``.
+
+    Kept in ``study.json`` under ``thresholds["tendon"][muscle]`` beside the
+    outline threshold, so the study carries it and every tool reads it.
+    """
+    table = (study.thresholds or {}).get("tendon") or {}
+    obj = table.get(muscle) if isinstance(table, dict) else None
+    if obj is None:
+        return None, {}
+    where = f"{study.root / 'study.json'}: thresholds.tendon.{muscle}"
+    if not isinstance(obj, dict) or "mean_lab" not in obj:
+        raise MuscleBenchError(f"{where}: expected {{\"mean_lab\": [L, a, b], \"distance\": ...}}, got {str(obj)[:60]}")
+    try:
+        tendon = TendonColour(tuple(obj["mean_lab"]), float(obj.get("distance", 10.0)))
+        place = {key: int(obj[key]) for key in ("slice", "x", "y") if key in obj}
+    except (TypeError, ValueError) as exc:
+        raise MuscleBenchError(f"{where}: {exc}") from None
+    return tendon, place
+
+
+def save_tendon_colour(study, muscle: str, tendon: TendonColour | None, place: dict | None = None) -> None:
+    """Keep (or with ``None`` forget) the tendon colour of ``muscle`` in ``study.json``, atomically."""
+    check_muscle_name(muscle)
+    thresholds = dict(study.thresholds or {})
+    table = dict(thresholds.get("tendon") or {})
+    if tendon is None:
+        table.pop(muscle, None)
+    else:
+        table[muscle] = {"mean_lab": [round(v, 3) for v in tendon.mean_lab], "distance": tendon.distance,
+                         **{key: int(v) for key, v in (place or {}).items()}, "time": now_stamp()}
+    if table:
+        thresholds["tendon"] = table
+    else:
+        thresholds.pop("tendon", None)
+    study.thresholds = thresholds
+    study.save()
+
+
+def muscle_lightness(image: np.ndarray, outline: SliceOutline | None, seed=None, *, radius: int = 5) -> float | None:
+    """Mean CIE L* of the muscle on ``image``: inside ``outline`` less its tendon part, else around ``seed``.
+
+    What a tendon colour sample is compared with ("lighter than the muscle");
+    ``None`` when neither gives at least 10 pixels.
+    """
+    h, w = image.shape[:2]
+    mask = np.zeros((h, w), bool)
+    if outline is not None and outline.regions:
+        mask = rasterize(outline, (h, w))
+        if outline.tendon:
+            mask &= ~rasterize_tendon(outline, (h, w))
+    if mask.sum() < 10 and seed is not None:
+        r, c = int(round(seed[1])), int(round(seed[0]))
+        mask = np.zeros((h, w), bool)
+        mask[max(r - radius, 0):r + radius + 1, max(c - radius, 0):c + radius + 1] = True
+    if mask.sum() < 10:
+        return None
+    return float(rgb_to_lab(image[mask])[:, 0].mean())
+
+
+_SLICE_NUMBER = re.compile(r"\b(slices?|between|from) (\d+)(?:( and | to | or )(\d+))?\b")
+
+
+def one_based_message(message: str) -> str:
+    """A pipeline message with its 0-based slice numbers counted from 1, as the editor shows them.
+
+    Rewrites "slice N", "slices N and M", "between N and M", "from N to M"
+    ("slice 3: interpolated between 2 and 5" -> "slice 4: interpolated
+    between 3 and 6").
+    """
+    def shift(m: re.Match) -> str:
+        second = f"{m.group(3)}{int(m.group(4)) + 1}" if m.group(4) else ""
+        return f"{m.group(1)} {int(m.group(2)) + 1}{second}"
+
+    return _SLICE_NUMBER.sub(shift, message)
+
+
 def load_catalogue() -> list[dict]:
     """The thesis' Tables 1.1 and 1.2 from ``resources/muscles.json`` ([] when absent)."""
     try:
@@ -187,14 +281,15 @@ def start_task(parent, connect, fn, *args):
     return task
 
 
-def _rough_task(image, seed, params, *, progress, cancelled):
+def _rough_task(image, seed, params, tendon, *, progress, cancelled):
     progress("rough outline", 0.0)
-    return rough_outline(image, seed, params=params)
+    return rough_outline(image, seed, params=params, tendon=tendon)
 
 
-def _propagate_task(study, outlines, start, stop, threshold, others, *, progress, cancelled):
+def _propagate_task(study, outlines, start, stop, threshold, others, tendon, reference, *, progress, cancelled):
     progress("propagate", 0.0)
-    return propagate_muscle(study, outlines, start=start, stop=stop, threshold=threshold, others=others)
+    return propagate_muscle(study, outlines, start=start, stop=stop, threshold=threshold, others=others,
+                            tendon=tendon, reference=reference)
 
 
 def _interpolate_task(outlines, shape, pixel_mm, *, progress, cancelled):
@@ -216,6 +311,8 @@ class SliceEditorWorkspace(SlicesWorkspace):
         study = document.study
         self.store = OutlineStore(document, self)
         self.seeds: dict[tuple[str, int], tuple[float, float]] = {}
+        #: The colour of each muscle's last seed: propagation's fallback where a slice is nearly all tendon.
+        self.seed_references: dict[str, object] = {}
         self.tool = "seed"
         self._rough_generation = 0
         self._rough_task = None
@@ -277,6 +374,7 @@ class SliceEditorWorkspace(SlicesWorkspace):
         self.outline_item.vertexDeleteRequested.connect(self._on_outline_vertex_delete)
         self.stroke.strokeFinished.connect(self._on_stroke_finished)
         self.threshold_panel.thresholdChanged.connect(self._on_threshold_changed)
+        self.threshold_panel.tendonClearRequested.connect(self.clear_tendon_colour)
         self.catalogue.muscleSelected.connect(document.set_muscle)
         self.catalogue.notesEdited.connect(self._on_catalogue_notes_edited)
         self.catalogue.referenceImagesAdded.connect(self._on_catalogue_images_added)
@@ -372,7 +470,8 @@ class SliceEditorWorkspace(SlicesWorkspace):
         box.setContentsMargins(4, 4, 4, 4)
         hint = QLabel("Click inside the muscle (seed tool, S). The ray runs anterior (up) to the first "
                       "pixel outside the threshold and follows the border from there. Moving a slider "
-                      "re-runs the outline from the same seed.", page)
+                      "re-runs the outline from the same seed. Where the muscle has a light tendon, click "
+                      "it once with the Tendon colour tool (K): outlines then take it in.", page)
         hint.setWordWrap(True)
         box.addWidget(hint)
         box.addWidget(self.threshold_panel, 1)
@@ -464,8 +563,9 @@ class SliceEditorWorkspace(SlicesWorkspace):
         for row, report in enumerate(reports):
             message = report["message"]
             prefix = f"slice {report['slice']}: "
-            if message.startswith(prefix):  # the pipeline counts slices from 0, the editor from 1
+            if message.startswith(prefix):  # the slice column says it already
                 message = message[len(prefix):]
+            message = one_based_message(message)
             values = (str(report["slice"] + 1), report["status"], f"{report['area_mm2']:.1f}", message)
             for col, value in enumerate(values):
                 item = QTableWidgetItem(value)
@@ -572,6 +672,7 @@ class SliceEditorWorkspace(SlicesWorkspace):
                 self.catalogue.set_reference_images(reference_images(self.document.study, name))
             except MuscleBenchError as exc:
                 self._say(str(exc))
+        self._show_tendon_colour()
         self._refresh_overlays()
 
     def _on_document_outlines_changed(self, muscle: str) -> None:
@@ -695,6 +796,95 @@ class SliceEditorWorkspace(SlicesWorkspace):
             return False
         return self.commit(k, None, "delete outline")
 
+    # -- tendon colour ------------------------------------------------------
+    def tendon_colour(self) -> TendonColour | None:
+        """The current muscle's tendon colour sample (``None`` when it has none)."""
+        if not self.muscle:
+            return None
+        return load_tendon_colour(self.document.study, self.muscle)[0]
+
+    def _muscle_lightness(self, k: int) -> tuple[float | None, str]:
+        """The current muscle's L* on slice ``k`` (its outline, else its seed), else on its nearest outlined slice."""
+        study = self.document.study
+        slices = self.store.get(self.muscle).slices
+        light = muscle_lightness(study.image(k), slices.get(k), self.seeds.get((self.muscle, k)))
+        if light is not None:
+            return light, f"on slice {k + 1}"
+        for kk in sorted(slices, key=lambda j: abs(j - k)):
+            light = muscle_lightness(study.image(kk), slices[kk])
+            if light is not None:
+                return light, f"on slice {kk + 1}"
+        return None, ""
+
+    def sample_tendon(self, x: float, y: float) -> bool:
+        """Sample the current muscle's tendon colour at ``(x, y)`` (outline coordinates) on this slice.
+
+        The sample must be at least :data:`TENDON_CONTRAST` L* lighter than
+        the muscle (its outline or seed on this slice, else its nearest
+        outlined slice; with neither, lighter than the tendon lightness
+        default); otherwise nothing changes and the status bar says why.
+        The accepted sample is saved in ``study.json`` and, in Step 2 with
+        a seed on this slice, the rough outline is re-run with it.
+        """
+        if not self.muscle:
+            self._say("Choose a muscle first (Step 1, the catalogue).")
+            return False
+        study, k, muscle = self.document.study, self.document.current_slice, self.muscle
+        try:
+            prefilter = self.threshold_panel.threshold().prefilter
+            tendon = sample_tendon_colour(study.image(k), (x, y), prefilter=prefilter)
+            muscle_l, where = self._muscle_lightness(k)
+        except MuscleBenchError as exc:
+            self._say(f"Tendon colour: {exc}")
+            return False
+        light = tendon.mean_lab[0]
+        if muscle_l is not None and light < muscle_l + TENDON_CONTRAST:
+            self._say(f"Tendon colour: the click at ({x:.0f}, {y:.0f}) on slice {k + 1} has L* {light:.0f}, not "
+                      f"lighter than {muscle} (L* {muscle_l:.0f} {where}) by {TENDON_CONTRAST:g}; click the light "
+                      f"tendon. Nothing changed.")
+            return False
+        if muscle_l is None and light < TENDON_LIGHTNESS:
+            self._say(f"Tendon colour: the click at ({x:.0f}, {y:.0f}) on slice {k + 1} has L* {light:.0f}, darker "
+                      f"than tendon (L* {TENDON_LIGHTNESS:g} or more); click the light tendon. Nothing changed.")
+            return False
+        place = {"slice": k, "x": int(round(x)), "y": int(round(y))}
+        try:
+            save_tendon_colour(study, muscle, tendon, place)
+        except (MuscleBenchError, OSError) as exc:
+            self._say(f"Cannot save the tendon colour in study.json: {exc}")
+            return False
+        self._show_tendon_colour()
+        self._say(f"Tendon colour of {muscle} sampled on slice {k + 1} at ({place['x']}, {place['y']}): L* {light:.0f}"
+                  + (f" (the muscle {muscle_l:.0f})" if muscle_l is not None else "")
+                  + "; rough outlines and propagation now take it in.")
+        seed = self.seeds.get((muscle, k))
+        if seed is not None and self.side.currentIndex() == 1:
+            self.place_seed(*seed)
+        return True
+
+    def clear_tendon_colour(self) -> bool:
+        """Forget the current muscle's tendon colour (outlines already made keep their tendon)."""
+        if not self.muscle or self.tendon_colour() is None:
+            return False
+        try:
+            save_tendon_colour(self.document.study, self.muscle, None)
+        except (MuscleBenchError, OSError) as exc:
+            self._say(f"Cannot save study.json: {exc}")
+            return False
+        self._show_tendon_colour()
+        self._say(f"Tendon colour of {self.muscle} cleared: outlines take the muscle colour only.")
+        return True
+
+    def _show_tendon_colour(self) -> None:
+        try:
+            tendon, place = load_tendon_colour(self.document.study, self.muscle) if self.muscle else (None, {})
+        except MuscleBenchError as exc:
+            self._say(str(exc))
+            tendon, place = None, {}
+        where = (f"clicked on slice {place['slice'] + 1} at ({place.get('x', '?')}, {place.get('y', '?')})"
+                 if "slice" in place else "")
+        self.threshold_panel.set_tendon_colour(tendon, where)
+
     # -- seed and rough outline ------------------------------------------
     def place_seed(self, x: float, y: float) -> None:
         """Outline the current muscle around seed ``(x, y)`` (outline coordinates) on this slice.
@@ -714,6 +904,7 @@ class SliceEditorWorkspace(SlicesWorkspace):
             return
         try:
             params = RoughOutlineParams(threshold=self.threshold_panel.threshold())
+            tendon = self.tendon_colour()
         except MuscleBenchError as exc:
             self._say(str(exc))
             return
@@ -725,15 +916,18 @@ class SliceEditorWorkspace(SlicesWorkspace):
             task.finished.connect(lambda result: self._on_rough_finished(generation, muscle, k, (x, y), result))
             task.failed.connect(lambda exc: self._on_rough_failed(generation, muscle, k, exc))
 
-        self._rough_task = start_task(self, connect, _rough_task, study.image(k), (x, y), params)
+        self._rough_task = start_task(self, connect, _rough_task, study.image(k), (x, y), params, tendon)
 
     def _on_rough_finished(self, generation, muscle, k, seed, result) -> None:
         if generation != self._rough_generation or muscle != self.muscle:
             return
         self._rough_task = None
         self.seeds[(muscle, k)] = seed
+        if result.reference is not None:
+            self.seed_references[muscle] = result.reference
         if self.commit(k, result.outline, "rough outline", merge_key=(muscle, k, seed)):
-            self._say(f"Rough outline of {muscle} on slice {k + 1}: {result.outline.area_px:.0f} px, "
+            tendon = (f", {result.outline.tendon_area_px:.0f} px of it tendon" if result.outline.tendon else "")
+            self._say(f"Rough outline of {muscle} on slice {k + 1}: {result.outline.area_px:.0f} px{tendon}, "
                       f"{result.outline.n_points} vertices")
         self._refresh_overlays()
 
@@ -759,10 +953,13 @@ class SliceEditorWorkspace(SlicesWorkspace):
 
     # -- view events ----------------------------------------------------------
     def _on_view_pixel_clicked(self, col: float, row: float, button) -> None:
-        if button != Qt.MouseButton.LeftButton or self.tool != "seed":
+        if button != Qt.MouseButton.LeftButton or self.tool not in ("seed", "tendon_colour"):
             return
         self.threshold_panel.flush()
-        self.place_seed(col - 0.5, row - 0.5)
+        if self.tool == "tendon_colour":
+            self.sample_tendon(col - 0.5, row - 0.5)
+        else:
+            self.place_seed(col - 0.5, row - 0.5)
 
     def _vertex_edit(self, label: str, fn, region: int, ring: int, index: int, *xy) -> None:
         ref = refine.VertexRef(region, ring, index)
@@ -826,13 +1023,14 @@ class SliceEditorWorkspace(SlicesWorkspace):
             return
         try:
             threshold = self.threshold_panel.threshold()
+            tendon = self.tendon_colour()
         except MuscleBenchError as exc:
             self._say(str(exc))
             return
         study = self.document.study
         others = [self.store.get(m) for m in list_outlined_muscles(study) if m != self.muscle]
         self._start_long_task("propagate", _propagate_task, study, self.store.get(self.muscle), k, target,
-                              threshold, others, go_to=target)
+                              threshold, others, tendon, self.seed_references.get(self.muscle), go_to=target)
 
     def interpolate(self) -> None:
         """Interpolate the current muscle on the slices between its outlined ones."""
@@ -857,7 +1055,7 @@ class SliceEditorWorkspace(SlicesWorkspace):
             task.progress.connect(lambda stage, f: (self.progress.setFormat(f"{label}: {stage} %p%"),
                                                     self.progress.setValue(int(100 * f))))
             task.finished.connect(lambda result: self._on_long_finished(label, muscle, before, result, go_to))
-            task.failed.connect(lambda exc: self._on_long_ended(f"{label}: {exc}"))
+            task.failed.connect(lambda exc: self._on_long_ended(f"{label}: {one_based_message(str(exc))}"))
             task.cancelledDone.connect(lambda: self._on_long_ended(f"{label}: cancelled; nothing changed"))
 
         self._long_task = start_task(self, connect, fn, *args)
@@ -875,7 +1073,7 @@ class SliceEditorWorkspace(SlicesWorkspace):
 
     def _on_long_finished(self, label: str, muscle: str, before, result, go_to: int | None) -> None:
         outlines, reports = result
-        report = reports[-1]["message"] if reports else ""
+        report = one_based_message(reports[-1]["message"]) if reports else ""
         self.show_reports(f"{label} {muscle}: {len(reports)} slice(s)", reports)
         edits = []
         for k in sorted(set(before.slices) | set(outlines.slices)):
