@@ -492,6 +492,18 @@ class AutoSliceParams:
         follow the sideways steps of its centroids where a neighbour or a
         bone clips it (they tilted planes by up to 20 degrees and made wide
         neighbouring planes cross).
+    axis_weight : float
+        With an ``axis`` given to :func:`auto_slice`, the weight of the
+        penalty on the centreline's tilt away from it (``r^2`` times the
+        squared sine of the tilt, against the centroids' misfit), >= 0. A
+        muscle wider than about a third of its length has no stable
+        perpendicular: tilted planes reach towards its belly on one side and
+        its tip on the other, so their centroids slide the way that tilts
+        the refitted line further (the phantom's deltoid turned from the
+        vertical to 78 degrees in four passes, the brachialis settled at 22
+        degrees). The default 1 keeps them within a few degrees of the axis,
+        while a slender muscle's slant, fixed by centroids spread over its
+        whole length, is hardly changed.
     """
 
     n_planes: int
@@ -502,6 +514,7 @@ class AutoSliceParams:
     degree: int = 4
     end_inset: float = 0.05
     smoothing: float = 3.0
+    axis_weight: float = 1.0
 
     def __post_init__(self):
         checks = [
@@ -513,6 +526,7 @@ class AutoSliceParams:
             (isinstance(self.degree, (int, np.integer)) and 1 <= self.degree <= 9, "degree from 1 to 9", self.degree),
             (math.isfinite(self.end_inset) and 0 < self.end_inset < 0.25, "end_inset in (0, 0.25)", self.end_inset),
             (math.isfinite(self.smoothing) and self.smoothing >= 0, "smoothing >= 0", self.smoothing),
+            (math.isfinite(self.axis_weight) and self.axis_weight >= 0, "axis_weight >= 0", self.axis_weight),
         ]
         for ok, expected, got in checks:
             if not ok:
@@ -599,33 +613,48 @@ class _Centreline:
 
     @classmethod
     def smoothing(
-        cls, through: np.ndarray, param: np.ndarray, areas: np.ndarray, smoothing: float, extension: float
+        cls,
+        through: np.ndarray,
+        param: np.ndarray,
+        areas: np.ndarray,
+        smoothing: float,
+        extension: float,
+        axis: np.ndarray | None = None,
+        axis_weight: float = 0.0,
     ) -> "_Centreline":
-        """Penalised cubic B-spline of ``through`` against arc length ``param``.
+        """Penalised cubic B-spline of the cross-section centroids ``through``
+        against arc length ``param``.
 
-        It minimises ``sum_i w_i |p_i - f(s_i)|^2 + smoothing * mean((r^2 f'')^2)``
-        with area weights ``w`` scaled to sum 1 and ``r = sqrt(area / pi)``
-        the local section radius, with ``f''`` the curvature in arc length
-        (P-spline second differences). Bending is penalised in proportion to
-        how far it would tilt planes across the section (planes perpendicular
-        to a curve meet at its centre of curvature, inside a section as wide
-        as the radius of curvature), so a thin tube may follow a tight bend
+        It minimises ``sum_i w_i |p_i - f(s_i)|^2 + smoothing * mean((r^2 f'')^2)
+        + axis_weight * sum_i w_i r_i^2 |f'(s_i) - (f'(s_i).a) a|^2`` with area
+        weights ``w`` scaled to sum 1, ``r = sqrt(area / pi)`` the local
+        section radius, ``f''`` the curvature in arc length (P-spline second
+        differences) and ``a`` the given ``axis``. Bending is penalised by how
+        far it moves the planes' rims (planes perpendicular to a curve meet
+        at its centre of curvature), so a thin tube may follow a tight bend
         while a wide muscle's centreline ignores the sideways steps of its
-        centroids. Both terms are in mm^2, so ``smoothing`` has no unit.
+        centroids; the last term does the same for a tilt away from the
+        axis. All terms are in mm^2, so the weights have no unit.
         """
         s = np.asarray(param, float) - param[0]
         length = float(s[-1])
         segments = max(4, len(s) // 2)
         h = length / segments
         knots = np.r_[[0.0] * 3, np.linspace(0.0, length, segments + 1), [length] * 3]
-        basis = BSpline.design_matrix(np.clip(s, 0.0, length), knots, 3).toarray()
+        where = np.clip(s, 0.0, length)
+        basis = BSpline.design_matrix(where, knots, 3).toarray()
         n_coef = basis.shape[1]
         greville = (knots[1:-3] + knots[2:-2] + knots[3:-1]) / 3.0
         radius2 = np.interp(greville[1:-1], s, areas / np.pi)
         second = (np.eye(n_coef)[:-2] - 2 * np.eye(n_coef, k=1)[:-2] + np.eye(n_coef, k=2)[:-2]) * (radius2 / h**2)[:, None]
         w = areas / areas.sum()
-        lhs = basis.T @ (w[:, None] * basis) + (smoothing / len(second)) * second.T @ second
-        coef = np.linalg.solve(lhs, basis.T @ (w[:, None] * through))
+        lhs = np.kron(basis.T @ (w[:, None] * basis) + (smoothing / len(second)) * second.T @ second, np.eye(3))
+        if axis is not None and axis_weight > 0:
+            slope = BSpline(knots, np.eye(n_coef), 3).derivative()(where)
+            across = np.eye(3) - np.outer(axis, axis)
+            lhs += axis_weight * np.kron(slope.T @ ((w * areas / np.pi)[:, None] * slope), across)
+        rhs = (basis.T @ (w[:, None] * through)).reshape(-1)
+        coef = np.linalg.solve(lhs, rhs).reshape(n_coef, 3)
         spline = BSpline(knots, coef, 3)
         sd = np.linspace(0.0, length, _DENSE)
         return cls(spline(sd), spline.derivative()(sd), extension)
@@ -663,15 +692,17 @@ def _fit_centreline(fit, vertices: np.ndarray) -> tuple[_Centreline, float, floa
     )
 
 
-def _initial_points(surface: _Surface, slabs: int) -> np.ndarray:
-    """Area-weighted centroids of the surface in slabs across its main axis."""
+def _initial_points(surface: _Surface, slabs: int, axis: np.ndarray | None) -> np.ndarray:
+    """Area-weighted centroids of the surface in slabs across ``axis``,
+    by default its principal axis (the direction it is longest in)."""
     f = surface.faces
     a, b, c = (surface.points[f[:, k]] for k in range(3))
     area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
     centre = (a + b + c) / 3.0
     mean = np.average(centre, axis=0, weights=area)
     cov = np.cov((centre - mean).T, aweights=area)
-    axis = np.linalg.eigh(cov)[1][:, -1]
+    if axis is None:
+        axis = np.linalg.eigh(cov)[1][:, -1]
     proj = (centre - mean) @ axis
     edges = np.linspace(proj.min(), proj.max(), slabs + 1)
     which = np.clip(np.searchsorted(edges, proj, side="right") - 1, 0, slabs - 1)
@@ -692,6 +723,8 @@ def auto_slice(
     degree: int = 4,
     end_inset: float = 0.05,
     smoothing: float = 3.0,
+    axis=None,
+    axis_weight: float = 1.0,
 ) -> AutoSliceResult:
     """Slice a muscle surface with N planes perpendicular to its centreline.
 
@@ -723,6 +756,16 @@ def auto_slice(
         Number of planes (>= 2).
     origin, tol_mm, max_iter, size, degree, end_inset, smoothing : keyword-only
         See :class:`AutoSliceParams`.
+    axis : (3,) array_like, optional, keyword-only
+        The direction the muscle runs in (either way): the first centreline
+        runs through slabs across it, and the refinement keeps the planes
+        near perpendicular to it (see ``axis_weight``). Default none: the
+        principal axis, the direction the surface is longest in, for the
+        first centreline, and no such constraint; pass ``(0, 0, 1)`` for a
+        muscle along a limb in a transverse stack, as it may be wider than
+        it is long (the phantom's deltoid).
+    axis_weight : float, keyword-only
+        See :class:`AutoSliceParams`.
 
     Returns
     -------
@@ -736,11 +779,12 @@ def auto_slice(
     """
     params = AutoSliceParams(
         n_planes=n_planes, origin=origin, tol_mm=tol_mm, max_iter=max_iter, size=size, degree=degree, end_inset=end_inset,
-        smoothing=smoothing,
+        smoothing=smoothing, axis_weight=axis_weight,
     )
     surface = _prepare(mesh)
     n, m = params.n_planes, max(params.n_planes, _SAMPLES)
-    slabs = _initial_points(surface, m)
+    direction = None if axis is None else _unit(axis, "the muscle's axis")
+    slabs = _initial_points(surface, m, direction)
     curve, s0, s1 = _fit_centreline(lambda reach: _Centreline.polynomial(slabs, params.degree, reach), surface.points)
     history: list[dict] = []
     converged = False
@@ -773,7 +817,10 @@ def auto_slice(
         previous = planes
         centroids = np.array([c.centroid for c in samples])
         curve, s0, s1 = _fit_centreline(
-            lambda reach: _Centreline.smoothing(centroids, along, areas, params.smoothing, reach), surface.points
+            lambda reach: _Centreline.smoothing(
+                centroids, along, areas, params.smoothing, reach, direction, params.axis_weight
+            ),
+            surface.points,
         )
     curve, s0, s1 = kept
     if m != n:

@@ -160,8 +160,12 @@ def slicing_accuracy(
     lat: int = 40,
     long: int = 40,
     convex_tol: float = 0.01,
+    axis=(0.0, 0.0, 1.0),
 ) -> dict:
     """Auto-slice one true muscle surface and measure the result against its truth.
+
+    ``axis`` is passed to :func:`pipeline.slicing.auto_slice` (default z: the
+    phantom's muscles run along the arm; ``None``: the principal axis).
 
     Returns
     -------
@@ -179,7 +183,7 @@ def slicing_accuracy(
     from pipeline.wireframe import build_wireframe
 
     t0 = time.perf_counter()
-    result = auto_slice(surface, n_planes)
+    result = auto_slice(surface, n_planes, axis=axis)
     seconds = time.perf_counter() - t0
     centroids = np.array([s.centroid for s in result.slices])
     truth = true_cross_sections(surface, centreline, centroids)
@@ -208,7 +212,9 @@ def slicing_accuracy(
     }
 
 
-def phantom_table(*, seed: int = 0, n_planes: int = 12, resolution_mm: float = 0.4, study_root=None) -> list[dict]:
+def phantom_table(
+    *, seed: int = 0, n_planes: int = 12, resolution_mm: float = 0.4, study_root=None, axis=(0.0, 0.0, 1.0)
+) -> list[dict]:
     """:func:`slicing_accuracy` for every muscle of the phantom (generated in
     a temporary folder unless ``study_root`` holds one), on its exact surface
     sampled at ``resolution_mm``."""
@@ -220,7 +226,8 @@ def phantom_table(*, seed: int = 0, n_planes: int = 12, resolution_mm: float = 0
         truth = load_truth(study)
         return [
             slicing_accuracy(
-                m.surface(resolution_mm=resolution_mm), m.centreline, m.volume_mm3, name=m.name, n_planes=n_planes
+                m.surface(resolution_mm=resolution_mm), m.centreline, m.volume_mm3, name=m.name, n_planes=n_planes,
+                axis=axis,
             )
             for m in truth.muscles
         ]
@@ -248,12 +255,16 @@ def main(argv=None) -> int:
     parser.add_argument("--resolution", type=float, default=0.4, metavar="MM")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--study", default=None, help="an existing phantom study (else one is generated)")
+    parser.add_argument("--principal", action="store_true", help="start from the principal axis, not z")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     if args.what == "speed":
         print(json.dumps(run(), indent=2))
         return 0
-    rows = phantom_table(seed=args.seed, n_planes=args.planes, resolution_mm=args.resolution, study_root=args.study)
+    rows = phantom_table(
+        seed=args.seed, n_planes=args.planes, resolution_mm=args.resolution, study_root=args.study,
+        axis=None if args.principal else (0.0, 0.0, 1.0),
+    )
     if args.json:
         print(json.dumps(rows, indent=2))
     else:

@@ -28,10 +28,29 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--origin", choices=["superior", "inferior"], default="superior", help="which end is the origin")
     p.add_argument("--size", type=float, default=1.0, help="scale of the plane matrices (default 1)")
     p.add_argument("--tol", type=float, default=0.1, metavar="MM", help="refinement tolerance (default 0.1 mm)")
+    p.add_argument(
+        "--axis", metavar="AXIS", type=parse_axis,
+        help="direction the muscle runs in: x, y, z or X,Y,Z (default: its longest direction); "
+        "z for a muscle along a limb, which keeps wide muscles' planes near transverse",
+    )
     p.add_argument("--study", metavar="STUDY", help="study folder whose outlines (or phantom truth) give the tendon values")
     p.add_argument("--muscle", metavar="NAME", help="the muscle in --study (default: the output file's name)")
     add_json_flag(p)
     p.set_defaults(func=run)
+
+
+def parse_axis(text: str) -> tuple[float, float, float]:
+    """``x``, ``y``, ``z`` or three comma-separated numbers, not all zero."""
+    named = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+    if text.strip().lower() in named:
+        return named[text.strip().lower()]
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(np.isfinite(values)) or not any(values):
+        raise argparse.ArgumentTypeError(f"expected x, y, z or X,Y,Z (not all zero), got {text!r}")
+    return values
 
 
 def read_mesh(path: str | Path):
@@ -81,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     if args.muscle and not args.study:
         raise UsageError("slice: --muscle needs --study (the study whose outlines give the tendon values)")
     mesh = read_mesh(args.mesh)
-    result = auto_slice(mesh, args.planes, origin=args.origin, tol_mm=args.tol, size=args.size)
+    result = auto_slice(mesh, args.planes, origin=args.origin, tol_mm=args.tol, size=args.size, axis=args.axis)
     tendon, source = None, None
     if args.study:
         tendon_mask, muscle_mask, affine, source = study_masks(args.study, args.muscle or out.stem)

@@ -81,3 +81,78 @@ def test_slice_command_bad_input_exits_2(tmp_path, capsys):
     assert main(["slice", str(tmp_path / "none.vtp"), str(tmp_path / "o.points"), "--planes", "4"]) == 2
     assert "no such file" in capsys.readouterr().err
     assert not (tmp_path / "o.points").exists()
+
+
+@pytest.fixture(scope="module")
+def biceps_mesh(small_phantom, tmp_path_factory):
+    """The small phantom's biceps (tendinous at both ends) as a coarse .vtp."""
+    from pipeline.phantom import load_truth
+
+    path = tmp_path_factory.mktemp("biceps") / "biceps.vtp"
+    load_truth(small_phantom).muscle("biceps").surface(resolution_mm=1.5).save(path)
+    return path
+
+
+def test_slice_command_tendon_from_phantom_truth_and_outlines(small_phantom, biceps_mesh, tmp_path, capsys):
+    import shutil
+
+    from pipeline.outline import MuscleOutlines, outline_from_mask, save_outlines
+    from pipeline.phantom import load_truth
+    from pipeline.points_format import read_points
+    from pipeline.study import Study
+
+    out = tmp_path / "biceps.points"
+    args = ["slice", str(biceps_mesh), str(out), "--planes", "9", "--study", str(small_phantom.root), "--json"]
+    assert main(args) == 0
+    truth_run = json.loads(capsys.readouterr().out)
+    assert truth_run["tendon_source"] == "phantom truth"
+    tendon = np.array(truth_run["tendon"])
+    assert tendon[0] > 0.2 and tendon[-1] > 0.2  # both ends are tendinous
+    np.testing.assert_array_equal(tendon[3:6], 0.0)  # the belly is all muscle
+    np.testing.assert_allclose([p.tendon for p in read_points(out).planes], tendon, atol=5e-7)
+
+    # the same masks drawn as outlines give the same values
+    root = tmp_path / "study"
+    shutil.copytree(small_phantom.root, root)
+    study = Study.load(root)
+    truth = load_truth(study)
+    whole = truth.labels == truth.muscle("biceps").label
+    slices = {
+        k: outline_from_mask(whole[k], tendon_mask=whole[k] & truth.tendon[k], author="test", time="now")
+        for k in range(study.n_slices)
+        if whole[k].any()
+    }
+    save_outlines(study, MuscleOutlines("biceps", slices))
+    assert main(["slice", str(biceps_mesh), str(out), "--planes", "9", "--study", str(root), "--muscle", "biceps", "--json"]) == 0
+    outline_run = json.loads(capsys.readouterr().out)
+    assert outline_run["tendon_source"] == "outlines"
+    np.testing.assert_allclose(outline_run["tendon"], tendon, atol=1e-12)
+
+
+def test_slice_command_tendon_bad_input_exits_2(small_phantom, biceps_mesh, tmp_path, capsys):
+    out = tmp_path / "biceps.points"
+    assert main(["slice", str(biceps_mesh), str(out), "--planes", "5", "--muscle", "biceps"]) == 2
+    assert "--muscle needs --study" in capsys.readouterr().err
+    assert main(["slice", str(biceps_mesh), str(out), "--planes", "5", "--study", str(small_phantom.root), "--muscle", "deltoidus"]) == 2
+    assert "no muscle 'deltoidus' in the phantom" in capsys.readouterr().err
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    assert main(["slice", str(biceps_mesh), str(out), "--planes", "5", "--study", str(plain), "--muscle", "biceps"]) == 2
+    assert str(plain) in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_slice_command_axis(tmp_path, capsys):
+    from app.bench.slice import bent_capsule
+
+    mesh, _ = bent_capsule(around=48, along=40, cap_rings=6)
+    mesh_path = tmp_path / "capsule.vtp"
+    mesh.save(mesh_path)
+    out = tmp_path / "capsule.points"
+    assert main(["slice", str(mesh_path), str(out), "--planes", "6", "--axis", "1,0,-1", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["converged"] and np.median(result["areas_mm2"]) == pytest.approx(np.pi * 25, rel=0.02)
+    with pytest.raises(SystemExit) as exit_info:
+        main(["slice", str(mesh_path), str(out), "--planes", "6", "--axis", "0,0"])
+    assert exit_info.value.code == 2
+    assert "expected x, y, z or X,Y,Z" in capsys.readouterr().err

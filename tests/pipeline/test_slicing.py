@@ -286,3 +286,33 @@ def test_auto_slice_rejects_bad_options_and_meshes(capsule):
             AutoSliceParams(**kwargs)
     with pytest.raises(MuscleBenchError, match="open one"):
         auto_slice(pv.Sphere().remove_cells([0]), 5)
+
+
+# --- phantom accuracy (issue 6) -----------------------------------------------
+
+
+def test_phantom_brachialis_slices_match_the_truth(small_phantom):
+    """The brachialis is wider than a third of its length and has two vessels
+    through it: refined without an axis its planes drifted to 22 degrees; with
+    the arm's axis they converge, their areas match the true cross-sections
+    perpendicular to the true centreline and the model keeps the volume."""
+    from app.bench.slice import slicing_accuracy
+    from pipeline.phantom import load_truth
+
+    m = load_truth(small_phantom).muscle("brachialis")
+    report = slicing_accuracy(m.surface(resolution_mm=1.2), m.centreline, m.volume_mm3, name=m.name, axis=(0, 0, 1))
+    assert report["converged"] and report["iterations"] <= 10
+    assert report["max_area_error_pct"] < 3.0
+    assert abs(report["volume_error_pct"]) < 3.0
+    assert abs(report["mesh_volume_error_pct"]) < 0.5  # the reference surface itself
+    assert report["planes"] == 12
+
+
+def test_axis_options_are_checked(capsule):
+    mesh, _ = capsule
+    with pytest.raises(MuscleBenchError, match="non-zero the muscle's axis"):
+        auto_slice(mesh, 5, axis=(0, 0, 0))
+    with pytest.raises(MuscleBenchError, match="axis_weight >= 0"):
+        AutoSliceParams(n_planes=5, axis_weight=-1.0)
+    with pytest.raises(MuscleBenchError, match="smoothing >= 0"):
+        AutoSliceParams(n_planes=5, smoothing=float("nan"))
