@@ -1085,6 +1085,8 @@ class SliceEditorWorkspace(SlicesWorkspace):
         self.cancel_button.setVisible(False)
         if not edits:
             self._say(f"{label}: nothing changed" + (f" ({report})" if report else ""))
+            if go_to is not None and go_to in outlines.slices:
+                self.document.set_slice(go_to)
             return
         try:
             push_edits(self.document, self.store, edits, label=f"{label} {muscle} ({len(edits)} slices)")

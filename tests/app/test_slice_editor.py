@@ -1,4 +1,4 @@
-"""The slice editor under Xvfb: seed, drag, cut, lasso, undo, and the outline file after every edit."""
+"""The slice editor under Xvfb: seed, drag, cut, lasso, tendon colour, undo, and the files after every edit."""
 
 import json
 import shutil
@@ -35,13 +35,12 @@ def truth(phantom):
     return load_truth(phantom)
 
 
-@pytest.fixture
-def editor(qtbot, phantom):
+def open_editor(qtbot, study):
     """The workspace on its own (no other workspaces), active so its shortcuts work."""
     from app.document import StudyDocument
     from app.workspaces.slice_editor import SliceEditorWorkspace
 
-    document = StudyDocument(phantom)
+    document = StudyDocument(study)
     ws = SliceEditorWorkspace(document)
     qtbot.addWidget(ws)
     ws.resize(1400, 900)
@@ -49,6 +48,27 @@ def editor(qtbot, phantom):
     qtbot.waitExposed(ws)
     ws.windowHandle().requestActivate()
     qtbot.waitUntil(ws.isActiveWindow)
+    return ws
+
+
+@pytest.fixture
+def editor(qtbot, phantom):
+    ws = open_editor(qtbot, phantom)
+    yield ws, ws
+    ws.close_workspace()
+
+
+@pytest.fixture
+def small_copy(small_phantom, tmp_path):
+    """A writable copy of the session's small phantom (16 slices, 200 px)."""
+    root = tmp_path / "small"
+    shutil.copytree(small_phantom.root, root)
+    return Study.load(root)
+
+
+@pytest.fixture
+def small_editor(qtbot, small_copy):
+    ws = open_editor(qtbot, small_copy)
     yield ws, ws
     ws.close_workspace()
 
@@ -343,7 +363,8 @@ def test_propagate_and_interpolate_mark_the_strip(editor, qtbot, phantom, truth)
     assert ws.current_outline(k + 2).status == "interpolated"
     assert ws.strip.statuses()[k + 2] == "interpolated"
     assert ws.report_table.rowCount() == 1 and ws.report_table.item(0, 1).text() == "interpolated"
-    assert "interpolated between" in ws.report_table.item(0, 3).text()
+    # between the propagated k + 1 and the copy at k + 3: the pipeline's 0-based numbers shown 1-based
+    assert ws.report_table.item(0, 3).text() == f"interpolated between {k + 2} and {k + 4}"
     count = window.document.undo_stack.count()
     window.document.undo_stack.undo()
     assert window.document.undo_stack.count() == count
@@ -450,3 +471,136 @@ def test_catalogue_lists_the_thesis_tables_and_the_study_muscles(editor, truth):
     ws.catalogue.table.selectRow(row)
     assert window.document.current_muscle == "Teres minor"
     assert ws.muscle_box.currentText() == "Teres minor"
+
+
+# -- the tendon colour click -------------------------------------------------------------
+def propagate_down_to(qtbot, window, ws, stop):
+    """Press ] until slice ``stop`` is reached or propagation stops."""
+    while window.document.current_slice < stop:
+        k = window.document.current_slice
+        ws.view.setFocus()
+        qtbot.keyClick(ws.view, Qt.Key.Key_BracketRight)
+        qtbot.waitUntil(lambda: ws._long_task is None, timeout=15000)
+        if window.document.current_slice == k:
+            return
+
+
+def tendon_cover(ws, study, own_tendon, k):
+    outline = ws.current_outline(k)
+    if outline is None:
+        return 0.0
+    return (rasterize(outline, study.shape) & own_tendon[k]).sum() / own_tendon[k].sum()
+
+
+def test_tendon_colour_click_carries_the_outline_into_the_tendon(small_editor, qtbot, small_copy):
+    from scipy import ndimage
+
+    from app.workspaces.slice_editor import SliceEditorWorkspace, load_tendon_colour
+    from pipeline.outline import rasterize_tendon
+    from pipeline.phantom import load_truth
+
+    window, ws = small_editor
+    study = small_copy
+    truth = load_truth(study)
+    m = truth.muscle("biceps")
+    own_tendon = (truth.labels == m.label) & truth.tendon
+    k0 = int(m.seed["slice"])
+    # the inferior end: the last slice with a plainly visible tendon, and the slice before it
+    end = int(np.nonzero(own_tendon.sum(axis=(1, 2)) >= 100)[0].max())
+    assert end > k0 + 2 and own_tendon[end - 1].sum() >= 100
+
+    # without a tendon sample the outline keeps to the dark muscle and loses the tendon end
+    seed_click(qtbot, window, ws, m.name, k0, m.seed["x"], m.seed["y"])
+    propagate_down_to(qtbot, window, ws, end)
+    assert tendon_cover(ws, study, own_tendon, end - 1) < 0.1
+    assert tendon_cover(ws, study, own_tendon, end) < 0.1
+
+    # the user clicks the middle of the light tendon on the end slice with the Tendon colour tool (K)
+    window.document.set_slice(end)
+    ws.set_step(1)
+    ws.view.setFocus()
+    qtbot.keyClick(ws.view, Qt.Key.Key_K)
+    assert ws.tool == "tendon_colour"
+    depth = ndimage.distance_transform_edt(np.pad(own_tendon[end], 1))[1:-1, 1:-1]
+    ty, tx = np.unravel_index(int(np.argmax(depth)), depth.shape)
+    count = window.document.undo_stack.count()
+    qtbot.mouseClick(ws.view.viewport(), Qt.MouseButton.LeftButton, pos=view_point(ws, tx, ty))
+    assert "sampled on slice" in ws.messages[-1], ws.messages[-1]
+    assert window.document.undo_stack.count() == count
+    assert ws.threshold_panel.tendon is not None and not ws.threshold_panel.tendon_swatch.isHidden()
+    saved = json.loads((study.root / "study.json").read_text())["thresholds"]["tendon"][m.name]
+    assert (saved["slice"], saved["x"], saved["y"]) == (end, int(tx), int(ty))
+    assert saved["mean_lab"][0] > 55  # the tendon is light; the muscle is near L* 20
+    assert ws.threshold_panel.tendon.mean_lab == pytest.approx(tuple(saved["mean_lab"]), abs=1e-3)
+
+    # seed again and propagate: the outline now takes in the tendon of the end slices
+    ws.set_tool("seed")
+    seed_click(qtbot, window, ws, m.name, k0, m.seed["x"], m.seed["y"])
+    propagate_down_to(qtbot, window, ws, end)
+    assert window.document.current_slice == end, ws.messages[-4:]
+    assert tendon_cover(ws, study, own_tendon, end - 1) > 0.8
+    assert tendon_cover(ws, study, own_tendon, end) > 0.8
+    marked = rasterize_tendon(ws.current_outline(end), study.shape)
+    assert dice(marked, own_tendon[end]) > 0.8
+    on_file = load_outlines(Study.load(study.root), m.name).slices[end]
+    assert dice(rasterize(on_file, study.shape), rasterize(ws.current_outline(end), study.shape)) == 1.0
+    assert on_disk(study, m.name)[str(end)]["tendon"]
+    assert ws.report_table.item(ws.report_table.rowCount() - 1, 0).text() == str(end + 1)
+
+    # the sample is the study's: a new editor on the reloaded study shows it
+    reopened = open_editor(qtbot, Study.load(study.root))
+    reopened.document.set_muscle(m.name)
+    assert reopened.threshold_panel.tendon == ws.threshold_panel.tendon
+    assert f"slice {end + 1}" in reopened.threshold_panel.tendon_label.text()
+    reopened.close_workspace()
+    assert isinstance(reopened, SliceEditorWorkspace)
+
+    # Clear forgets it, on disk too
+    qtbot.mouseClick(ws.threshold_panel.tendon_clear_button, Qt.MouseButton.LeftButton)
+    assert ws.threshold_panel.tendon is None and ws.threshold_panel.tendon_swatch.isHidden()
+    assert load_tendon_colour(Study.load(study.root), m.name) == (None, {})
+    assert "tendon" not in json.loads((study.root / "study.json").read_text())["thresholds"]
+
+
+def test_tendon_colour_click_on_dark_muscle_changes_nothing(small_editor, qtbot, small_copy):
+    from pipeline.phantom import load_truth
+
+    window, ws = small_editor
+    study = small_copy
+    m = load_truth(study).muscle("biceps")
+    k0, x, y = int(m.seed["slice"]), m.seed["x"], m.seed["y"]
+    window.document.set_muscle(m.name)
+    window.document.set_slice(k0)
+    # no outline or seed yet: the dark muscle is darker than any tendon
+    ws.set_tool("tendon_colour")
+    study_file = (study.root / "study.json").read_bytes()
+    qtbot.mouseClick(ws.view.viewport(), Qt.MouseButton.LeftButton, pos=view_point(ws, x, y))
+    assert "darker than tendon" in ws.messages[-1] and "Nothing changed" in ws.messages[-1]
+    assert (study.root / "study.json").read_bytes() == study_file
+
+    seed_click(qtbot, window, ws, m.name, k0, x, y)
+    before = ws.current_outline(k0)
+    outline_file = outlines_path(study, m.name).read_bytes()
+    study_file = (study.root / "study.json").read_bytes()
+    count = window.document.undo_stack.count()
+    ws.set_tool("tendon_colour")
+    qtbot.mouseClick(ws.view.viewport(), Qt.MouseButton.LeftButton, pos=view_point(ws, x + 2, y))
+    assert "not lighter than biceps" in ws.messages[-1] and f"slice {k0 + 1}" in ws.messages[-1]
+    # outside the image
+    assert not ws.sample_tendon(-30.0, 5.0)
+    assert "outside" in ws.messages[-1]
+    qtbot.wait(50)
+    assert ws.threshold_panel.tendon is None and ws.threshold_panel.tendon_swatch.isHidden()
+    assert ws.current_outline(k0) == before
+    assert outlines_path(study, m.name).read_bytes() == outline_file
+    assert (study.root / "study.json").read_bytes() == study_file
+    assert window.document.undo_stack.count() == count
+
+
+def test_pipeline_slice_numbers_are_shown_from_one():
+    from app.workspaces.slice_editor import one_based_message
+
+    assert one_based_message("slice 0 is edited by hand: kept, stopped") == "slice 1 is edited by hand: kept, stopped"
+    assert one_based_message("slice 3: interpolated between 2 and 5") == "slice 4: interpolated between 3 and 6"
+    assert one_based_message("propagate from 7 to 15") == "propagate from 8 to 16"
+    assert one_based_message("propagated (overlap 0.98, spill 0.00)") == "propagated (overlap 0.98, spill 0.00)"
