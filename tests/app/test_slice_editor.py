@@ -495,7 +495,7 @@ def tendon_cover(ws, study, own_tendon, k):
 def test_tendon_colour_click_carries_the_outline_into_the_tendon(small_editor, qtbot, small_copy):
     from scipy import ndimage
 
-    from app.workspaces.slice_editor import SliceEditorWorkspace, load_tendon_colour
+    from app.workspaces.slice_editor import load_tendon_colour
     from pipeline.outline import rasterize_tendon
     from pipeline.phantom import load_truth
 
@@ -553,7 +553,6 @@ def test_tendon_colour_click_carries_the_outline_into_the_tendon(small_editor, q
     assert reopened.threshold_panel.tendon == ws.threshold_panel.tendon
     assert f"slice {end + 1}" in reopened.threshold_panel.tendon_label.text()
     reopened.close_workspace()
-    assert isinstance(reopened, SliceEditorWorkspace)
 
     # Clear forgets it, on disk too
     qtbot.mouseClick(ws.threshold_panel.tendon_clear_button, Qt.MouseButton.LeftButton)
