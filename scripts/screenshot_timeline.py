@@ -13,6 +13,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
+def wait(app, seconds: float, until=None) -> None:
+    """Run the event loop for ``seconds`` or until ``until()`` is true."""
+    end = time.perf_counter() + seconds
+    while time.perf_counter() < end and not (until and until()):
+        app.processEvents()
+        time.sleep(0.01)
+
+
 def main() -> int:
     app = QApplication.instance() or QApplication([])
     from app.document import StudyDocument
@@ -27,13 +35,11 @@ def main() -> int:
         ws = TimelineWorkspace(StudyDocument(study))
         ws.resize(1500, 850)
         ws.show()
+        wait(app, 60, until=lambda: not ws.preparing)
         ws.wireframe_box.setChecked(True)
         ws.paths_box.setChecked(True)
         ws.bar.seek(45)
-        end = time.perf_counter() + 1.5
-        while time.perf_counter() < end:
-            app.processEvents()
-            time.sleep(0.01)
+        wait(app, 1.5)
         out = ROOT / "docs" / "screenshots" / "timeline.png"
         out.parent.mkdir(parents=True, exist_ok=True)
         ws.grab().save(str(out))

@@ -8,7 +8,8 @@ vertical lines, redrawn over a cached background at a bounded rate
 buffer is shown by asking Qt to repaint the canvas on its next paint
 (``update``), not at once (matplotlib's ``blit`` repaints synchronously):
 Qt then shows it together with the 3D view's frame in one composition of
-the window, instead of composing the whole window a second time.
+the window, instead of composing the whole window a second time. Only the
+band between the old and the new playhead is repainted.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import time
 import numpy as np
 from matplotlib.backends.backend_qtagg import FigureCanvasQTAgg
 from matplotlib.figure import Figure
-from PySide6.QtCore import QTimer
+from PySide6.QtCore import QRect, QTimer
 from PySide6.QtWidgets import QSizePolicy, QVBoxLayout, QWidget
 
 #: Highest rate at which the playhead lines are redrawn, Hz.
@@ -44,6 +45,7 @@ class MeasurePlots(QWidget):
         self.playheads = [ax.axvline(0.0, color="#2060c0", lw=1.2, animated=True) for ax in self.axes]
         self._background = None
         self._playhead_time = 0.0
+        self._shown_x: float | None = None
         self._dirty = False
         self._last_blit = 0.0
         #: Number of playhead redraws done (for tests and the benchmark).
@@ -147,8 +149,24 @@ class MeasurePlots(QWidget):
             wait = max(0.0, 1.0 / MAX_REDRAW_HZ - (time.perf_counter() - self._last_blit))
             self._timer.start(int(wait * 1000))
 
+    def _playhead_band(self) -> QRect:
+        """The canvas strip (Qt logical pixels) holding the playhead where it
+        was last shown and where it is now."""
+        x = self._playhead_x()
+        xs = [x] if self._shown_x is None else [x, self._shown_x]
+        self._shown_x = x
+        ratio = self.canvas.device_pixel_ratio or 1.0
+        left = int(min(xs) / ratio) - 3
+        width = int((max(xs) - min(xs)) / ratio) + 7
+        return QRect(left, 0, width, self.canvas.height())
+
+    def _playhead_x(self) -> float:
+        """The playhead's x on the canvas, display pixels."""
+        return float(self.length_axes.transData.transform((self._playhead_time, 0.0))[0])
+
     def _on_canvas_draw(self, _event) -> None:
         self._background = self.canvas.copy_from_bbox(self.figure.bbox)
+        self._shown_x = self._playhead_x()
         self._draw_playheads()
 
     def _draw_playheads(self) -> None:
@@ -163,7 +181,7 @@ class MeasurePlots(QWidget):
         else:
             self.canvas.restore_region(self._background)
             self._draw_playheads()
-            self.canvas.update()
+            self.canvas.update(self._playhead_band())
         self._dirty = False
         self._last_blit = time.perf_counter()
         self.blit_count += 1

@@ -8,6 +8,12 @@ longer than a frame). The slot connected to it draws the frame
 synchronously, so the rate of ``frameChanged`` during playback is the rate of
 drawn frames: the bar measures it and shows it as frames per second.
 
+The timer is single-shot and restarted after each tick, so the next tick
+comes :data:`TICK_MS` after the previous frame was drawn, not on a fixed
+beat: when drawing is slower than the beat, a repeating timer would always be
+due, and every other timer of the program (other views, probes, the plots'
+redraw) would wait for two frames instead of one.
+
 The bar shows state and reports intent; it never draws or computes a frame
 itself.
 """
@@ -53,6 +59,7 @@ class TimelineBar(QWidget):
         self._position = 0.0
         self._last_tick = 0.0
         self._drawn: deque[float] = deque()
+        self._playing = False
         self._measured_fps = 0.0
 
         style = self.style()
@@ -90,6 +97,7 @@ class TimelineBar(QWidget):
 
         self._timer = QTimer(self)
         self._timer.setTimerType(Qt.TimerType.PreciseTimer)
+        self._timer.setSingleShot(True)
         self._timer.setInterval(TICK_MS)
         self._timer.timeout.connect(self._on_timer_timeout)
         self.play_button.toggled.connect(self._on_play_toggled)
@@ -132,7 +140,7 @@ class TimelineBar(QWidget):
 
     @property
     def playing(self) -> bool:
-        return self._timer.isActive()
+        return self._playing
 
     @property
     def speed(self) -> float:
@@ -173,8 +181,9 @@ class TimelineBar(QWidget):
 
     def set_warning(self, text: str) -> None:
         """Show (or clear, with "") a warning about the current frame."""
-        self.warning_label.setText(text)
-        self.warning_label.setToolTip(text)
+        if text != self.warning_label.text():
+            self.warning_label.setText(text)
+            self.warning_label.setToolTip(text)
 
     # -- actions ------------------------------------------------------------
     def play(self) -> None:
@@ -219,8 +228,9 @@ class TimelineBar(QWidget):
         style = self.style()
         icon = QStyle.StandardPixmap.SP_MediaPause if playing else QStyle.StandardPixmap.SP_MediaPlay
         self.play_button.setIcon(style.standardIcon(icon))
-        if playing == self._timer.isActive():
+        if playing == self._playing:
             return
+        self._playing = playing
         if playing:
             if self._frame >= self._n_frames - 1 and not self.loop:
                 self._position = 0.0
@@ -249,6 +259,8 @@ class TimelineBar(QWidget):
         if frame != self._frame:
             self._set_frame(frame)
             self._count_drawn(time.perf_counter())
+        if self._playing:
+            self._timer.start()
 
     def _count_drawn(self, now: float) -> None:
         self._drawn.append(now)

@@ -118,6 +118,7 @@ def add_scene_actors(plotter, mesh: SceneMesh, *, wireframe: bool = False, line_
         "lines": _scene_actor(mesh.lines, color=(1.0, 0.85, 0.1), line_width=2),
         "ends": _scene_actor(mesh.ends, color=(1.0, 1.0, 1.0), point_size=8),
     }
+    actors["ends"].GetProperty().SetRenderPointsAsSpheres(True)
     for name, actor in actors.items():
         plotter.add_actor(actor, name=name, reset_camera=False, render=False, pickable=False)
     actors["grid"].SetVisibility(wireframe)

@@ -120,6 +120,7 @@ class TimelineWorkspace(QWidget):
         self._keyframes: dict[str, tuple[object, list[Keyframe]]] = {}
         self.export_task = None
         self.prepare_task = None
+        self._nothing_checked = False
         self._export_timer: QTimer | None = None
         self._camera_set = False
         self._closed = False
@@ -356,6 +357,7 @@ class TimelineWorkspace(QWidget):
             self.library_label.setText(f"{path}\n{len(muscles)} muscles" + (f", {len(broken)} broken" if broken else ""))
             self.broken_label.setText("\n".join(f"broken: {e}" for e in broken))
             self._fill_muscle_list(muscles, broken)
+            self._nothing_checked = not muscles
             self._clear_actors()
             self._keyframes.clear()
             self.scene = Scene(muscles, params=self._params(), trajectory=DEFAULT_TRAJECTORY) if muscles else None
@@ -456,6 +458,7 @@ class TimelineWorkspace(QWidget):
         if self.scene is None:
             return
         names = self.checked_muscles()
+        self._nothing_checked = not names
         if not names:
             self._cancel_prepare()
             self._clear_actors()
@@ -681,7 +684,7 @@ class TimelineWorkspace(QWidget):
     def show_frame(self, index: int) -> None:
         """Pose and draw frame ``index``; a skipped frame keeps the last drawing
         and shows its warning on the timeline."""
-        if self.scene is None or self._closed or not self.scene.chosen or not self.checked_muscles():
+        if self.scene is None or self._closed or self._nothing_checked:
             return
         if self.prepare_task is not None:
             return

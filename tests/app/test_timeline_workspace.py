@@ -187,6 +187,27 @@ def test_zero_length_frame_shows_a_warning_on_the_timeline(workspace, tmp_path):
     assert drawn.shape == surface_points(ws).shape
 
 
+def test_view_draws_the_scene_mesh_itself_cheaply(workspace):
+    """The muscles' mapper reads the SceneMesh surface (no per-frame copying
+    filter), with its own normals, culled back faces and one light."""
+    ws = workspace
+    actor = ws.plotter.actors["muscles"]
+    assert actor.GetMapper().GetInput() is ws.scene_mesh.surface
+    assert ws.scene_mesh.surface.GetPointData().GetNormals() is not None
+    assert actor.GetProperty().GetBackfaceCulling()
+    assert actor.GetProperty().GetInterpolation() != 0  # not flat: smooth from the model's normals
+    assert ws.plotter.renderer.GetLights().GetNumberOfItems() == 1
+    assert ws.plotter.ren_win.GetMultiSamples() == 0
+
+
+def test_exported_frame_is_the_rendered_view(workspace):
+    ws = workspace
+    ws.bar.seek(7)
+    image = ws.rendered_image()
+    again = np.asarray(ws.plotter.screenshot(return_img=True))[..., :3]
+    assert image.shape == again.shape and np.abs(image.astype(int) - again.astype(int)).max() <= 1
+
+
 def test_view_shows_muscle_colour(workspace):
     ws = workspace
     image = np.asarray(ws.plotter.screenshot(return_img=True))[..., :3].astype(int)

@@ -10,6 +10,7 @@ from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.measures import pose_mesh
 from pipeline.playback import (
     FrameWriter, PlaybackParams, Scene, SceneMesh, export_measures_csv, export_vtp_series, path_polydata,
+    prepare_scene_mesh,
 )
 from pipeline.synthetic_library import make_synthetic_library
 from pipeline.trajectory import Keyframe, write_keyframes_csv
@@ -104,6 +105,64 @@ def test_scene_mesh_update_matches_pose_mesh():
         np.testing.assert_allclose(mesh.surface.point_data["Normals"][k * n:(k + 1) * n], reference.point_data["Normals"], atol=1e-9)
     np.testing.assert_allclose(mesh.grid.points, mesh.surface.points)
     np.testing.assert_allclose(mesh.lines.points, frame.poses.centres.reshape(-1, 3))
+
+
+def test_scene_mesh_triangles_face_outward_so_back_faces_can_be_culled():
+    """The view culls back faces: every triangle's winding normal must agree
+    with the model's outward vertex normals, in a stretched pose too."""
+    scene = small_scene(trajectory="stretch:1:0.6")
+    mesh = SceneMesh(scene.frame(2).poses)
+    tri = mesh.surface.faces.reshape(-1, 4)[:, 1:]
+    p = mesh.surface.points[tri]
+    winding = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    normals = mesh.surface.point_data["Normals"][tri].sum(axis=1)
+    facing = np.einsum("ij,ij->i", winding, normals)
+    assert len(facing) == 3 * (2 * 6 * 8 + 2 * 8)
+    assert (facing > 0).all()
+
+
+def test_update_marks_only_points_and_normals_modified():
+    """A frame re-uploads points and normals; the triangles (cells) and the
+    colours keep their modification time, so the index buffer is kept."""
+    scene = small_scene()
+    mesh = SceneMesh(scene.frame(0).poses)
+    polys = mesh.surface.GetPolys().GetMTime()
+    rgb = mesh.surface.GetPointData().GetArray("RGB").GetMTime()
+    points = mesh.surface.GetPoints().GetMTime()
+    mesh.update(scene.frame(1).poses)
+    assert mesh.surface.GetPoints().GetMTime() > points
+    assert mesh.surface.GetPolys().GetMTime() == polys
+    assert mesh.surface.GetPointData().GetArray("RGB").GetMTime() == rgb
+
+
+def test_prepare_scene_mesh_builds_in_a_snapshot_the_live_scene_adopts():
+    scene = small_scene()
+    scene.set_params(PlaybackParams(lat=9, long=6, frames=5))
+    snapshot = scene.snapshot()
+    mesh = prepare_scene_mesh(snapshot, 3)
+    assert (mesh.n_muscles, mesh.n_long, mesh.n_lat) == (3, 6, 9)
+    scene.adopt_wireframes(snapshot)
+    for name in scene.chosen:  # taken over, not built again
+        assert scene.wireframe(name) is snapshot.wireframe(name)
+    np.testing.assert_allclose(mesh.surface.points[:54], scene.frame(3).poses.vertices[0].reshape(-1, 3))
+    with pytest.raises(CancelledError):
+        prepare_scene_mesh(scene.snapshot(), 0, cancelled=lambda: True)
+
+
+def test_prepare_scene_mesh_uses_a_frame_that_can_be_posed(tmp_path):
+    scene = small_scene(frames=3)
+    name = scene.chosen[0]
+    wf = scene.wireframe(name)
+    o, i = tuple(wf.origin), tuple(wf.insertion)
+    path = write_keyframes_csv(tmp_path / "k.csv", [Keyframe(0, o, o), Keyframe(1, o, i), Keyframe(2, o, i)])
+    scene.set_trajectory(str(path), name)
+    assert scene.frame(0).skipped
+    mesh = prepare_scene_mesh(scene.snapshot(), 0)
+    np.testing.assert_allclose(mesh.surface.points[:56], scene.frame(1).poses.vertices[0].reshape(-1, 3))
+    never = write_keyframes_csv(tmp_path / "never.csv", [Keyframe(0, o, o), Keyframe(2, o, o)])
+    scene.set_trajectory(str(never), name)
+    assert scene.skipped_frames().all()
+    assert prepare_scene_mesh(scene.snapshot(), 0) is None
 
 
 def test_resolution_and_choice_change_the_frame_shape():

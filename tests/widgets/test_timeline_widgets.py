@@ -1,0 +1,112 @@
+"""Widgets of the timeline under Xvfb: the fast 3D view options of MeshView,
+the plots' playhead band repaint and the timeline bar's clock."""
+
+import numpy as np
+import pytest
+import pyvista as pv
+from PySide6.QtCore import QPoint, Qt
+from PySide6.QtWidgets import QApplication
+
+from pipeline.errors import MuscleBenchError
+from widgets.measure_plots import MeasurePlots
+from widgets.mesh_view import MeshView
+from widgets.timeline_bar import TimelineBar
+
+pytestmark = pytest.mark.gui
+
+
+def _reddish(img: np.ndarray) -> np.ndarray:
+    r, g, b = (img[..., i].astype(int) for i in range(3))
+    return (r > 90) & (r > 2 * g) & (r > 2 * b)
+
+
+def test_headlight_native_view_draws_with_one_light(qtbot):
+    view = MeshView(lighting="headlight", native_window=True, gradient_background=False, multi_samples=0)
+    qtbot.addWidget(view)
+    view.resize(300, 300)
+    view.show()
+    qtbot.waitExposed(view)
+    try:
+        assert view.plotter.interactor.testAttribute(Qt.WidgetAttribute.WA_NativeWindow)
+        assert view.plotter.renderer.GetLights().GetNumberOfItems() == 1
+        assert view.plotter.ren_win.GetMultiSamples() == 0
+        view.set_mesh("muscle", pv.Sphere(radius=10.0))
+        view.reset_camera()
+        shown = _reddish(view.screenshot())
+        h, w = shown.shape
+        assert shown[h // 3: 2 * h // 3, w // 3: 2 * w // 3].mean() > 0.9
+        corner = view.screenshot()[:10, :10].reshape(-1, 3)
+        assert np.all(np.abs(corner.astype(int) - corner[0].astype(int)) <= 1)  # flat background
+    finally:
+        view.close()
+
+
+def test_default_view_keeps_the_light_kit(qtbot):
+    view = MeshView()
+    qtbot.addWidget(view)
+    try:
+        assert view.plotter.renderer.GetLights().GetNumberOfItems() == 5
+        assert not view.plotter.interactor.testAttribute(Qt.WidgetAttribute.WA_NativeWindow)
+    finally:
+        view.close()
+
+
+def test_unknown_lighting_is_named():
+    with pytest.raises(MuscleBenchError, match="spotlights"):
+        MeshView(lighting="spotlights")
+
+
+def _on_screen(widget) -> np.ndarray:
+    """What the screen shows of ``widget`` (the flushed backing store, not a re-render)."""
+    top_left = widget.mapToGlobal(QPoint(0, 0))
+    pixmap = QApplication.primaryScreen().grabWindow(0, top_left.x(), top_left.y(), widget.width(), widget.height())
+    image = pixmap.toImage().convertToFormat(pixmap.toImage().Format.Format_RGB888)
+    return np.frombuffer(image.constBits(), np.uint8).reshape(image.height(), image.bytesPerLine())[:, : 3 * image.width()].reshape(
+        image.height(), image.width(), 3)
+
+
+def _playhead_columns(image: np.ndarray) -> np.ndarray:
+    """Columns where most rows show the (anti-aliased) playhead blue (#2060c0)."""
+    r, b = image[..., 0].astype(int), image[..., 2].astype(int)
+    blue = (b - r > 80) & (b > 150)
+    return np.flatnonzero(blue.mean(axis=0) > 0.3)
+
+
+def test_playhead_moves_on_screen_by_repainting_its_band(qtbot):
+    plots = MeasurePlots()
+    qtbot.addWidget(plots)
+    plots.resize(320, 600)
+    plots.move(0, 0)
+    plots.show()
+    qtbot.waitExposed(plots)
+    times = np.linspace(0.0, 1.0, 11)
+    plots.set_series(times, title="test", length_mm=100 + 10 * times, volume_mm3=np.full(11, 2000.0),
+                     muscle_volume_mm3=np.full(11, 1900.0), areas_mm2={"slice 0": 50 + times})
+    qtbot.waitUntil(lambda: plots._background is not None, timeout=5000)
+    for when in (0.2, 0.8):
+        count = plots.blit_count
+        plots.set_playhead(when)
+        qtbot.waitUntil(lambda: plots.blit_count > count, timeout=3000)
+        qtbot.wait(100)
+        columns = _playhead_columns(_on_screen(plots.canvas))
+        x = plots.length_axes.transData.transform((when, 0.0))[0] / plots.canvas.device_pixel_ratio
+        assert len(columns) and np.all(np.abs(columns - x) <= 3), (when, columns, x)
+
+
+def test_bar_plays_frame_after_frame_and_a_slot_can_pause_it(qtbot):
+    bar = TimelineBar(n_frames=50, nominal_fps=1000.0)
+    qtbot.addWidget(bar)
+    seen = []
+
+    def draw(frame):
+        seen.append(frame)
+        if len(seen) == 5:
+            bar.pause()
+
+    bar.frameChanged.connect(draw)
+    bar.play()
+    assert bar.playing
+    qtbot.waitUntil(lambda: not bar.playing, timeout=5000)
+    qtbot.wait(50)
+    assert len(seen) == 5 and seen == sorted(seen)
+    assert not bar._timer.isActive()
