@@ -1,14 +1,14 @@
 """Benchmark: the default reconstruction chain against 3D Slicer's, and a large volume.
 
 On the same phantom muscle (from its truth labels), in one run: the default
-chain (flying edges, patch-fit smoothing on sampled patches, quadric
-decimation within 0.25 mm), the thesis chain, and the chain 3D Slicer uses
+chain (shape-based surface, windowed sinc, one quadric collapse sequence
+replayed to the 0.1 and 0.25 mm sets), the thesis chain, and the chain 3D Slicer uses
 for a closed surface from a label map (discrete flying edges, windowed sinc
 with pass band 0.01 over 20 iterations, decimate-pro to the same triangle
 count as the default low mesh). It prints each chain's time, the ratios to
 Slicer's, and each final mesh's distances to the true surface. Then the
-default chain on a synthetic 800 x 800 x 240 muscle volume: time and peak
-memory (tracemalloc for numpy's allocations, getrusage for the process).
+default chain on a synthetic 800 x 800 x 240 muscle volume, in a fresh
+process: time and peak resident memory (getrusage).
 """
 
 from __future__ import annotations
@@ -16,13 +16,16 @@ from __future__ import annotations
 import resource
 import tempfile
 import time
-import tracemalloc
 from pathlib import Path
 
 import numpy as np
 
 
 def _slicer_chain(mask, affine, target_triangles: int):
+    """3D Slicer's closed surface: discrete flying edges, windowed sinc, decimate-pro.
+
+    Returns the mesh and the seconds of each stage.
+    """
     from vtkmodules.vtkFiltersCore import vtkDecimatePro
 
     import pyvista as pv
@@ -31,10 +34,15 @@ def _slicer_chain(mask, affine, target_triangles: int):
     from pipeline.surface import SurfaceParams, extract_surface
     from pipeline.volume import crop_mask_stack
 
+    stages = {}
     t = time.perf_counter()
     volume = crop_mask_stack(mask, affine)
     raw = extract_surface(volume, params=SurfaceParams(method="discrete-flying-edges")).mesh
+    stages["surface"] = time.perf_counter() - t
+    t = time.perf_counter()
     smooth = windowed_sinc_smooth(raw, iterations=20, pass_band=0.01)
+    stages["smoothing"] = time.perf_counter() - t
+    t = time.perf_counter()
     alg = vtkDecimatePro()
     alg.SetInputData(smooth)
     alg.SetTargetReduction(1.0 - target_triangles / max(smooth.GetNumberOfCells(), 1))
@@ -44,7 +52,8 @@ def _slicer_chain(mask, affine, target_triangles: int):
     alg.SetFeatureAngle(60.0)
     alg.Update()
     out = pv.wrap(alg.GetOutput())
-    return out, time.perf_counter() - t
+    stages["decimation"] = time.perf_counter() - t
+    return out, stages
 
 
 def _big_volume(shape=(240, 800, 800)):
@@ -60,8 +69,44 @@ def _big_volume(shape=(240, 800, 800)):
     return mask, affine
 
 
+def large_volume_case() -> dict:
+    """The default chain on the 800 x 800 x 240 spindle: seconds and peak memory.
+
+    Run in a fresh process (see :func:`run`) so that the peak resident size
+    is this case's alone.
+    """
+    from pipeline.reconstruct import reconstruct
+
+    mask, affine = _big_volume()
+    rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    t = time.perf_counter()
+    rec = reconstruct(mask, affine)
+    seconds = time.perf_counter() - t
+    return {
+        "shape": list(mask.shape),
+        "seconds": seconds,
+        "stages_s": {s.name: round(s.seconds, 3) for s in rec.stages},
+        "raw_vertices": rec.stages[1].vertices,
+        "low_triangles": rec.stages[-1].triangles,
+        "low_size_pct": rec.stages[-1].report["size_pct"],
+        "rss_before_mb": rss_before,
+        "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    }
+
+
 def run(quick: bool = False) -> dict:
-    """Time the default, thesis and 3D Slicer chains; the large-volume case."""
+    """The default, 3D Slicer's and (not quick) the thesis chain on each phantom
+    muscle from its truth labels, in one run; then (not quick) the large case.
+
+    Per muscle: each chain's best time of the repeats and its stages, the
+    ratio of the default's time to Slicer's, the low meshes' mean distance
+    to the exact surface and volume error, the low set's size as a
+    percentage of the smoothed mesh and its Hausdorff distance to it.
+    """
+    import json
+    import subprocess
+    import sys
+
     from pipeline.phantom import load_truth, make_phantom_study
     from pipeline.reconstruct import ReconstructParams, evaluate_mesh, reconstruct
     from pipeline.surface import mesh_topology
@@ -72,38 +117,41 @@ def run(quick: bool = False) -> dict:
         truth = load_truth(study)
     results: dict = {"muscles": {}}
     muscles = truth.muscles[:1] if quick else truth.muscles
+    chains = [("default", ReconstructParams())] + ([] if quick else [("thesis", ReconstructParams.thesis())])
     for m in muscles:
         mask = truth.labels == m.label
-        true_surface = m.surface(resolution_mm=0.4)
+        true_surface = m.surface(resolution_mm=0.8 if quick else 0.4)
         row = {}
         best = {}
-        for name, params in (("default", ReconstructParams()), ("thesis", ReconstructParams.thesis())):
+        for name, params in chains:
             times = []
-            for _ in range(repeats):
+            for _ in range(repeats if name == "default" else 1):
                 t = time.perf_counter()
                 rec = reconstruct(mask, study.affine, params)
                 times.append(time.perf_counter() - t)
             best[name] = rec
             ev = evaluate_mesh(rec.meshes["low"], true_surface, true_volume_mm3=m.volume_mm3, samples=20_000)
             topo = mesh_topology(rec.meshes["low"], thorough=True)
+            low = rec.stages[-1].report
             row[name] = {
                 "seconds": min(times),
                 "stages_s": {s.name: round(s.seconds, 4) for s in rec.stages},
                 "low_triangles": rec.meshes["low"].n_cells,
-                "low_size_pct": rec.stages[-1].report["size_pct"],
+                "low_size_pct": low["size_pct"],
+                "low_hausdorff_to_smoothed_mm": low["hausdorff_mm"],
+                "high_size_pct": rec.stages[-2].report["size_pct"],
                 "closed": topo["closed"],
                 "manifold": topo["manifold"],
                 **ev,
             }
         target = best["default"].meshes["low"].n_cells
-        times = []
-        for _ in range(repeats):
-            slicer_mesh, seconds = _slicer_chain(mask, study.affine, target)
-            times.append(seconds)
+        runs = [_slicer_chain(mask, study.affine, target) for _ in range(repeats)]
+        stage_best = {k: min(r[1][k] for r in runs) for k in runs[0][1]}
         row["slicer"] = {
-            "seconds": min(times),
-            "low_triangles": slicer_mesh.n_cells,
-            **evaluate_mesh(slicer_mesh, true_surface, true_volume_mm3=m.volume_mm3, samples=20_000),
+            "seconds": min(sum(r[1].values()) for r in runs),
+            "stages_s": {k: round(v, 4) for k, v in stage_best.items()},
+            "low_triangles": runs[0][0].n_cells,
+            **evaluate_mesh(runs[0][0], true_surface, true_volume_mm3=m.volume_mm3, samples=20_000),
         }
         row["time_ratio_default_to_slicer"] = row["default"]["seconds"] / row["slicer"]["seconds"]
         row["distance_ratio_default_to_slicer"] = (
@@ -111,20 +159,8 @@ def run(quick: bool = False) -> dict:
         )
         results["muscles"][m.name] = row
     if not quick:
-        mask, affine = _big_volume()
-        tracemalloc.start()
-        t = time.perf_counter()
-        rec = reconstruct(mask, affine)
-        seconds = time.perf_counter() - t
-        _, peak = tracemalloc.get_traced_memory()
-        tracemalloc.stop()
-        results["large_volume"] = {
-            "shape": list(mask.shape),
-            "seconds": seconds,
-            "stages_s": {s.name: round(s.seconds, 3) for s in rec.stages},
-            "raw_vertices": rec.stages[1].vertices,
-            "low_triangles": rec.stages[-1].triangles,
-            "peak_traced_mb": peak / 2**20,
-            "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-        }
+        code = "import json; from app.bench.reconstruct import large_volume_case; print(json.dumps(large_volume_case()))"
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                              cwd=Path(__file__).resolve().parents[2])
+        results["large_volume"] = json.loads(done.stdout.strip().splitlines()[-1])
     return results

@@ -144,16 +144,25 @@ def test_thesis_preset_is_the_thesis():
     json.dumps(p.to_dict())
 
 
-@pytest.mark.slow
 def test_phantom_muscles_from_truth_meet_the_targets(phantom_study):
+    """Every muscle: closed, manifold, volume within 2% of the analytic one,
+    reduced to under 15%; the mean distance to the exact surface on three
+    (the largest, one with vessel tunnels through it, the thinnest), since
+    the exact surface takes a few seconds to build."""
     from pipeline.phantom import load_truth
 
     truth = load_truth(phantom_study)
+    measured = {"biceps", "brachialis", "deltoid"} & {m.name for m in truth.muscles}
+    assert measured
     for m in truth.muscles:
         rec = reconstruct(truth.labels == m.label, phantom_study.affine)
         low = rec.meshes["low"]
         topo = mesh_topology(low, thorough=True)
         assert topo["closed"] and topo["manifold"], m.name
-        ev = evaluate_mesh(low, m.surface(resolution_mm=0.4), true_volume_mm3=m.volume_mm3, samples=20_000)
-        assert ev["mean_distance_mm"] < 0.4, (m.name, ev)
-        assert abs(ev["volume_error_pct"]) < 2.0, (m.name, ev)
+        assert topo["euler"] == mesh_topology(rec.meshes["smoothed"])["euler"], m.name
+        volume_error = 100.0 * (mesh_volume(low) - m.volume_mm3) / m.volume_mm3
+        assert abs(volume_error) < 2.0, (m.name, volume_error)
+        assert rec.stages[-1].report["size_pct"] < 15.0, m.name
+        if m.name in measured:
+            ev = evaluate_mesh(low, m.surface(resolution_mm=0.8), true_volume_mm3=m.volume_mm3, samples=10_000)
+            assert ev["mean_distance_mm"] < 0.25, (m.name, ev)
