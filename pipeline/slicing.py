@@ -487,8 +487,10 @@ class AutoSliceParams:
         Weight of the bending penalty of the refined centreline, >= 0
         (see :func:`auto_slice`); larger is straighter. Bending is penalised
         by the tilt it gives the planes across each section (``r^2`` times
-        the curvature), so the default follows a 5 mm tube's 90-degree bend
-        of radius 40 mm to 0.1 mm while a wide muscle's centreline does not
+        the curvature), so with the default the centroids of a 5 mm tube
+        bent through 90 degrees on a 40 mm radius lie within 0.01 mm of its
+        arc (the planes next to its ends tilt by 5 to 8 degrees, the end
+        planes in its round tips by 10), while a wide muscle's centreline does not
         follow the sideways steps of its centroids where a neighbour or a
         bone clips it (they tilted planes by up to 20 degrees and made wide
         neighbouring planes cross).
@@ -501,9 +503,10 @@ class AutoSliceParams:
         its tip on the other, so their centroids slide the way that tilts
         the refitted line further (the phantom's deltoid turned from the
         vertical to 78 degrees in four passes, the brachialis settled at 22
-        degrees). The default 1 keeps them within a few degrees of the axis,
-        while a slender muscle's slant, fixed by centroids spread over its
-        whole length, is hardly changed.
+        degrees). The default 1 keeps them within a few degrees of the axis;
+        it also pulls a slender muscle's planes a few degrees towards the
+        axis where its centroids step sideways (the phantom's
+        coracobrachialis: a -5.0% area error on one plane, -2.6% without).
     """
 
     n_planes: int

@@ -6,10 +6,13 @@ The baseline only cuts (VTK's cutter, one call per plane, no loop ordering,
 centroids or refinement), so the ratio says how many of those plain cut
 sweeps one complete :func:`pipeline.slicing.auto_slice` costs.
 
-``python -m app.bench.slice phantom [--planes N] [--resolution MM]`` prints the
-accuracy table of :func:`phantom_table`: per phantom muscle, the slice areas
-against the true cross-sections, the posed rest model's volume against the
-true volume, the centroid-to-offset distances and the refinements.
+``python -m app.bench.slice phantom [--planes N] [--resolution MM] [--study DIR]
+[--principal] [--json]`` prints the accuracy table of :func:`phantom_table`:
+per phantom muscle, the slice areas against the true cross-sections, the posed
+rest model's volume against the true volume, the centroid-to-offset distances
+and the refinements. The muscles are sliced with ``axis=(0, 0, 1)`` (they run
+along the arm), or from their principal axis with ``--principal``. It takes
+about two minutes: the exact surfaces have 90,000 to 410,000 triangles.
 """
 
 from __future__ import annotations
