@@ -110,14 +110,15 @@ def test_outline_rings_follow_the_saved_outlines(phantom):
 
 
 def test_outline_rings_lie_on_the_raw_surface(phantom):
-    """Marching cubes puts the surface exactly where the outlines cross it."""
+    """Marching cubes (the thesis' surface) passes exactly where the outlines cross each slice."""
     from scipy.spatial import cKDTree
 
     from pipeline.reconstruct import ReconstructParams, reconstruct
+    from pipeline.surface import SurfaceParams
 
     truth = load_truth(phantom)
     mask = truth.labels == truth.muscle(MUSCLE).label
-    raw = reconstruct(mask, phantom.affine, ReconstructParams()).meshes["raw"]
+    raw = reconstruct(mask, phantom.affine, ReconstructParams(surface=SurfaceParams(method="mc"))).meshes["raw"]
     rings = np.concatenate(outline_rings_world(phantom, MUSCLE, SOURCE_TRUTH, truth))
     distances = cKDTree(raw.points).query(rings)[0]
     assert distances.max() < 1e-6
