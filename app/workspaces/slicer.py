@@ -38,6 +38,9 @@ from widgets.plane_widget import PlaneWidget
 
 #: Mesh files tried for a muscle, best first (the thesis sliced the low set).
 MESH_PREFERENCE = ("low", "high", "smoothed", "raw")
+#: Choices of the first centreline's direction for Auto-slice: (label, axis).
+AUTO_SLICE_AXES = (("runs along z (limb)", (0.0, 0.0, 1.0)), ("principal axis", None),
+                   ("runs along x", (1.0, 0.0, 0.0)), ("runs along y", (0.0, 1.0, 0.0)))
 SLICE_RGB = np.array([0.15, 0.85, 0.3])
 TENDON_LOOP_RGB = np.array([0.75, 0.75, 0.95])
 SELECTED_RGB = np.array([0.2, 0.95, 1.0])
@@ -163,6 +166,11 @@ class SlicerWorkspace(QWidget):
         self.auto_spin.setRange(2, 200)
         self.auto_spin.setValue(12)
         self.auto_button = QPushButton("Auto-slice N", self)
+        self.axis_combo = QComboBox(self)
+        for text, axis in AUTO_SLICE_AXES:
+            self.axis_combo.addItem(text, axis)
+        self.axis_combo.setToolTip("The direction the muscle runs across, for the first centreline: the stack's "
+                                   "z axis suits limb muscles; the principal axis, muscles that run across the slices")
         self.reverse_button = QPushButton("Swap origin / insertion", self)
         self.tendon_button = QPushButton("Tendon from outlines", self)
         self.export_button = QPushButton("Export .points", self)
@@ -200,6 +208,7 @@ class SlicerWorkspace(QWidget):
         grid.addWidget(self.forward_button, 1, 2)
         grid.addWidget(QLabel("step", self), 2, 0, Qt.AlignmentFlag.AlignRight)
         grid.addWidget(self.step_spin, 2, 1)
+        grid.addWidget(self.axis_combo, 2, 2)
         grid.addWidget(self.auto_spin, 3, 0)
         grid.addWidget(self.auto_button, 3, 1)
         grid.addWidget(self.reverse_button, 3, 2)
@@ -557,7 +566,7 @@ class SlicerWorkspace(QWidget):
         mesh, set_ = self.mesh, self.slice_set
         self.progress.setVisible(True)
         self.auto_button.setEnabled(False)
-        self._task = run_task(_auto_slice_task, mesh, int(n_planes), parent=self)
+        self._task = run_task(_auto_slice_task, mesh, int(n_planes), self.axis_combo.currentData(), parent=self)
         self._task.finished.connect(lambda result: self._on_auto_slice_finished(set_, result))
         self._task.failed.connect(lambda exc: self._on_auto_slice_failed(exc))
         return self._task
@@ -737,7 +746,7 @@ class SlicerWorkspace(QWidget):
         self.view.close()
 
 
-def _auto_slice_task(mesh: pv.PolyData, n_planes: int, *, progress, cancelled):
+def _auto_slice_task(mesh: pv.PolyData, n_planes: int, axis, *, progress, cancelled):
     """:func:`pipeline.slicing.auto_slice` in the worker's calling convention."""
     progress("auto-slice", 0.0)
-    return auto_slice(mesh, n_planes)
+    return auto_slice(mesh, n_planes, axis=axis)
