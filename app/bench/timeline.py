@@ -8,8 +8,9 @@ drawn frames per second are measured, with the model's share of each frame
 rendering), the process CPU time per frame (posing, rendering in Mesa's
 llvmpipe threads and Qt's composition of the window), and the time of one
 render of the unchanged scene. A 10 ms QTimer probe records the longest gap
-in the event loop during playback and during a PNG export, and how many
-gaps were over 100 ms.
+in the event loop during playback, while the resolution changes during
+playback (the new wireframes are built in a worker) and during a PNG
+export, and how many gaps were over 100 ms.
 
 Baselines measured in the same run:
 
@@ -124,6 +125,28 @@ def _play(app, ws, res: int, seconds: float, probe: _GapProbe) -> dict:
     }
 
 
+def _change_resolution(app, ws, probe: _GapProbe) -> dict:
+    """Play at 15x15, switch to 40x40 and back, each time waiting until the
+    new meshes are swapped in; the event-loop gaps over the whole run."""
+    ws.bar.set_timeline(ws.bar.n_frames, 1000.0)
+    probe.start()
+    start = time.perf_counter()
+    ws.bar.play()
+    _spin(app, 0.5)
+    waits = []
+    for res in (40, 15):
+        asked = time.perf_counter()
+        ws.lat_spin.setValue(res)
+        ws.long_spin.setValue(res)
+        _spin(app, 60, until=lambda: not ws.preparing and ws.scene_mesh is not None and ws.scene_mesh.n_lat == res)
+        waits.append(time.perf_counter() - asked)
+        _spin(app, 0.5)
+    ws.bar.pause()
+    gaps = probe.stop()
+    ws.bar.set_timeline(ws.bar.n_frames, 30.0)
+    return {"seconds": time.perf_counter() - start, "swap_in_s_to_40_and_to_15": waits, **gaps}
+
+
 def _previous_path_fps(app, scene, res: int, seconds: float) -> dict:
     """Play ``scene`` at ``res`` x ``res`` through the previous drawing setup (module docstring)."""
     from PySide6.QtWidgets import QHBoxLayout, QLabel, QWidget
@@ -213,6 +236,8 @@ def run(quick: bool = False) -> dict:
             r["fps_ratio_to_empty_render"] = r["fps"] * empty_ms / 1000.0
             results[f"playback_{res}x{res}"] = r
 
+        results["resolution_change_while_playing"] = _change_resolution(app, ws, probe)
+
         ws.frames_spin.setValue(30 if quick else 90)
         _spin(app, 0.3)
         probe.start()
@@ -234,7 +259,8 @@ def run(quick: bool = False) -> dict:
             base["speedup_of_workspace"] = results[f"playback_{res}x{res}"]["fps"] / base["fps"]
             results[f"baseline_previous_path_{res}x{res}"] = base
         worst = max(results["playback_40x40"]["max_event_gap_ms"], results["playback_15x15"]["max_event_gap_ms"],
-                    results["export_png_15x15"]["max_event_gap_ms"])
+                    results["export_png_15x15"]["max_event_gap_ms"],
+                    results["resolution_change_while_playing"]["max_event_gap_ms"])
         results["targets"] = {
             "fps_40x40_at_least_30": results["playback_40x40"]["fps"] >= 30,
             "fps_15x15_at_least_60": results["playback_15x15"]["fps"] >= 60,

@@ -50,7 +50,7 @@ from pipeline.points_format import read_library
 from pipeline.synthetic_library import write_synthetic_library
 from pipeline.trajectory import Keyframe, keyframe_trajectory
 from widgets.keyframe_editor import KeyframeEditor
-from widgets.measure_plots import MeasurePlots
+from widgets.measure_plots import MeasurePlots, PlotPicture, render_measure_plots
 from widgets.mesh_view import MeshView
 from widgets.timeline_bar import TimelineBar
 
@@ -71,15 +71,30 @@ def default_plotted_slices(n_long: int) -> list[int]:
     return sorted({0, n_long // 2, n_long - 1})
 
 
-def _prepare_drawing(scene: Scene, index: int, muscle: str | None, slices: list[int] | None, *, progress, cancelled):
+def plot_measures(scene: Scene, muscle: str, slices: list[int] | None, size_px: tuple[int, int], *, progress=None,
+                  cancelled=None) -> PlotPicture:
+    """Worker: ``muscle``'s measures over the whole timeline (areas of
+    ``slices``, None: the default ones), drawn as a picture of ``size_px``."""
+    if slices is None:
+        slices = default_plotted_slices(scene.params.long)
+    series = scene.muscle_series(muscle, slices=slices)
+    if cancelled is not None and cancelled():
+        raise CancelledError("plots cancelled")
+    return render_measure_plots(
+        series["times"], title=muscle, length_mm=series["length_mm"], volume_mm3=series["volume_mm3"],
+        muscle_volume_mm3=series["muscle_volume_mm3"], areas_mm2={f"slice {k}": series[f"area {k}"] for k in slices},
+        skipped=series["skipped"], size_px=size_px,
+    )
+
+
+def _prepare_drawing(scene: Scene, index: int, muscle: str | None, slices: list[int] | None, size_px: tuple[int, int], *,
+                     progress, cancelled):
     """Worker: the scene mesh of ``scene`` at frame ``index`` and, for the
-    plots, ``(muscle, slices, series)`` (None without a muscle)."""
+    plots, ``(muscle, picture)`` (None without a muscle)."""
     mesh = prepare_scene_mesh(scene, index, progress=progress, cancelled=cancelled)
     if muscle is None:
         return mesh, None
-    if slices is None:
-        slices = default_plotted_slices(scene.params.long)
-    return mesh, (muscle, slices, scene.muscle_series(muscle, slices=slices))
+    return mesh, (muscle, plot_measures(scene, muscle, slices, size_px, cancelled=cancelled))
 
 
 def _write_frames(frames: queue.Queue, writer: FrameWriter, total: int, *, progress, cancelled) -> list[Path]:
@@ -120,6 +135,7 @@ class TimelineWorkspace(QWidget):
         self._keyframes: dict[str, tuple[object, list[Keyframe]]] = {}
         self.export_task = None
         self.prepare_task = None
+        self.plots_task = None
         self._nothing_checked = False
         self._export_timer: QTimer | None = None
         self._camera_set = False
@@ -316,6 +332,7 @@ class TimelineWorkspace(QWidget):
         self.edit_keys_button.clicked.connect(self._on_edit_keys_clicked)
         self.bar.frameChanged.connect(self.show_frame)
         self.slices_edit.editingFinished.connect(self.refresh_plots)
+        self.plots.sizeChanged.connect(lambda _size: self.refresh_plots())
         self.keyframe_editor.keyframesChanged.connect(self._on_keyframes_changed)
         self.keyframe_editor.loadRequested.connect(self._on_keyframes_load)
         self.keyframe_editor.saveRequested.connect(self._on_keyframes_save)
@@ -592,8 +609,12 @@ class TimelineWorkspace(QWidget):
         return self.prepare_task is not None
 
     def _prepare(self, index: int) -> None:
-        """Build the scene's wireframes, mesh and the current muscle's plot
-        series in a worker, then swap them in (:meth:`_on_prepared`)."""
+        """Build the scene's wireframes, mesh and the current muscle's plots
+        in a worker, then swap them in (:meth:`_on_prepared`).
+
+        The task has no Qt parent: the worker holds it until it ends, so a
+        workspace closed meanwhile does not delete it under the worker; its
+        slots then find it stale and do nothing."""
         self._cancel_prepare()
         name = self.current_muscle
         try:
@@ -601,7 +622,7 @@ class TimelineWorkspace(QWidget):
         except MuscleBenchError:
             slices = None
         scene, snapshot = self.scene, self.scene.snapshot()
-        task = run_task(_prepare_drawing, snapshot, index, name, slices, parent=self)
+        task = run_task(_prepare_drawing, snapshot, index, name, slices, self._plot_size())
         self.prepare_task = task
         task.finished.connect(lambda result: self._on_prepared(task, scene, snapshot, result))
         task.failed.connect(lambda exc: self._on_prepare_failed(task, exc))
@@ -625,7 +646,8 @@ class TimelineWorkspace(QWidget):
             self._prepare(self.bar.frame)
             return
         if plotted is not None and snapshot.params == self.scene.params and plotted[0] == self.current_muscle:
-            self._show_series(*plotted)
+            self._cancel_plots()
+            self._show_picture(plotted[1])
         else:
             self.refresh_plots()
         self.statusText.emit("")
@@ -726,22 +748,55 @@ class TimelineWorkspace(QWidget):
                 raise MuscleBenchError(f"plots: expected slices in [0, {n - 1}], got {bad}")
             return slices
 
+    @property
+    def plotting(self) -> bool:
+        """Whether new plots are being drawn in a worker (the old ones stay shown)."""
+        return self.plots_task is not None
+
+    def _plot_size(self) -> tuple[int, int]:
+        size = self.plots.picture_size()
+        return size.width(), size.height()
+
     def refresh_plots(self) -> None:
-        """Redraw the current muscle's curves over the whole timeline."""
+        """Redraw the current muscle's curves over the whole timeline, in a
+        worker (:func:`plot_measures`); the old plots stay until then."""
         name = self.current_muscle
-        if name is None:
+        if name is None or self.scene is None:
             return
         with error_dialog(self, "Cannot plot the measures"):
             slices = self.plotted_slices()
-            self._show_series(name, slices, self.scene.muscle_series(name, slices=slices))
+            self._cancel_plots()
+            task = run_task(plot_measures, self.scene.snapshot(), name, slices, self._plot_size())
+            self.plots_task = task
+            task.finished.connect(lambda picture: self._on_plotted(task, name, picture))
+            task.failed.connect(lambda exc: self._on_plots_failed(task, exc))
+            task.cancelledDone.connect(lambda: self._on_plots_failed(task, None))
 
-    def _show_series(self, name: str, slices: list[int], series: dict) -> None:
-        self.plots.set_series(
-            series["times"], title=name, length_mm=series["length_mm"], volume_mm3=series["volume_mm3"],
-            muscle_volume_mm3=series["muscle_volume_mm3"],
-            areas_mm2={f"slice {k}": series[f"area {k}"] for k in slices}, skipped=series["skipped"],
-        )
+    def _cancel_plots(self) -> None:
+        if self.plots_task is not None:
+            self.plots_task.cancel()
+            self.plots_task = None
+
+    def _on_plotted(self, task, name: str, picture: PlotPicture) -> None:
+        if task is not self.plots_task or self._closed:
+            return
+        self.plots_task = None
+        if name == self.current_muscle:
+            self._show_picture(picture)
+
+    def _show_picture(self, picture: PlotPicture) -> None:
+        """Show new plots; draw them again when the plots' size changed since they were asked for."""
+        self.plots.set_picture(picture)
         self.plots.set_playhead(self.bar.time_s)
+        if tuple(picture.image.shape[1::-1]) != self._plot_size():
+            self.refresh_plots()
+
+    def _on_plots_failed(self, task, exc) -> None:
+        if task is not self.plots_task:
+            return
+        self.plots_task = None
+        if exc is not None:
+            show_error(self, "Cannot plot the measures", exc)
 
     # -- exports ------------------------------------------------------------
     def _update_enabled(self) -> None:
@@ -875,6 +930,7 @@ class TimelineWorkspace(QWidget):
         self.bar.pause()
         self.cancel_export()
         self._cancel_prepare()
+        self._cancel_plots()
         if self._export_timer is not None:
             self._export_timer.stop()
         self._closed = True

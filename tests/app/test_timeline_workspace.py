@@ -31,8 +31,8 @@ def workspace(qtbot, gradient_study):
 
 
 def settle(ws, qtbot):
-    """Wait until the worker building wireframes and meshes has been swapped in."""
-    qtbot.waitUntil(lambda: not ws.preparing and ws.scene_mesh is not None, timeout=20000)
+    """Wait until the workers building meshes and plots have been swapped in."""
+    qtbot.waitUntil(lambda: not ws.preparing and not ws.plotting and ws.scene_mesh is not None, timeout=20000)
 
 
 def surface_points(ws):
@@ -67,16 +67,17 @@ def test_play_a_few_frames_moves_the_view_and_the_playhead(workspace, qtbot):
 
 def test_scrub_updates_view_and_plots(workspace, qtbot):
     ws = workspace
-    blits = ws.plots.blit_count
+    redraws = ws.plots.redraw_count
     ws.bar.slider.setValue(10)
     assert ws.last_frame.index == 10
     poses = ws.scene.frame(10).poses
     n = ws.scene_mesh.points_per_muscle
     np.testing.assert_allclose(surface_points(ws)[n:n + 90], poses.vertices[1].reshape(-1, 3))
     assert ws.plots.playhead_time == pytest.approx(10 / 30.0)
-    qtbot.waitUntil(lambda: ws.plots.blit_count > blits, timeout=3000)
-    x = ws.plots.playheads[0].get_xdata()
-    assert x[0] == pytest.approx(10 / 30.0)
+    qtbot.waitUntil(lambda: ws.plots.redraw_count > redraws, timeout=3000)
+    picture = ws.plots.picture
+    assert picture.x_of(0.0) < picture.x_of(10 / 30.0) < picture.x_of(19 / 30.0)
+    assert 0 < ws.plots.playhead_x() < ws.plots.width()
     assert "frame 11 / 20" in ws.bar.time_label.text()
 
 
@@ -97,17 +98,23 @@ def test_resolution_is_built_in_a_worker_and_mode_applies_at_once(workspace, qtb
     before = ws.plots.series["volume_mm3"].copy()
     ws.mode_box.setCurrentText("thesis")
     assert ws.scene.params.mode == "thesis"
+    settle(ws, qtbot)
     assert not np.allclose(ws.plots.series["volume_mm3"], before) or np.allclose(before, before[0])
 
 
-def test_plots_follow_the_current_muscle(workspace):
+def test_plots_follow_the_current_muscle_drawn_in_a_worker(workspace, qtbot):
     ws = workspace
+    shown = ws.plots.picture
     ws.muscle_list.setCurrentRow(1)
+    assert ws.plotting and ws.plots.picture is shown  # the old plots stay until the new ones are drawn
+    settle(ws, qtbot)
     name = ws.current_muscle
     series = ws.scene.muscle_series(name)
     np.testing.assert_allclose(ws.plots.series["length_mm"], series["length_mm"])
+    assert ws.plots.picture.image.shape[:2] == (ws.plots.picture_size().height(), ws.plots.picture_size().width())
     ws.slices_edit.setText("2, 4")
     ws.refresh_plots()
+    settle(ws, qtbot)
     assert {"area slice 2", "area slice 4"} <= set(ws.plots.series)
 
 

@@ -82,15 +82,28 @@ def test_playhead_moves_on_screen_by_repainting_its_band(qtbot):
     times = np.linspace(0.0, 1.0, 11)
     plots.set_series(times, title="test", length_mm=100 + 10 * times, volume_mm3=np.full(11, 2000.0),
                      muscle_volume_mm3=np.full(11, 1900.0), areas_mm2={"slice 0": 50 + times})
-    qtbot.waitUntil(lambda: plots._background is not None, timeout=5000)
+    qtbot.wait(100)
+    picture = plots.picture
+    assert picture.image.shape[:2] == (plots.picture_size().height(), plots.picture_size().width())
+    # the picture's time axis: 0 s and 1 s at the ends of the axes
+    left, right = picture.x_of(0.0), picture.x_of(1.0)
+    assert 40 < left < right < picture.image.shape[1] - 5
     for when in (0.2, 0.8):
-        count = plots.blit_count
+        count = plots.redraw_count
         plots.set_playhead(when)
-        qtbot.waitUntil(lambda: plots.blit_count > count, timeout=3000)
+        qtbot.waitUntil(lambda: plots.redraw_count > count, timeout=3000)
         qtbot.wait(100)
-        columns = _playhead_columns(_on_screen(plots.canvas))
-        x = plots.length_axes.transData.transform((when, 0.0))[0] / plots.canvas.device_pixel_ratio
+        columns = _playhead_columns(_on_screen(plots))
+        x = left + when * (right - left)
         assert len(columns) and np.all(np.abs(columns - x) <= 3), (when, columns, x)
+
+
+def test_render_measure_plots_rejects_mismatched_series():
+    from widgets.measure_plots import render_measure_plots
+
+    with pytest.raises(ValueError, match="expected every series of 3 values"):
+        render_measure_plots(np.arange(3.0), title="x", length_mm=np.ones(3), volume_mm3=np.ones(2),
+                             muscle_volume_mm3=np.ones(3), areas_mm2={})
 
 
 def test_bar_plays_frame_after_frame_and_a_slot_can_pause_it(qtbot):
