@@ -169,16 +169,23 @@ class QuadricSequence:
         Closed triangle mesh in mm.
     floor : int
         Fewest triangles the sequence reaches.
+    replay : bool
+        Record and replay the sequence; when False every :meth:`reduce` runs
+        the collapses afresh. Replays of a pre-reduced mesh
+        (:func:`prereduce`) put vertices at meaningless places (hundreds of
+        mm outside the input), so those meshes are reduced afresh.
     """
 
-    def __init__(self, mesh: pv.PolyData, *, floor: int):
+    def __init__(self, mesh: pv.PolyData, *, floor: int, replay: bool = True):
         import fast_simplification
 
         self.points = np.asarray(mesh.points, dtype=float)
         self.faces = triangles_of(mesh).astype(np.int32)
-        _, _, self.collapses = fast_simplification.simplify(
-            self.points, self.faces, target_count=int(min(floor, self.faces.shape[0])), return_collapses=True
-        )
+        self.collapses = None
+        if replay:
+            _, _, self.collapses = fast_simplification.simplify(
+                self.points, self.faces, target_count=int(min(floor, self.faces.shape[0])), return_collapses=True
+            )
 
     def reduce(self, triangles: int) -> tuple[np.ndarray, np.ndarray]:
         """About ``triangles`` triangles (each collapse removes two), flaps removed.
@@ -190,11 +197,63 @@ class QuadricSequence:
         """
         import fast_simplification
 
+        if self.collapses is None:
+            if triangles >= self.faces.shape[0]:
+                return self.points.copy(), self.faces.astype(np.int64)
+            p, f = fast_simplification.simplify(self.points, self.faces, target_count=int(max(triangles, 4)))
+            return remove_flaps(np.asarray(p, dtype=float), np.asarray(f, dtype=np.int64))
         steps = int(np.clip((self.faces.shape[0] - triangles) // 2, 0, self.collapses.shape[0]))
         if steps == 0:
             return self.points.copy(), self.faces.astype(np.int64)
         p, f, _ = fast_simplification.replay_simplification(self.points, self.faces, self.collapses[:steps])
         return remove_flaps(np.asarray(p, dtype=float), np.asarray(f, dtype=np.int64))
+
+
+#: Smoothed meshes with more triangles than this are first reduced in one
+#: quadric run to :data:`PREREDUCED_TRIANGLES` (see :func:`prereduce`).
+LARGE_MESH_TRIANGLES = 600_000
+
+#: The size of the one-run reduction of a large mesh.
+PREREDUCED_TRIANGLES = 150_000
+
+
+def prereduce(mesh: pv.PolyData, *, triangles: int = PREREDUCED_TRIANGLES) -> tuple[pv.PolyData, float]:
+    """One quadric run of a large mesh down to ``triangles``, and its distance.
+
+    On a million-vertex surface (a 0.33 mm grid over a whole muscle) the
+    recorded collapse sequence, its replays and every trial's measures cost
+    minutes; one plain run to a few hundred thousand triangles costs a few
+    seconds and moves the surface by a few hundredths of a millimetre. The
+    high and low sets are then searched on the reduced mesh, within their
+    tolerances less this distance, so that by the triangle inequality they
+    stay within their tolerances of the input.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        Closed triangle mesh in mm.
+    triangles : int
+        Triangles of the reduction.
+
+    Returns
+    -------
+    mesh : pyvista.PolyData
+        The reduction, flaps removed (the input itself when it is no larger).
+    distance_mm : float
+        Largest distance, both ways, between :data:`MEASURED_VERTICES`
+        vertices of each mesh and the other surface.
+    """
+    import fast_simplification
+
+    faces = triangles_of(mesh)
+    if faces.shape[0] <= triangles:
+        return mesh, 0.0
+    points = np.asarray(mesh.points, dtype=float)
+    p, f = fast_simplification.simplify(points, faces.astype(np.int32), target_count=int(triangles))
+    reduced = polydata(*remove_flaps(np.asarray(p, dtype=float), np.asarray(f, dtype=np.int64)))
+    to_reduced = SurfaceDistance(reduced)(_measured_vertices(mesh))
+    back = SurfaceDistance(mesh)(_measured_vertices(reduced))
+    return reduced, float(max(to_reduced.max(), back.max()))
 
 
 def remove_flaps(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -286,7 +345,7 @@ def decimate_quadric(
     best: tuple[pv.PolyData, int] = (mesh, n)
     rejected = floor
     search: list[dict] = []
-    count = int(np.clip(start_triangles if start_triangles else 0.05 * n, floor, n))
+    count = int(np.clip(start_triangles if start_triangles else 0.05 * n, floor, seq.faces.shape[0]))
     for _ in range(search_steps):
         if cancelled is not None and cancelled():
             raise CancelledError("decimation cancelled")

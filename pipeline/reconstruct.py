@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 import pyvista as pv
 
-from pipeline.decimation import DecimationParams, QuadricSequence, decimate_mesh
+from pipeline.decimation import LARGE_MESH_TRIANGLES, DecimationParams, QuadricSequence, decimate_mesh, prereduce
 from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.fileio import temporary_path
 from pipeline.mesh_io import write_label_nrrd, write_seg_nrrd, write_vtp, export_mesh, EXPORT_FORMATS
@@ -294,34 +294,54 @@ def reconstruct(
 
     meshes = {"raw": raw, "smoothed": smoothed.mesh}
     reduced_stages = {}
-    sequence, sequence_share = None, 0.0
     n_quadric = sum(getattr(params, name).method == "quadric" for name in ("low", "high"))
+    base, pre_error, shared_seconds, pre_report = smoothed.mesh, 0.0, 0.0, {}
+    if n_quadric and smoothed.mesh.n_cells > LARGE_MESH_TRIANGLES:
+        t = time.perf_counter()
+        candidate, distance = prereduce(smoothed.mesh)
+        shared_seconds += time.perf_counter() - t
+        # worth it only while the tolerances keep most of their room
+        if distance <= 0.5 * min(getattr(params, name).tolerance_mm for name in ("low", "high")):
+            base, pre_error = candidate, distance
+            pre_report = {"prereduced": {"triangles": int(base.n_cells), "distance_mm": distance}}
+    sequence = None
     if n_quadric:
         t = time.perf_counter()
-        sequence = QuadricSequence(smoothed.mesh, floor=max(8, int(0.002 * smoothed.mesh.n_cells)))
-        sequence_share = (time.perf_counter() - t) / n_quadric
+        sequence = QuadricSequence(
+            base, floor=max(8, int(0.002 * smoothed.mesh.n_cells)), replay=base is smoothed.mesh
+        )
+        shared_seconds += time.perf_counter() - t
+    v_smooth_mm3 = mesh_volume(smoothed.mesh)
     # low first: its count predicts where the high set's search starts
     start = None
     for name in ("low", "high"):
         _check_cancel(cancelled, name)
         report(name, weights[name][0])
         level = getattr(params, name)
+        source = base if level.method == "quadric" else smoothed.mesh
+        if source is not smoothed.mesh:
+            level = dataclasses.replace(level, tolerance_mm=level.tolerance_mm - pre_error)
         t = time.perf_counter()
-        reduced = decimate_mesh(
-            smoothed.mesh, params=level, sequence=sequence, start_triangles=start, cancelled=cancelled
-        )
+        reduced = decimate_mesh(source, params=level, sequence=sequence, start_triangles=start, cancelled=cancelled)
         seconds = time.perf_counter() - t
+        volume_mm3 = mesh_volume(reduced.mesh)
+        result = dict(reduced.report)
         if level.method == "quadric":
-            # the collapse sequence the sets replay is charged to them equally
-            seconds += sequence_share
+            # the shared collapse sequence (and pre-reduction) is charged to the sets equally
+            seconds += shared_seconds / n_quadric
             start = int(reduced.mesh.n_cells * params.low.tolerance_mm / params.high.tolerance_mm)
+        if source is not smoothed.mesh:
+            # against the smoothed mesh; the distances are bounds (triangle inequality)
+            result.update(
+                size_pct=100.0 * reduced.mesh.n_cells / smoothed.mesh.n_cells,
+                volume_change_pct=100.0 * (volume_mm3 - v_smooth_mm3) / v_smooth_mm3,
+                hausdorff_mm=result["hausdorff_mm"] + pre_error,
+                distance_mm=result["distance_mm"] + pre_error,
+                **pre_report,
+            )
         meshes[name] = reduced.mesh
         reduced_stages[name] = _stage(
-            name,
-            seconds,
-            reduced.mesh,
-            mesh_volume(reduced.mesh),
-            {**reduced.report, "topology": mesh_topology(reduced.mesh)},
+            name, seconds, reduced.mesh, volume_mm3, {**result, "topology": mesh_topology(reduced.mesh)}
         )
     stages += [reduced_stages["high"], reduced_stages["low"]]
     report("high", 1.0)

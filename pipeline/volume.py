@@ -326,26 +326,59 @@ def slice_distance_volume(mask: np.ndarray, *, pixel_mm: float, blur_px: float =
 
     if not np.isfinite(pixel_mm) or pixel_mm <= 0:
         raise MuscleBenchError(f"pixel size must be a positive number of mm, got {pixel_mm}")
-    k = mask.shape[0]
-    outlined = mask.reshape(k, -1).any(axis=1)
-    far = -1e3 * np.float32(max(mask.shape[1:]) * pixel_mm)
+    k, h, w = mask.shape
+    rows_in = mask.any(axis=2)
+    cols_in = mask.any(axis=1)
+    outlined = rows_in.any(axis=1)
+    far = -1e3 * np.float32(max(h, w) * pixel_mm)
     field = np.full(mask.shape, far, dtype=np.float32)
+    # Only the box of a slice's and its neighbours' outlines, plus the blur's
+    # reach, can hold a crossing of the level between slices; outside it the
+    # field stays ``far`` and the transforms run on a fraction of the grid.
+    margin = int(np.ceil(4.0 * blur_px)) + 2
+    rows_near = _with_neighbours(rows_in)
+    cols_near = _with_neighbours(cols_in)
+
+    def box(s: int) -> tuple[slice, slice]:
+        r, c = np.flatnonzero(rows_near[s]), np.flatnonzero(cols_near[s])
+        return (
+            slice(max(r[0] - margin, 0), min(r[-1] + margin + 1, h)),
+            slice(max(c[0] - margin, 0), min(c[-1] + margin + 1, w)),
+        )
 
     def distance(binary: np.ndarray) -> np.ndarray:
         return cv2.distanceTransform(binary.view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
 
     peak = np.zeros(k, dtype=np.float32)
+    boxes: dict[int, tuple[slice, slice]] = {}
     for s in np.flatnonzero(outlined):
-        inside = np.ascontiguousarray(mask[s])
-        field[s] = (distance(inside) - distance(~inside)) * pixel_mm
-        peak[s] = field[s].max()
+        boxes[s] = rs, cs = box(s)
+        inside = np.ascontiguousarray(mask[s, rs, cs])
+        signed = distance(inside)
+        signed -= distance(~inside)
+        signed *= pixel_mm
+        field[s, rs, cs] = signed
+        peak[s] = signed.max()
     for s in np.flatnonzero(~outlined):
         near = [t for t in (s - 1, s + 1) if 0 <= t < k and outlined[t]]
         if near:
-            union = np.logical_or.reduce([mask[t] for t in near])
-            field[s] = -(distance(~union) * pixel_mm + 0.5 * max(peak[t] for t in near))
+            boxes[s] = rs, cs = box(s)
+            union = np.logical_or.reduce([mask[t, rs, cs] for t in near])
+            cap = distance(np.ascontiguousarray(~union))
+            cap *= -pixel_mm
+            cap -= 0.5 * max(peak[t] for t in near)
+            field[s, rs, cs] = cap
     if blur_px > 0:
-        for s in range(k):
-            if field[s, 0, 0] != far:
-                field[s] = cv2.GaussianBlur(field[s], (0, 0), blur_px, borderType=cv2.BORDER_REPLICATE)
+        for s, (rs, cs) in boxes.items():
+            field[s, rs, cs] = cv2.GaussianBlur(
+                np.ascontiguousarray(field[s, rs, cs]), (0, 0), blur_px, borderType=cv2.BORDER_REPLICATE
+            )
     return field
+
+
+def _with_neighbours(occupied: np.ndarray) -> np.ndarray:
+    """Each slice's ``(K, N)`` occupancy or'ed with its two neighbours'."""
+    out = occupied.copy()
+    out[1:] |= occupied[:-1]
+    out[:-1] |= occupied[1:]
+    return out
