@@ -94,9 +94,22 @@ def large_volume_case() -> dict:
     }
 
 
+def _comparison_row(muscle: str, row: dict) -> str:
+    """One line of the default-against-Slicer table: time, distance and volume."""
+    d, s = row["default"], row["slicer"]
+    return (
+        f"{muscle:<14} time {d['seconds']:.2f}/{s['seconds']:.2f} s (x{row['time_ratio_default_to_slicer']:.2f})  "
+        f"mean distance {d['mean_distance_mm']:.3f}/{s['mean_distance_mm']:.3f} mm "
+        f"(x{row['distance_ratio_default_to_slicer']:.2f})  "
+        f"volume error {d['volume_error_pct']:+.2f}/{s['volume_error_pct']:+.2f} %"
+    )
+
+
 def run(quick: bool = False) -> dict:
     """The default, 3D Slicer's and (not quick) the thesis chain on each phantom
-    muscle from its truth labels, in one run; then (not quick) the large case.
+    muscle from its truth labels (quick: the first two), in one run; then
+    (not quick) the large case. ``table`` holds one line per muscle:
+    default/Slicer time, mean distance and volume error, and the ratios.
 
     Per muscle: each chain's best time of the repeats and its stages, the
     ratio of the default's time to Slicer's, the low meshes' mean distance
@@ -116,7 +129,7 @@ def run(quick: bool = False) -> dict:
         study = make_phantom_study(Path(tmp) / "phantom", seed=0)
         truth = load_truth(study)
     results: dict = {"muscles": {}}
-    muscles = truth.muscles[:1] if quick else truth.muscles
+    muscles = truth.muscles[:2] if quick else truth.muscles
     chains = [("default", ReconstructParams())] + ([] if quick else [("thesis", ReconstructParams.thesis())])
     for m in muscles:
         mask = truth.labels == m.label
@@ -158,6 +171,7 @@ def run(quick: bool = False) -> dict:
             row["default"]["mean_distance_mm"] / row["slicer"]["mean_distance_mm"]
         )
         results["muscles"][m.name] = row
+    results["table"] = [_comparison_row(name, row) for name, row in results["muscles"].items()]
     if not quick:
         code = "import json; from app.bench.reconstruct import large_volume_case; print(json.dumps(large_volume_case()))"
         done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
