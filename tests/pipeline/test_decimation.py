@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import pyvista as pv
 
-from pipeline.decimation import DecimationParams, QuadricSequence, decimate_mesh, remove_flaps
+from pipeline.decimation import DecimationParams, QuadricSequence, decimate_mesh, prereduce, remove_flaps
 from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.surface import SurfaceDistance, mesh_topology, mesh_volume, polydata, triangles_of
 
@@ -105,3 +105,26 @@ def test_cancel_and_bad_params(ellipsoid):
         DecimationParams(method="clustering")
     with pytest.raises(MuscleBenchError, match="coverage"):
         DecimationParams(coverage=0.2)
+
+
+def test_prereduce_reports_a_distance_that_bounds_every_vertex_and_keeps_the_surface_closed(ellipsoid):
+    reduced, distance = prereduce(ellipsoid, triangles=5000)
+    assert abs(reduced.n_cells - 5000) <= 10
+    # the report measures subsamples of both meshes' vertices: at most the
+    # distance over all of them, and close to it
+    measured = max(SurfaceDistance(ellipsoid)(reduced.points).max(), SurfaceDistance(reduced)(ellipsoid.points).max())
+    assert 0.0 < distance <= measured + 1e-9
+    assert measured < 2.0 * distance
+    topo = mesh_topology(reduced)
+    assert topo["closed"] and topo["manifold"] and topo["euler"] == 2
+    assert prereduce(ellipsoid, triangles=ellipsoid.n_cells)[1] == 0.0
+
+
+def test_fresh_runs_without_replay_stay_on_the_surface(ellipsoid):
+    sequence = QuadricSequence(ellipsoid, floor=100, replay=False)
+    assert sequence.collapses is None
+    points, faces = sequence.reduce(2000)
+    assert abs(faces.shape[0] - 2000) <= 10
+    lo, hi = ellipsoid.points.min(axis=0), ellipsoid.points.max(axis=0)
+    assert np.all(points >= lo - 0.5) and np.all(points <= hi + 0.5)
+    assert SurfaceDistance(ellipsoid)(points).max() < 0.5
