@@ -54,6 +54,8 @@ from widgets.measure_plots import MeasurePlots, PlotPicture, render_measure_plot
 from widgets.mesh_view import MeshView
 from widgets.timeline_bar import TimelineBar
 
+#: Wait between two exported frames, ms (the GUI's other work runs in between).
+EXPORT_TICK_MS = 1
 #: Keyframes the editor starts from when a muscle's trajectory is not keyframes.
 SEED_KEYFRAMES = 5
 ALL_MUSCLES = "All muscles"
@@ -670,8 +672,7 @@ class TimelineWorkspace(QWidget):
         self._clear_actors()
         self.scene_mesh = mesh
         add_scene_actors(self.plotter, self.scene_mesh)
-        self._update_paths()
-        self._on_layers_toggled()
+        self._apply_layers()
         if not self._camera_set:
             self.plotter.view_isometric()
             self.plotter.reset_camera()
@@ -694,6 +695,11 @@ class TimelineWorkspace(QWidget):
                                     reset_camera=False)
 
     def _on_layers_toggled(self, *_):
+        self._apply_layers()
+        self.plotter.render()
+
+    def _apply_layers(self) -> None:
+        """Show the layers the check boxes ask for (drawn at the next render)."""
         actors = self.plotter.actors
         if "grid" in actors:
             actors["grid"].SetVisibility(self.wireframe_box.isChecked())
@@ -701,7 +707,6 @@ class TimelineWorkspace(QWidget):
             if name in actors:
                 actors[name].SetVisibility(self.line_box.isChecked())
         self._update_paths()
-        self.plotter.render()
 
     def show_frame(self, index: int) -> None:
         """Pose and draw frame ``index``; a skipped frame keeps the last drawing
@@ -831,7 +836,9 @@ class TimelineWorkspace(QWidget):
         """Start rendering every frame to PNGs in a folder or to a ``.mp4`` movie.
 
         Frames are drawn on the GUI thread, one per timer tick (playback is
-        paused), and written by a worker. Returns the writer's task.
+        paused), and written by a worker. The timer is single-shot and
+        restarted after each frame, so every other timer gets its turn
+        between two frames. Returns the writer's task.
         """
         self.bar.pause()
         scene = self.scene
@@ -844,19 +851,21 @@ class TimelineWorkspace(QWidget):
 
         def tick():
             if task.is_cancelled() or state["next"] >= total:
-                self._export_timer.stop()
                 frames.put(None)
                 self.bar.seek(state["home"])
                 return
-            if frames.full() or self.preparing:
-                return
-            self.show_frame(state["next"])
-            frames.put(self.rendered_image())
-            state["next"] += 1
+            if not (frames.full() or self.preparing):
+                self.show_frame(state["next"])
+                frames.put(self.rendered_image())
+                state["next"] += 1
+            if not self._closed:
+                self._export_timer.start()
 
         self._export_timer = QTimer(self)
+        self._export_timer.setSingleShot(True)
+        self._export_timer.setInterval(EXPORT_TICK_MS)
         self._export_timer.timeout.connect(tick)
-        self._export_timer.start(0)
+        self._export_timer.start()
         return task
 
     def rendered_image(self) -> np.ndarray:
