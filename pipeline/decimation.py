@@ -206,7 +206,13 @@ class QuadricSequence:
         if steps == 0:
             return self.points.copy(), self.faces.astype(np.int64)
         p, f, _ = fast_simplification.replay_simplification(self.points, self.faces, self.collapses[:steps])
-        return remove_flaps(np.asarray(p, dtype=float), np.asarray(f, dtype=np.int64))
+        p = np.asarray(p, dtype=float)
+        lo, hi = self.points.min(axis=0) - 1.0, self.points.max(axis=0) + 1.0
+        if not np.all((p >= lo) & (p <= hi)):
+            # A replay that strays outside the input (seen on pre-reduced meshes): collapse afresh.
+            p, f = fast_simplification.simplify(self.points, self.faces, target_count=int(max(triangles, 4)))
+            p = np.asarray(p, dtype=float)
+        return remove_flaps(p, np.asarray(f, dtype=np.int64))
 
 
 #: Smoothed meshes with more triangles than this are first reduced in one
