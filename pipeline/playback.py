@@ -460,8 +460,12 @@ class SceneMesh:
         self.grid.SetPoints(self.surface.GetPoints())
         self.grid.lines = _grid_lines(self.n_muscles, self.n_long, self.n_lat, self.points_per_muscle)
         self.ends = pv.PolyData(np.vstack([poses.origins, poses.insertions]))
-        self._points = self.surface.points.reshape(self.n_muscles, self.points_per_muscle, 3)
-        self._normals = self.surface.point_data["Normals"].reshape(self.n_muscles, self.points_per_muscle, 3)
+        # Plain numpy views of the VTK arrays: writing through them costs no
+        # per-call wrapper work; the arrays are marked modified once per frame.
+        self._points = np.asarray(self.surface.points).reshape(self.n_muscles, self.points_per_muscle, 3)
+        self._normals = np.asarray(self.surface.point_data["Normals"]).reshape(self.n_muscles, self.points_per_muscle, 3)
+        self._centres = np.asarray(self.lines.points)
+        self._ends = np.asarray(self.ends.points)
         self.update(poses)
 
     def matches(self, poses: PoseStack) -> bool:
@@ -485,9 +489,11 @@ class SceneMesh:
         # re-uploads their buffers and keeps the triangle index buffer.
         self.surface.GetPoints().Modified()
         self.surface.GetPointData().GetNormals().Modified()
-        self.lines.points[:] = poses.centres.reshape(-1, 3)
+        self._centres[:] = poses.centres.reshape(-1, 3)
         self.lines.GetPoints().Modified()
-        self.ends.points[:] = np.vstack([poses.origins, poses.insertions])
+        n = self.n_muscles
+        self._ends[:n] = poses.origins
+        self._ends[n:] = poses.insertions
         self.ends.GetPoints().Modified()
 
 

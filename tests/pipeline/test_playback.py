@@ -105,6 +105,7 @@ def test_scene_mesh_update_matches_pose_mesh():
         np.testing.assert_allclose(mesh.surface.point_data["Normals"][k * n:(k + 1) * n], reference.point_data["Normals"], atol=1e-9)
     np.testing.assert_allclose(mesh.grid.points, mesh.surface.points)
     np.testing.assert_allclose(mesh.lines.points, frame.poses.centres.reshape(-1, 3))
+    np.testing.assert_allclose(mesh.ends.points, np.vstack([frame.poses.origins, frame.poses.insertions]))
 
 
 def test_scene_mesh_triangles_face_outward_so_back_faces_can_be_culled():
