@@ -54,6 +54,7 @@ import io
 import json
 import zipfile
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -89,6 +90,11 @@ FAR_MM = 1.0e3
 
 MIN_SLICES, MAX_SLICES = 4, 400
 MIN_SIZE, MAX_SIZE = 64, 2048
+
+#: Horizontal planes along a muscle whose cross-section centroids give its centreline.
+CENTRELINE_LEVELS = 96
+#: Degree of the least-squares polynomial in z through those centroids (see ``PhantomMuscle.centreline``).
+CENTRELINE_DEGREE = 1
 
 
 @dataclass(frozen=True)
@@ -864,13 +870,69 @@ class PhantomMuscle:
     def shape(self) -> MuscleShape:
         return self.anatomy.muscles[self.index]
 
-    @property
+    @cached_property
     def centreline(self) -> np.ndarray:
-        """(64, 3) world mm points of the shape's centre, origin (superior) first."""
+        """(64, 3) world mm points of its line of action, origin (superior) first.
+
+        The line of action is the smoothed path of the area centroids of the
+        muscle's actual cross-sections, the ones clipped by the humerus, the
+        fascia, the vessels and its neighbours, not the centre of its analytic
+        shape: where a neighbour takes one side of the shape the muscle's mass
+        steps sideways (the deltoid's centroids lie up to 12 mm off its shape's
+        centre), and planes perpendicular to the shape's centre would tilt
+        against the muscle itself (by up to 18 degrees on the deltoid).
+
+        The horizontal cross-sections are integrated exactly as
+        :meth:`Anatomy.area_mm2` does (polar rays about the shape's centre) on
+        ``CENTRELINE_LEVELS`` planes evenly spread along the shape; the line
+        spans the planes where the muscle has a cross-section (a clipped muscle
+        may end before its shape does) and is the least-squares polynomial of
+        degree ``CENTRELINE_DEGREE`` in ``z`` of their centroids, weighted by
+        their areas. The degree is 1, a straight line through the muscle's
+        mass: the phantom's shapes bend by at most 8 degrees, while the
+        centroids of the small sections near the tips swing sideways with
+        every clip (by 30 to 75 degrees of slope), and a cubic or a smoothing
+        spline through them tilted the reference planes near the tips by 30
+        to 45 degrees, where a section's area changes by tens of percent per
+        degree. It is computed once per muscle (about a second).
+        """
         m = self.shape
-        s = np.linspace(0.0, 1.0, 64)
-        xy = m.shape.centre_at(s)
-        return np.column_stack([xy, m.z_top - s * m.length_mm])
+        s = (np.arange(CENTRELINE_LEVELS) + 0.5) / CENTRELINE_LEVELS
+        z = m.z_top - s * m.length_mm
+        sections = [self._section_moments(float(level)) for level in z]
+        area = np.array([a for a, _ in sections])
+        centroid = np.array([c for _, c in sections])
+        present = np.flatnonzero(area > 0)
+        if present.size < 4:
+            raise MuscleBenchError(f"phantom muscle {self.name!r} has a cross-section on only {present.size} "
+                                   f"of {CENTRELINE_LEVELS} planes: too few for a centreline")
+        top, bottom = z[present[0]], z[present[-1]]
+        keep = slice(present[0], present[-1] + 1)
+        u = (2.0 * z[keep] - top - bottom) / (top - bottom)
+        weight = np.sqrt(area[keep] / area.max())
+        basis = np.polynomial.legendre.legvander(u, CENTRELINE_DEGREE)
+        coef = np.linalg.lstsq(basis * weight[:, None], centroid[keep] * weight[:, None], rcond=None)[0]
+        line_u = np.linspace(1.0, -1.0, 64)
+        xy = np.polynomial.legendre.legvander(line_u, CENTRELINE_DEGREE) @ coef
+        return np.column_stack([xy, 0.5 * (top + bottom) + 0.5 * (top - bottom) * line_u])
+
+    def _section_moments(self, z: float, *, angles: int = 192, steps: int = 64) -> tuple[float, np.ndarray]:
+        """Area (mm^2) and area centroid (x, y) of the cross-section on plane ``z``
+        (the shape's centre when the section is empty)."""
+        mi = self.shape
+        s = float(mi.s_at(z))
+        c = mi.shape.centre_at(s)
+        theta = (np.arange(angles) + 0.5) * (2 * np.pi / angles)
+        r = mi.shape.radius(theta, s)
+        t = (np.arange(steps) + 0.5) / steps
+        rr = np.outer(r, t)
+        x = c[0] + rr * np.cos(theta)[:, None]
+        y = c[1] + rr * np.sin(theta)[:, None]
+        weight = (self.anatomy.muscle_function(self.index, x, y, z) < 0) * t * (r**2)[:, None]
+        total = float(weight.sum())
+        if total <= 0:
+            return 0.0, c
+        return total * (2 * np.pi / angles) / steps, np.array([(weight * x).sum(), (weight * y).sum()]) / total
 
     def area_mm2(self, z: float) -> float:
         """Exact area (mm^2) of its cross-section on the plane ``z``."""

@@ -179,3 +179,25 @@ def test_a_study_that_is_not_a_phantom_is_rejected_by_name(tmp_path):
 def test_bad_parameters_are_rejected(kwargs, word):
     with pytest.raises(MuscleBenchError, match=word):
         PhantomParams(**kwargs)
+
+
+def test_centreline_runs_through_the_clipped_muscles_mass(small_phantom):
+    """The line of action follows the muscle's actual (clipped) cross-sections,
+    not its analytic shape's centre: it passes within 1.5 mm of the centre of
+    mass of the labelled voxels (the deltoid's shape centre lies ~10 mm off)."""
+    truth = load_truth(small_phantom)
+    z = -np.arange(small_phantom.n_slices) * small_phantom.slice_spacing_mm
+    rows, cols = np.mgrid[: small_phantom.shape[0], : small_phantom.shape[1]] * small_phantom.pixel_mm
+    for name in ("deltoid", "brachialis", "triceps long"):
+        m = truth.muscle(name)
+        mask = truth.labels == m.label
+        count = mask.sum(axis=(1, 2)).astype(float)
+        mass = np.array([(count * z).sum(), (mask * cols).sum(), (mask * rows).sum()]) / count.sum()
+        mass = mass[[1, 2, 0]]
+        line = m.centreline
+        assert line[0, 2] > line[-1, 2]
+        at = np.array([np.interp(mass[2], line[::-1, 2], line[::-1, k]) for k in range(2)])
+        assert np.hypot(*(at - mass[:2])) < 1.5, name
+        shape_centre = m.shape.shape.centre_at(float(m.shape.s_at(mass[2])))
+        if name == "deltoid":
+            assert np.hypot(*(shape_centre - mass[:2])) > 5.0
