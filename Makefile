@@ -15,7 +15,7 @@ else
 XRUN :=
 endif
 
-.PHONY: run test bench lint sysdeps clean
+.PHONY: run test bench screenshots lint sysdeps clean
 
 sysdeps:
 	@bash scripts/sysdeps.sh
@@ -37,6 +37,9 @@ test: sysdeps $(STAMP) lint
 
 bench: sysdeps $(STAMP)
 	QT_API=pyside6 $(XRUN) $(BIN)/musclebench bench all
+
+screenshots: sysdeps $(STAMP)
+	for script in scripts/screenshot_*.py; do QT_API=pyside6 $(XRUN) $(BIN)/python $$script || exit 1; done
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -14,36 +14,13 @@ from __future__ import annotations
 
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-OUT = ROOT / "docs" / "screenshots"
+from shots import ROOT, save, wait  # first: puts the repository on sys.path
+
 REAL_SLICE = ROOT.parent / "shared" / "data" / "visible-female-avf1432a.png"
 #: An arm muscle on the real slice (x = col, y = row), found by looking at it.
 REAL_SEED = (1720, 285)
-
-
-def wait(app, condition, timeout=20.0) -> bool:
-    end = time.time() + timeout
-    while not condition() and time.time() < end:
-        app.processEvents()
-        time.sleep(0.01)
-    return condition()
-
-
-def save(window, name: str) -> Path:
-    from PIL import Image
-
-    from widgets.qt_image import qimage_to_rgb
-
-    path = OUT / name
-    OUT.mkdir(parents=True, exist_ok=True)
-    rgb = qimage_to_rgb(window.grab().toImage())
-    Image.fromarray(rgb).quantize(colors=192, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
-    print(f"{path}: {path.stat().st_size // 1024} kB")
-    return path
 
 
 def phantom_shot(app) -> None:

@@ -18,33 +18,9 @@ from __future__ import annotations
 
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-OUT = ROOT / "docs" / "screenshots"
-
-
-def wait(app, condition, timeout=30.0) -> bool:
-    end = time.time() + timeout
-    while not condition() and time.time() < end:
-        app.processEvents()
-        time.sleep(0.01)
-    return condition()
-
-
-def save(window, name: str) -> Path:
-    from PIL import Image
-
-    from widgets.qt_image import qimage_to_rgb
-
-    path = OUT / name
-    OUT.mkdir(parents=True, exist_ok=True)
-    rgb = qimage_to_rgb(window.grab().toImage())
-    Image.fromarray(rgb).quantize(colors=192, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
-    print(f"{path}: {path.stat().st_size // 1024} kB")
-    return path
+from shots import save, wait  # first: puts the repository on sys.path
 
 
 def main() -> None:

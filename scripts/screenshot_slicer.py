@@ -4,20 +4,11 @@ values from the phantom's labels, one slice selected (run under xvfb-run)."""
 
 import sys
 import tempfile
-import time
 from pathlib import Path
 
+from shots import save, wait  # first: puts the repository on sys.path
+
 from PySide6.QtWidgets import QApplication
-
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-
-def wait(app, seconds: float, until=None) -> None:
-    end = time.perf_counter() + seconds
-    while time.perf_counter() < end and not (until is not None and until()):
-        app.processEvents()
-        time.sleep(0.01)
 
 
 def main() -> int:
@@ -37,21 +28,15 @@ def main() -> int:
         ws.show()
         ws.load_muscle("biceps")
         ws.start_auto_slice(12)
-        wait(app, 300, until=lambda: ws._task is None)
+        wait(app, lambda: ws._task is None, 300)
         ws.tendon_from_outlines()
         ws.export_points()
         ws.select_slice(4)
         ws.view.plotter.camera.Azimuth(-30)
         ws.view.plotter.camera.Elevation(10)
-        wait(app, 1.0)
-        out = ROOT / "docs" / "screenshots" / "slicer.png"
-        out.parent.mkdir(parents=True, exist_ok=True)
-        ws.grab().save(str(out))
-        from PIL import Image
-
-        Image.open(out).convert("RGB").quantize(colors=192).save(out, optimize=True)
+        wait(app, None, 1.0)
+        save(ws, "slicer.png")
         ws.close_workspace()
-    print(out)
     return 0
 
 

@@ -4,20 +4,11 @@ mesh shown with the outline rings (run under xvfb-run)."""
 
 import sys
 import tempfile
-import time
 from pathlib import Path
 
+from shots import save, wait  # first: puts the repository on sys.path
+
 from PySide6.QtWidgets import QApplication
-
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-
-def wait(app, seconds: float, until=None) -> None:
-    end = time.perf_counter() + seconds
-    while time.perf_counter() < end and not (until is not None and until()):
-        app.processEvents()
-        time.sleep(0.01)
 
 
 def main() -> int:
@@ -35,18 +26,12 @@ def main() -> int:
         ws.set_muscle("biceps")
         ws.decimation_combo.setCurrentText("schroeder")
         ws.start_reconstruction(["biceps"])
-        wait(app, 600, until=lambda: ws.task is None)
+        wait(app, lambda: ws.task is None, 600)
         ws.view.plotter.camera.Azimuth(-25)
         ws.view.plotter.camera.Elevation(10)
-        wait(app, 1.0)
-        out = ROOT / "docs" / "screenshots" / "surface.png"
-        out.parent.mkdir(parents=True, exist_ok=True)
-        ws.grab().save(str(out))
-        from PIL import Image
-
-        Image.open(out).convert("RGB").quantize(colors=192).save(out, optimize=True)
+        wait(app, None, 1.0)
+        save(ws, "surface.png")
         ws.close_workspace()
-    print(out)
     return 0
 
 

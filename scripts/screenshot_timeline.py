@@ -3,22 +3,12 @@
 
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from shots import save, wait  # first: puts the repository on sys.path
 
 import numpy as np
 from PySide6.QtWidgets import QApplication
-
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-
-def wait(app, seconds: float, until=None) -> None:
-    """Run the event loop for ``seconds`` or until ``until()`` is true."""
-    end = time.perf_counter() + seconds
-    while time.perf_counter() < end and not (until and until()):
-        app.processEvents()
-        time.sleep(0.01)
 
 
 def main() -> int:
@@ -35,21 +25,15 @@ def main() -> int:
         ws = TimelineWorkspace(StudyDocument(study))
         ws.resize(1500, 850)
         ws.show()
-        wait(app, 60, until=lambda: not ws.preparing and not ws.plotting)
+        wait(app, lambda: not ws.preparing and not ws.plotting, 60)
         ws.wireframe_box.setChecked(True)
         ws.paths_box.setChecked(True)
         ws.bar.seek(45)
-        wait(app, 1.5)
-        wait(app, 60, until=lambda: not ws.preparing and not ws.plotting)
-        wait(app, 0.5)
-        out = ROOT / "docs" / "screenshots" / "timeline.png"
-        out.parent.mkdir(parents=True, exist_ok=True)
-        ws.grab().save(str(out))
-        from PIL import Image
-
-        Image.open(out).convert("RGB").quantize(colors=192).save(out, optimize=True)
+        wait(app, None, 1.5)
+        wait(app, lambda: not ws.preparing and not ws.plotting, 60)
+        wait(app, None, 0.5)
+        save(ws, "timeline.png")
         ws.close_workspace()
-    print(out)
     return 0
 
 
