@@ -82,7 +82,7 @@ def _image_size(path: Path) -> tuple[int, int]:
     try:
         with Image.open(path) as im:
             return im.size
-    except Exception:
+    except (OSError, ValueError):  # not a format PIL reads: let the loader decide
         return tuple(load_image(path).shape[1::-1])
 
 
