@@ -3,7 +3,8 @@
 The frames are sparse files of the right size (2048x1216 planar RGB,
 7,471,104 bytes each), so the benchmark needs no real data and little disk.
 The study is opened and browsed in a fresh subprocess so its peak resident
-memory is its own.
+memory is its own (``VmHWM``: ``ru_maxrss`` would carry the parent's peak
+across fork and exec).
 """
 
 from __future__ import annotations
@@ -20,13 +21,15 @@ from pipeline.imaging import RawLayout
 from pipeline.study import Study
 
 _PROBE = r"""
-import json, resource, sys, time
+import json, sys, time
 from pipeline.study import Study
-def rss_mb():
+def status_mb(key):
     with open("/proc/self/status") as fh:
         for line in fh:
-            if line.startswith("VmRSS:"):
+            if line.startswith(key):
                 return int(line.split()[1]) / 1024
+def rss_mb():
+    return status_mb("VmRSS:")
 before = rss_mb()
 t0 = time.perf_counter()
 study = Study.load(sys.argv[1])
@@ -39,7 +42,7 @@ browse_s = time.perf_counter() - t0
 print(json.dumps({
     "rss_before_open_mb": before, "rss_after_open_mb": after_open,
     "rss_after_browsing_mb": rss_mb(),
-    "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    "peak_rss_mb": status_mb("VmHWM:"),
     "open_seconds": open_s, "browse_seconds": browse_s,
     "cache_mb": study.cache.nbytes / 2**20, "cached_slices": len(study.cache),
 }))
