@@ -167,6 +167,7 @@ def measure_stack(poses: PoseStack, *, density_g_cm3: float = MUSCLE_DENSITY_G_C
     volume = slice_volumes.sum(axis=1)
     muscle = (muscle_area_fraction(poses.scales, tendon, poses.mode) * slice_volumes).sum(axis=1)
     length = np.linalg.norm(poses.insertions - poses.origins, axis=1)
+    vertices = poses.vertices
     return [
         Measures(
             name=w.name,
@@ -180,7 +181,7 @@ def measure_stack(poses: PoseStack, *, density_g_cm3: float = MUSCLE_DENSITY_G_C
             length_mm=float(length[m]),
             line_of_action=poses.centres[m],
             density_g_cm3=density,
-            _surface=poses.vertices[m],
+            _surface=vertices[m],
         )
         for m, w in enumerate(poses.stack.wireframes)
     ]

@@ -184,12 +184,21 @@ def _normals_soa(ext: np.ndarray) -> np.ndarray:
     With corners b- b+ (previous slice, previous and next vertex) and a- a+
     (next slice), the averaged latitudinal difference is ``(d1 + d2) / 2``
     and the longitudinal one ``(d1 - d2) / 2`` with the diagonals ``d1 = a+
-    - b-`` and ``d2 = b+ - a-``; their cross product is ``d2 x d1``.
+    - b-`` and ``d2 = b+ - a-``; their cross product is ``d2 x d1``. The
+    differences are kept one component at a time (M, S, L) and the cross
+    product is written straight into the result, so no full-size temporary
+    is allocated.
     """
-    d1 = ext[:, :, 2:, 2:] - ext[:, :, :-2, :-2]
-    d2 = ext[:, :, :-2, 2:] - ext[:, :, 2:, :-2]
-    normal = _cross_soa(d2, d1)
-    length = np.sqrt(np.einsum("mcsl,mcsl->msl", normal, normal))
+    d1 = [np.subtract(ext[:, c, 2:, 2:], ext[:, c, :-2, :-2]) for c in range(3)]
+    d2 = [np.subtract(ext[:, c, :-2, 2:], ext[:, c, 2:, :-2]) for c in range(3)]
+    normal = np.empty(d1[0].shape[:1] + (3,) + d1[0].shape[1:])
+    tmp = np.empty(d1[0].shape)
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        np.multiply(d2[j], d1[k], out=normal[:, i])
+        np.multiply(d2[k], d1[j], out=tmp)
+        normal[:, i] -= tmp
+    length = np.einsum("mcsl,mcsl->msl", normal, normal)
+    np.sqrt(length, out=length)
     normal /= length[:, None]
     return normal
 
@@ -511,8 +520,11 @@ def pose_stack(
 
     line_rotation = rotation_between(stack.direction, direction)
     centres_rel = positions[..., None] * direction[:, None, :] + stack.offsets @ np.swapaxes(line_rotation, 1, 2)
-    local = scales[:, None, :, None] * stack.in_plane
-    local += stack.off_plane
+    # The in-plane layout is built in ``grid``'s buffer (overwritten with the
+    # posed grid at the end): every full-size array allocated here is one
+    # the result keeps, and fresh large buffers cost page faults.
+    grid = np.multiply(scales[:, None, :, None], stack.in_plane)
+    grid += stack.off_plane
     n_long, n_lat = positions.shape[1], stack.in_plane.shape[-1]
     r_o = _end_rotations(origin_rotations, m, "origin rotation")
     r_i = _end_rotations(insertion_rotations, m, "insertion rotation")
@@ -520,18 +532,18 @@ def pose_stack(
     inner = ext[:, :, 1:-1, 1:-1]
     if all(r is None for r in r_o + r_i):
         rotations = np.broadcast_to(line_rotation[:, None], (m, n_long, 3, 3))
-        inner[...] = (line_rotation @ local.reshape(m, 3, -1)).reshape(m, 3, n_long, n_lat)
+        np.matmul(line_rotation[:, None], np.swapaxes(grid, 1, 2), out=np.swapaxes(inner, 1, 2))
     else:
         start = np.stack([line_rotation[k] if r is None else r for k, r in enumerate(r_o)])
         end = np.stack([line_rotation[k] if r is None else r for k, r in enumerate(r_i)])
         rotations = _slice_rotations(start, end, positions / length[:, None], mode)
-        inner[...] = np.einsum("mscj,mjsl->mcsl", rotations, local)
+        np.matmul(rotations, np.swapaxes(grid, 1, 2), out=np.swapaxes(inner, 1, 2))
     inner += np.swapaxes(centres_rel, 1, 2)[..., None]
     ext[:, :, 0, 1:-1] = inner[:, :, 0]
     ext[:, :, -1, 1:-1] = inner[:, :, -1]
     ext[:, :, :, 0] = ext[:, :, :, -2]
     ext[:, :, :, -1] = ext[:, :, :, 1]
-    grid = inner + o[:, :, None, None]
+    np.add(inner, o[:, :, None, None], out=grid)
     slice_normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
     return PoseStack(
         stack=stack,
