@@ -14,6 +14,9 @@ resolution are stacked (:func:`stack_wireframes`) and posed together
 
 from __future__ import annotations
 
+import sys
+import threading
+import weakref
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from typing import Sequence
@@ -178,8 +181,9 @@ def _extend(grid: np.ndarray) -> np.ndarray:
     return ext
 
 
-def _normals_soa(ext: np.ndarray) -> np.ndarray:
-    """Unit normals (M, 3, S, L) by the 3x3 rule from an :func:`_extend`-ed grid.
+def _normals_soa(ext: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """Unit normals (M, 3, S, L) by the 3x3 rule from an :func:`_extend`-ed
+    grid, written into ``out`` when given.
 
     With corners b- b+ (previous slice, previous and next vertex) and a- a+
     (next slice), the averaged latitudinal difference is ``(d1 + d2) / 2``
@@ -191,7 +195,7 @@ def _normals_soa(ext: np.ndarray) -> np.ndarray:
     """
     d1 = [np.subtract(ext[:, c, 2:, 2:], ext[:, c, :-2, :-2]) for c in range(3)]
     d2 = [np.subtract(ext[:, c, :-2, 2:], ext[:, c, 2:, :-2]) for c in range(3)]
-    normal = np.empty(d1[0].shape[:1] + (3,) + d1[0].shape[1:])
+    normal = np.empty(d1[0].shape[:1] + (3,) + d1[0].shape[1:]) if out is None else out
     tmp = np.empty(d1[0].shape)
     for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
         np.multiply(d2[j], d1[k], out=normal[:, i])
@@ -420,6 +424,76 @@ class PoseStack:
         ]
 
 
+class _ResultBuffers:
+    """Result arrays of collected :class:`PoseStack` s, kept for the next
+    pose of the same shape.
+
+    A fresh large array costs a page fault per 4 KiB on its first write
+    (about a quarter of a 40x40 frame of 31 muscles). A frame's three grids
+    come back here when its PoseStack is collected and are reused only while
+    nothing else refers to them: a caller's view (``vertices``, a
+    :class:`Pose`, a measure's surface) holds a reference to the array it
+    views, so buffers anyone can still read are never overwritten.
+    """
+
+    def __init__(self, limit: int = 1):
+        self._free: list[tuple[np.ndarray, ...]] = []
+        self._limit = limit
+        self._lock = threading.Lock()
+
+    def take(self, shapes: tuple[tuple[int, ...], ...]) -> tuple[np.ndarray, ...]:
+        """Unreferenced buffers of these shapes, or new ones."""
+        with self._lock:
+            for k, arrays in enumerate(self._free):
+                if tuple(a.shape for a in arrays) == shapes and all(sys.getrefcount(a) == _UNREFERENCED for a in arrays):
+                    return self._free.pop(k)
+        return tuple(np.empty(shape) for shape in shapes)
+
+    def give(self, arrays: tuple[np.ndarray, ...]) -> None:
+        """Keep ``arrays`` for reuse (the oldest kept set is dropped past the limit)."""
+        with self._lock:
+            self._free.append(arrays)
+            del self._free[: -self._limit]
+
+    def recycle_with(self, owner: object, arrays: tuple[np.ndarray, ...]) -> None:
+        """Give ``arrays`` back when ``owner`` is collected."""
+        weakref.finalize(owner, self.give, arrays).atexit = False
+
+    def kept_bytes(self) -> int:
+        """Memory held by the kept buffers."""
+        with self._lock:
+            return sum(a.nbytes for arrays in self._free for a in arrays)
+
+    def clear(self) -> None:
+        """Drop the kept buffers."""
+        with self._lock:
+            self._free.clear()
+
+
+def _probe_references() -> int:
+    """``sys.getrefcount`` of an array held only by a kept tuple, as
+    :meth:`_ResultBuffers.take` sees it."""
+    free = [(np.empty(0),)]
+    for arrays in free:
+        return next(sys.getrefcount(a) for a in arrays)
+    raise AssertionError
+
+
+_UNREFERENCED = _probe_references()
+_RESULTS = _ResultBuffers()
+
+
+def recycled_result_bytes() -> int:
+    """Bytes :func:`pose_stack` keeps from collected poses for reuse (one
+    pose's three grids at most)."""
+    return _RESULTS.kept_bytes()
+
+
+def release_recycled_results() -> None:
+    """Free the grids :func:`pose_stack` keeps from collected poses."""
+    _RESULTS.clear()
+
+
 def _end_rotations(values, m: int, what: str) -> list[np.ndarray | None]:
     if values is None:
         return [None] * m
@@ -521,14 +595,15 @@ def pose_stack(
     line_rotation = rotation_between(stack.direction, direction)
     centres_rel = positions[..., None] * direction[:, None, :] + stack.offsets @ np.swapaxes(line_rotation, 1, 2)
     # The in-plane layout is built in ``grid``'s buffer (overwritten with the
-    # posed grid at the end): every full-size array allocated here is one
-    # the result keeps, and fresh large buffers cost page faults.
-    grid = np.multiply(scales[:, None, :, None], stack.in_plane)
-    grid += stack.off_plane
+    # posed grid at the end): the only full-size arrays written here are the
+    # three the result keeps, recycled from collected poses (see
+    # :class:`_ResultBuffers`).
     n_long, n_lat = positions.shape[1], stack.in_plane.shape[-1]
+    ext, grid, normal_grid = _RESULTS.take(((m, 3, n_long + 2, n_lat + 2), stack.in_plane.shape, stack.in_plane.shape))
+    np.multiply(scales[:, None, :, None], stack.in_plane, out=grid)
+    grid += stack.off_plane
     r_o = _end_rotations(origin_rotations, m, "origin rotation")
     r_i = _end_rotations(insertion_rotations, m, "insertion rotation")
-    ext = np.empty((m, 3, n_long + 2, n_lat + 2))
     inner = ext[:, :, 1:-1, 1:-1]
     if all(r is None for r in r_o + r_i):
         rotations = np.broadcast_to(line_rotation[:, None], (m, n_long, 3, 3))
@@ -545,14 +620,15 @@ def pose_stack(
     ext[:, :, :, -1] = ext[:, :, :, 1]
     np.add(inner, o[:, :, None, None], out=grid)
     slice_normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
-    return PoseStack(
+    _normals_soa(ext, out=normal_grid)
+    poses = PoseStack(
         stack=stack,
         mode=mode,
         origins=o,
         insertions=i,
         relative=ext,
         grid=grid,
-        normal_grid=_normals_soa(ext),
+        normal_grid=normal_grid,
         centres=centres_rel + o[:, None, :],
         rotations=rotations,
         positions=positions,
@@ -561,6 +637,8 @@ def pose_stack(
         slice_normals=slice_normals,
         warnings=tuple(warnings),
     )
+    _RESULTS.recycle_with(poses, (ext, grid, normal_grid))
+    return poses
 
 
 def bulge_scales(depth_ratio: np.ndarray, tendon: np.ndarray, mode: str) -> np.ndarray:

@@ -13,7 +13,7 @@ import tracemalloc
 import numpy as np
 
 from pipeline.measures import measure_stack
-from pipeline.muscle_model import pose_stack, stack_wireframes
+from pipeline.muscle_model import pose_stack, recycled_result_bytes, release_recycled_results, stack_wireframes
 from pipeline.synthetic_library import make_synthetic_library
 from pipeline.trajectory import stretch_trajectory
 from pipeline.wireframe import TENDON_TOL, build_wireframe
@@ -117,8 +117,9 @@ def run(quick: bool = False) -> dict:
     -------
     dict
         ``ms_per_frame`` per resolution, the per-vertex reference's time at
-        40x40 and the speed-up, the posed library's memory at 100x100 and the
-        largest difference between the two implementations (mm).
+        40x40 and the speed-up, the posed library's memory at 100x100 (and
+        the grids kept for reuse by the next pose) and the largest
+        difference between the two implementations (mm).
 
     Raises
     ------
@@ -156,6 +157,7 @@ def run(quick: bool = False) -> dict:
     stack100 = stacks[100]
     held = sum(a.nbytes for a in vars(stack100).values() if isinstance(a, np.ndarray))
     origins, insertions = _frame_states(stack100.wireframes, 1)[0]
+    release_recycled_results()
     tracemalloc.start()
     poses = pose_stack(stack100, origins, insertions)
     measures = measure_stack(poses)
@@ -163,5 +165,9 @@ def run(quick: bool = False) -> dict:
     tracemalloc.stop()
     del poses, measures
     result["memory_mb_100"] = (held + peak) / 2**20
-    result["memory_note"] = "stacked wireframe arrays + peak traced allocation of one pose+measure frame, 31 muscles at 100x100"
+    result["recycled_mb_100"] = recycled_result_bytes() / 2**20
+    result["memory_note"] = (
+        "stacked wireframe arrays + peak traced allocation of one pose+measure frame (no recycled grids), 31 muscles at "
+        "100x100; recycled_mb_100: the collected pose's grids pose_stack keeps for the next frame"
+    )
     return result
