@@ -136,18 +136,6 @@ def _as_matrix(rotation, what: str) -> np.ndarray | None:
     return m
 
 
-def _cross_soa(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of component-first arrays (M, 3, S, L), written
-    component by component into one buffer (no stacked temporaries)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    tmp = np.empty(out.shape[:1] + out.shape[2:])
-    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        np.multiply(a[:, j], b[:, k], out=out[:, i])
-        np.multiply(a[:, k], b[:, j], out=tmp)
-        out[:, i] -= tmp
-    return out
-
-
 def _fan_vectors(ring: np.ndarray, ring_next: np.ndarray) -> np.ndarray:
     """``sum over l of ring_l x ring_next_l`` per slice, (M, 3, S), by
     reductions that never store the products."""
