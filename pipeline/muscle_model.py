@@ -14,9 +14,6 @@ resolution are stacked (:func:`stack_wireframes`) and posed together
 
 from __future__ import annotations
 
-import sys
-import threading
-import weakref
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from typing import Sequence
@@ -412,76 +409,6 @@ class PoseStack:
         ]
 
 
-class _ResultBuffers:
-    """Result arrays of collected :class:`PoseStack` s, kept for the next
-    pose of the same shape.
-
-    A fresh large array costs a page fault per 4 KiB on its first write
-    (about a quarter of a 40x40 frame of 31 muscles). A frame's three grids
-    come back here when its PoseStack is collected and are reused only while
-    nothing else refers to them: a caller's view (``vertices``, a
-    :class:`Pose`, a measure's surface) holds a reference to the array it
-    views, so buffers anyone can still read are never overwritten.
-    """
-
-    def __init__(self, limit: int = 1):
-        self._free: list[tuple[np.ndarray, ...]] = []
-        self._limit = limit
-        self._lock = threading.Lock()
-
-    def take(self, shapes: tuple[tuple[int, ...], ...]) -> tuple[np.ndarray, ...]:
-        """Unreferenced buffers of these shapes, or new ones."""
-        with self._lock:
-            for k, arrays in enumerate(self._free):
-                if tuple(a.shape for a in arrays) == shapes and all(sys.getrefcount(a) == _UNREFERENCED for a in arrays):
-                    return self._free.pop(k)
-        return tuple(np.empty(shape) for shape in shapes)
-
-    def give(self, arrays: tuple[np.ndarray, ...]) -> None:
-        """Keep ``arrays`` for reuse (the oldest kept set is dropped past the limit)."""
-        with self._lock:
-            self._free.append(arrays)
-            del self._free[: -self._limit]
-
-    def recycle_with(self, owner: object, arrays: tuple[np.ndarray, ...]) -> None:
-        """Give ``arrays`` back when ``owner`` is collected."""
-        weakref.finalize(owner, self.give, arrays).atexit = False
-
-    def kept_bytes(self) -> int:
-        """Memory held by the kept buffers."""
-        with self._lock:
-            return sum(a.nbytes for arrays in self._free for a in arrays)
-
-    def clear(self) -> None:
-        """Drop the kept buffers."""
-        with self._lock:
-            self._free.clear()
-
-
-def _probe_references() -> int:
-    """``sys.getrefcount`` of an array held only by a kept tuple, as
-    :meth:`_ResultBuffers.take` sees it."""
-    free = [(np.empty(0),)]
-    for arrays in free:
-        return next(sys.getrefcount(a) for a in arrays)
-    raise AssertionError
-
-
-_UNREFERENCED = _probe_references()
-_RESULTS = _ResultBuffers()
-
-
-def recycled_result_bytes() -> int:
-    """Bytes :func:`pose_stack` keeps from collected poses for reuse (one
-    pose's three grids at most)."""
-    return _RESULTS.kept_bytes()
-
-
-def release_recycled_results() -> None:
-    """Free the grids :func:`pose_stack` keeps from collected poses."""
-    _RESULTS.clear()
-
-
 def _end_rotations(values, m: int, what: str) -> list[np.ndarray | None]:
     if values is None:
         return [None] * m
@@ -516,6 +443,7 @@ def pose_stack(
     origin_rotations=None,
     insertion_rotations=None,
     mode: str = "default",
+    out: PoseStack | None = None,
 ) -> PoseStack:
     """Pose stacked muscles for new origins and insertions (SPEC 6).
 
@@ -535,6 +463,11 @@ def pose_stack(
         Thesis: every slice bulges, Euler angles are interpolated. Default:
         tendon resists bulging in proportion to its tendon value, quaternions
         are interpolated.
+    out : PoseStack, optional
+        A previous result of the same stack that the caller is done with: its
+        grids are overwritten and reused (as numpy's ``out=``), which spares
+        the page faults of fresh arrays in a frame loop. Views of it, and
+        measures made from it, change with it.
 
     Returns
     -------
@@ -584,10 +517,13 @@ def pose_stack(
     centres_rel = positions[..., None] * direction[:, None, :] + stack.offsets @ np.swapaxes(line_rotation, 1, 2)
     # The in-plane layout is built in ``grid``'s buffer (overwritten with the
     # posed grid at the end): the only full-size arrays written here are the
-    # three the result keeps, recycled from collected poses (see
-    # :class:`_ResultBuffers`).
+    # three the result keeps (each first write of a fresh page costs a fault).
     n_long, n_lat = positions.shape[1], stack.in_plane.shape[-1]
-    ext, grid, normal_grid = _RESULTS.take(((m, 3, n_long + 2, n_lat + 2), stack.in_plane.shape, stack.in_plane.shape))
+    if out is not None and out.stack is stack:
+        ext, grid, normal_grid = out.relative, out.grid, out.normal_grid
+    else:
+        ext = np.empty((m, 3, n_long + 2, n_lat + 2))
+        grid, normal_grid = np.empty(stack.in_plane.shape), np.empty(stack.in_plane.shape)
     np.multiply(scales[:, None, :, None], stack.in_plane, out=grid)
     grid += stack.off_plane
     r_o = _end_rotations(origin_rotations, m, "origin rotation")
@@ -625,7 +561,6 @@ def pose_stack(
         slice_normals=slice_normals,
         warnings=tuple(warnings),
     )
-    _RESULTS.recycle_with(poses, (ext, grid, normal_grid))
     return poses
 
 

@@ -13,7 +13,7 @@ import tracemalloc
 import numpy as np
 
 from pipeline.measures import measure_stack
-from pipeline.muscle_model import pose_stack, recycled_result_bytes, release_recycled_results, stack_wireframes
+from pipeline.muscle_model import pose_stack, stack_wireframes
 from pipeline.synthetic_library import make_synthetic_library
 from pipeline.trajectory import stretch_trajectory
 from pipeline.wireframe import TENDON_TOL, build_wireframe
@@ -104,8 +104,10 @@ def _time_fast(stack, states, repeats: int) -> float:
     best = math.inf
     for _ in range(repeats):
         start = time.perf_counter()
+        poses = None
         for origins, insertions in states:
-            measure_stack(pose_stack(stack, origins, insertions))
+            poses = pose_stack(stack, origins, insertions, out=poses)  # a frame loop reuses the last frame's grids
+            measure_stack(poses)
         best = min(best, (time.perf_counter() - start) / len(states))
     return 1e3 * best
 
@@ -157,7 +159,6 @@ def run(quick: bool = False) -> dict:
     stack100 = stacks[100]
     held = sum(a.nbytes for a in vars(stack100).values() if isinstance(a, np.ndarray))
     origins, insertions = _frame_states(stack100.wireframes, 1)[0]
-    release_recycled_results()
     tracemalloc.start()
     poses = pose_stack(stack100, origins, insertions)
     measures = measure_stack(poses)
@@ -165,9 +166,7 @@ def run(quick: bool = False) -> dict:
     tracemalloc.stop()
     del poses, measures
     result["memory_mb_100"] = (held + peak) / 2**20
-    result["recycled_mb_100"] = recycled_result_bytes() / 2**20
     result["memory_note"] = (
-        "stacked wireframe arrays + peak traced allocation of one pose+measure frame (no recycled grids), 31 muscles at "
-        "100x100; recycled_mb_100: the collected pose's grids pose_stack keeps for the next frame"
+        "stacked wireframe arrays + peak traced allocation of one pose+measure frame, 31 muscles at 100x100"
     )
     return result

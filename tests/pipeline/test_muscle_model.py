@@ -11,8 +11,6 @@ from pipeline.muscle_model import (
     pose,
     pose_stack,
     pose_to_points,
-    recycled_result_bytes,
-    release_recycled_results,
     stack_wireframes,
 )
 from pipeline.points_format import read_points, write_points
@@ -192,39 +190,15 @@ def test_points_file_loads_poses_and_writes_back(tmp_path):
     assert again.rest_length_mm == pytest.approx(p.length_mm, rel=1e-6)
 
 
-def _stretched_ends(stack, f):
-    origins = np.stack([w.origin for w in stack.wireframes])
-    insertions = np.stack([w.origin + f * (w.insertion - w.origin) for w in stack.wireframes])
-    return origins, insertions
+def test_out_reuses_the_grids_with_identical_results(wireframes):
+    from pipeline.muscle_model import pose_stack, stack_wireframes
 
-
-def test_collected_pose_grids_are_reused_with_identical_results(wireframes):
     stack = stack_wireframes(wireframes)
-    release_recycled_results()
-    fresh = pose_stack(stack, *_stretched_ends(stack, 1.2))
-    expected = {key: getattr(fresh, key).copy() for key in ("grid", "normal_grid", "relative")}
-    address = fresh.grid.ctypes.data
-    del fresh
-    assert recycled_result_bytes() == sum(a.nbytes for a in expected.values())
-    pose_stack(stack, *_stretched_ends(stack, 0.8))
-    again = pose_stack(stack, *_stretched_ends(stack, 1.2))
-    assert again.grid.ctypes.data == address
-    for key, value in expected.items():
-        np.testing.assert_array_equal(getattr(again, key), value)
-
-
-def test_results_still_referenced_are_never_overwritten(wireframes):
-    stack = stack_wireframes(wireframes)
-    first = pose_stack(stack, *_stretched_ends(stack, 1.3))
-    vertices, normals = first.vertices, first.normals
-    one = first.poses[2]
-    measures = measure_stack(first)
-    saved = vertices.copy(), normals.copy(), one.vertices.copy(), measures[5].mass_g
-    del first
-    for f in (0.7, 0.9, 1.1, 1.25):
-        pose_stack(stack, *_stretched_ends(stack, f))
-    np.testing.assert_array_equal(vertices, saved[0])
-    np.testing.assert_array_equal(normals, saved[1])
-    np.testing.assert_array_equal(one.vertices, saved[2])
-    measures[5].__dict__.pop("_moments", None)
-    assert measures[5].mass_g == saved[3]
+    origins = np.stack([w.origin for w in wireframes])
+    ends = {f: np.stack([w.origin + f * (w.insertion - w.origin) for w in wireframes]) for f in (0.8, 1.2)}
+    fresh = pose_stack(stack, origins, ends[1.2])
+    previous = pose_stack(stack, origins, ends[0.8])
+    reused = pose_stack(stack, origins, ends[1.2], out=previous)
+    assert reused.grid is previous.grid and reused.normal_grid is previous.normal_grid
+    for key in ("grid", "normal_grid", "relative"):
+        np.testing.assert_array_equal(getattr(reused, key), getattr(fresh, key))
