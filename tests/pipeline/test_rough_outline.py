@@ -44,7 +44,7 @@ def test_bad_seeds_and_threshold_accepting_everything():
         rough_outline(image, (15, 15), params=RoughOutlineParams(threshold=THESIS_THRESHOLD))
 
 
-@pytest.mark.skipif(not REAL.is_file(), reason="real slice not available")
+@pytest.mark.skipif(not REAL.is_file(), reason="the real Visible Human slice is not in ../shared/data (a user's clone)")
 def test_real_arm_outline_stays_in_muscle(tmp_path):
     import cv2
 
