@@ -222,6 +222,11 @@ LARGE_MESH_TRIANGLES = 600_000
 #: The size of the one-run reduction of a large mesh.
 PREREDUCED_TRIANGLES = 150_000
 
+#: Most trials of each set's search on a pre-reduced mesh: every trial there
+#: is a fresh collapse run (no replay), and after three the counts differ by
+#: a few percent.
+PREREDUCED_SEARCH_STEPS = 3
+
 
 def prereduce(mesh: pv.PolyData, *, triangles: int = PREREDUCED_TRIANGLES) -> tuple[pv.PolyData, float]:
     """One quadric run of a large mesh down to ``triangles``, and its distance.

@@ -32,7 +32,14 @@ from pathlib import Path
 import numpy as np
 import pyvista as pv
 
-from pipeline.decimation import LARGE_MESH_TRIANGLES, DecimationParams, QuadricSequence, decimate_mesh, prereduce
+from pipeline.decimation import (
+    LARGE_MESH_TRIANGLES,
+    PREREDUCED_SEARCH_STEPS,
+    DecimationParams,
+    QuadricSequence,
+    decimate_mesh,
+    prereduce,
+)
 from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.fileio import temporary_path
 from pipeline.mesh_io import write_label_nrrd, write_seg_nrrd, write_vtp, export_mesh, EXPORT_FORMATS
@@ -281,7 +288,7 @@ def reconstruct(
         progress=lambda f: report("smoothing", lo + (hi - lo) * f),
         cancelled=cancelled,
     )
-    v_raw, v_smooth = mesh_volume(raw), mesh_volume(smoothed.mesh)
+    v_raw, v_smooth = stages[-1].volume_mm3, mesh_volume(smoothed.mesh)
     stages.append(
         _stage(
             "smoothing",
@@ -311,7 +318,7 @@ def reconstruct(
             base, floor=max(8, int(0.002 * smoothed.mesh.n_cells)), replay=base is smoothed.mesh
         )
         shared_seconds += time.perf_counter() - t
-    v_smooth_mm3 = mesh_volume(smoothed.mesh)
+    v_smooth_mm3 = v_smooth
     # low first: its count predicts where the high set's search starts
     start = None
     for name in ("low", "high"):
@@ -320,7 +327,11 @@ def reconstruct(
         level = getattr(params, name)
         source = base if level.method == "quadric" else smoothed.mesh
         if source is not smoothed.mesh:
-            level = dataclasses.replace(level, tolerance_mm=level.tolerance_mm - pre_error)
+            level = dataclasses.replace(
+                level,
+                tolerance_mm=level.tolerance_mm - pre_error,
+                search_steps=min(level.search_steps, PREREDUCED_SEARCH_STEPS),
+            )
         t = time.perf_counter()
         reduced = decimate_mesh(source, params=level, sequence=sequence, start_triangles=start, cancelled=cancelled)
         seconds = time.perf_counter() - t

@@ -194,8 +194,26 @@ def _vtk_surface(volume: np.ndarray, params: SurfaceParams) -> tuple[np.ndarray,
         return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
     if not out.is_all_triangles:
         out = out.triangulate()
-    out = out.clean(tolerance=0.0)
+    if not _already_merged(out, volume, params):
+        out = out.clean(tolerance=0.0)
     return np.asarray(out.points, dtype=float), triangles_of(out)
+
+
+def _already_merged(out: pv.PolyData, volume: np.ndarray, params: SurfaceParams) -> bool:
+    """Whether a large flying-edges surface can skip ``clean``.
+
+    Flying edges puts one point on each grid edge the level crosses, so its
+    points are distinct unless the field takes the level exactly at a grid
+    point; then cleaning would only renumber them, which on a million
+    vertices costs half a second. Smaller surfaces are always cleaned, so
+    their vertex order stays what it was.
+    """
+    from pipeline.decimation import LARGE_MESH_TRIANGLES
+
+    if params.method not in ("flying-edges", "shape-based") or out.n_cells <= LARGE_MESH_TRIANGLES:
+        return False
+    level = 0.0 if params.method == "shape-based" else params.level
+    return not np.any(volume == level)
 
 
 def polydata(points: np.ndarray, faces: np.ndarray) -> pv.PolyData:
@@ -335,9 +353,10 @@ def mesh_topology(mesh: pv.PolyData, *, thorough: bool = False) -> dict:
     edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
     key = edges[:, 0] * np.int64(max(mesh.n_points, 1)) + edges[:, 1]
     _, counts = np.unique(key, return_counts=True)
-    used = np.unique(faces)
+    # bincounts, not np.unique: on a million-vertex surface they are ten times faster
+    used = np.flatnonzero(np.bincount(faces.ravel(), minlength=mesh.n_points))
     n_comp, labels = _face_components(mesh.n_points, faces) if faces.size else (0, np.zeros(0, int))
-    components = int(np.unique(labels[used]).size) if faces.size else 0
+    components = int(np.count_nonzero(np.bincount(labels[used], minlength=n_comp))) if faces.size else 0
     out = {
         "boundary_edges": int(np.count_nonzero(counts == 1)),
         "non_manifold_edges": int(np.count_nonzero(counts > 2)),

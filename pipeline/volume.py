@@ -12,6 +12,9 @@ with slices 4 mm apart, marching cubes otherwise leaves the ridges the thesis
 
 from __future__ import annotations
 
+import os
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -289,6 +292,11 @@ def interpolate_slices(mask: np.ndarray, affine: np.ndarray, *, factor: int) -> 
     return fine, fine_affine
 
 
+#: Volumes of at least this many voxels get their distance field on threads
+#: (a whole muscle on a 0.33 mm grid; the phantom's muscles are far smaller).
+THREADED_FIELD_VOXELS = 20_000_000
+
+
 def slice_distance_volume(mask: np.ndarray, *, pixel_mm: float, blur_px: float = 0.6) -> np.ndarray:
     """Each slice's in-plane signed distance, the field shape-based surfaces contour.
 
@@ -350,6 +358,12 @@ def slice_distance_volume(mask: np.ndarray, *, pixel_mm: float, blur_px: float =
         return cv2.distanceTransform(binary.view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
 
     peak = np.zeros(k, dtype=np.float32)
+    if mask.size >= THREADED_FIELD_VOXELS:
+        _threaded_slice_fields(field, peak, mask, outlined, box, distance, pixel_mm=pixel_mm, blur_px=blur_px)
+        return field
+    # Smaller volumes keep this order (every transform, then every blur): it
+    # keeps their fields bit for bit what they were, since OpenCV's precise
+    # transform moves by an ulp with what was allocated before it.
     boxes: dict[int, tuple[slice, slice]] = {}
     for s in np.flatnonzero(outlined):
         boxes[s] = rs, cs = box(s)
@@ -374,6 +388,57 @@ def slice_distance_volume(mask: np.ndarray, *, pixel_mm: float, blur_px: float =
                 np.ascontiguousarray(field[s, rs, cs]), (0, 0), blur_px, borderType=cv2.BORDER_REPLICATE
             )
     return field
+
+
+def _threaded_slice_fields(
+    field: np.ndarray,
+    peak: np.ndarray,
+    mask: np.ndarray,
+    outlined: np.ndarray,
+    box: Callable[[int], tuple[slice, slice]],
+    distance: Callable[[np.ndarray], np.ndarray],
+    *,
+    pixel_mm: float,
+    blur_px: float,
+) -> None:
+    """:func:`slice_distance_volume`'s slices of a large volume, on threads.
+
+    The same arithmetic slice by slice, each slice blurred as soon as it is
+    made; every slice writes only its own plane of ``field`` and OpenCV
+    releases the GIL, so on 2 cores a whole muscle's field takes half the
+    time. ``peak`` receives each outlined slice's largest inside distance.
+    """
+    import cv2
+
+    k = mask.shape[0]
+
+    def blurred(values: np.ndarray) -> np.ndarray:
+        if blur_px <= 0:
+            return values
+        return cv2.GaussianBlur(values, (0, 0), blur_px, borderType=cv2.BORDER_REPLICATE)
+
+    def outlined_slice(s: int) -> float:
+        rs, cs = box(s)
+        inside = np.ascontiguousarray(mask[s, rs, cs])
+        signed = distance(inside)
+        signed -= distance(~inside)
+        signed *= pixel_mm
+        field[s, rs, cs] = blurred(signed)
+        return float(signed.max())
+
+    def cap_slice(s: int, near: list[int]) -> None:
+        rs, cs = box(s)
+        union = np.logical_or.reduce([mask[t, rs, cs] for t in near])
+        cap = distance(np.ascontiguousarray(~union))
+        cap *= -pixel_mm
+        cap -= 0.5 * max(peak[t] for t in near)
+        field[s, rs, cs] = blurred(cap)
+
+    rows = np.flatnonzero(outlined)
+    caps = [(s, [t for t in (s - 1, s + 1) if 0 <= t < k and outlined[t]]) for s in np.flatnonzero(~outlined)]
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        peak[rows] = list(pool.map(outlined_slice, rows))
+        list(pool.map(lambda job: cap_slice(*job), [job for job in caps if job[1]]))
 
 
 def _with_neighbours(occupied: np.ndarray) -> np.ndarray:
