@@ -269,8 +269,9 @@ def orient_outward(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 def _face_components(n_points: int, faces: np.ndarray) -> tuple[int, np.ndarray]:
-    rows = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2]])
-    cols = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0]])
+    # two edges of each triangle already join its three corners
+    rows = np.concatenate([faces[:, 0], faces[:, 1]])
+    cols = np.concatenate([faces[:, 1], faces[:, 2]])
     graph = sparse.coo_matrix((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(n_points, n_points))
     return csgraph.connected_components(graph, directed=False)
 
