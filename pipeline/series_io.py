@@ -8,14 +8,14 @@ index so the folder can be moved.
 
 from __future__ import annotations
 
-import os
 import re
 from pathlib import Path
 from typing import Iterable, Sequence
 from xml.sax.saxutils import quoteattr
 
 from pipeline.errors import MuscleBenchError
-from pipeline.fileio import atomic_write_text, temporary_path
+from pipeline.fileio import atomic_write_text
+from pipeline.mesh_io import write_vtp
 
 
 def safe_stem(name: str) -> str:
@@ -25,21 +25,6 @@ def safe_stem(name: str) -> str:
     if not stem:
         raise MuscleBenchError(f"series: expected a name with letters or digits, got {name!r}")
     return stem
-
-
-def write_vtp(path: str | Path, mesh) -> Path:
-    """Write a :class:`pyvista.PolyData` to ``path`` (``.vtp``) atomically."""
-    path = Path(path)
-    if path.suffix.lower() != ".vtp":
-        raise MuscleBenchError(f"series: expected a .vtp path, got {path}")
-    tmp = temporary_path(path)
-    try:
-        mesh.save(str(tmp), binary=True)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
 
 
 def write_pvd(path: str | Path, entries: Iterable[tuple[float, int, str]]) -> Path:
