@@ -38,7 +38,6 @@ from __future__ import annotations
 import inspect
 import json
 import re
-import threading
 from importlib import resources
 
 import numpy as np
@@ -145,22 +144,6 @@ def study_muscles(study) -> list[str]:
         except (MuscleBenchError, OSError, ValueError):
             pass
     return sorted(names)
-
-
-def start_task(parent, connect, fn, *args):
-    """:func:`~app.worker.run_task` that lets ``connect(task)`` hook up the
-    signals before ``fn`` runs, so a fast job's result is never emitted to
-    no one."""
-    gate = threading.Event()
-
-    def gated(*a, progress, cancelled):
-        gate.wait()
-        return fn(*a, progress=progress, cancelled=cancelled)
-
-    task = run_task(gated, *args, parent=parent)
-    connect(task)
-    gate.set()
-    return task
 
 
 def _rough_task(image, seed, params, tendon, *, progress, cancelled):
@@ -794,11 +777,10 @@ class SliceEditorWorkspace(SlicesWorkspace):
         self.seed_marker.setVisible(True)
         self._rough_generation += 1
         generation, muscle = self._rough_generation, self.muscle
-        def connect(task):
-            task.finished.connect(lambda result: self._on_rough_finished(generation, muscle, k, (x, y), result))
-            task.failed.connect(lambda exc: self._on_rough_failed(generation, muscle, k, exc))
-
-        self._rough_task = start_task(self, connect, _rough_task, study.image(k), (x, y), params, tendon)
+        task = run_task(_rough_task, study.image(k), (x, y), params, tendon, parent=self)
+        task.finished.connect(lambda result: self._on_rough_finished(generation, muscle, k, (x, y), result))
+        task.failed.connect(lambda exc: self._on_rough_failed(generation, muscle, k, exc))
+        self._rough_task = task
 
     def _on_rough_finished(self, generation, muscle, k, seed, result) -> None:
         if generation != self._rough_generation or muscle != self.muscle:
@@ -933,14 +915,13 @@ class SliceEditorWorkspace(SlicesWorkspace):
             return
         muscle = self.muscle
         before = self.store.get(muscle)
-        def connect(task):
-            task.progress.connect(lambda stage, f: (self.progress.setFormat(f"{label}: {stage} %p%"),
-                                                    self.progress.setValue(int(100 * f))))
-            task.finished.connect(lambda result: self._on_long_finished(label, muscle, before, result, go_to))
-            task.failed.connect(lambda exc: self._on_long_ended(f"{label}: {one_based_message(str(exc))}"))
-            task.cancelledDone.connect(lambda: self._on_long_ended(f"{label}: cancelled; nothing changed"))
-
-        self._long_task = start_task(self, connect, fn, *args)
+        task = run_task(fn, *args, parent=self)
+        task.progress.connect(lambda stage, f: (self.progress.setFormat(f"{label}: {stage} %p%"),
+                                                self.progress.setValue(int(100 * f))))
+        task.finished.connect(lambda result: self._on_long_finished(label, muscle, before, result, go_to))
+        task.failed.connect(lambda exc: self._on_long_ended(f"{label}: {one_based_message(str(exc))}"))
+        task.cancelledDone.connect(lambda: self._on_long_ended(f"{label}: cancelled; nothing changed"))
+        self._long_task = task
         self.progress.setRange(0, 100)
         self.progress.setValue(0)
         self.progress.setFormat(f"{label}: %p%")
