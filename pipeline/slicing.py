@@ -181,6 +181,13 @@ class MeshSlice:
         )
 
 
+def check_surface(mesh: pv.PolyData) -> None:
+    """Raise :class:`MuscleBenchError` when ``mesh`` cannot be sliced: not a
+    closed, manifold, consistently orientable triangle surface with volume,
+    or with NaN points. The same checks :func:`slice_mesh` makes."""
+    _prepare(mesh)
+
+
 def _unit(vector, what: str) -> np.ndarray:
     v = np.asarray(vector, float).reshape(-1)
     if v.shape != (3,) or not np.all(np.isfinite(v)):

@@ -30,7 +30,7 @@ from app.slicer_commands import (
 from app.worker import run_task
 from pipeline.errors import MuscleBenchError
 from pipeline.points_format import read_points, write_points
-from pipeline.slicing import auto_slice, check_slice_order, line_of_action, slice_mesh
+from pipeline.slicing import auto_slice, check_slice_order, check_surface, line_of_action, slice_mesh
 from widgets.area_plot import AreaPlot
 from widgets.library_panel import LibraryPanel
 from widgets.mesh_view import MeshView
@@ -362,13 +362,10 @@ class SlicerWorkspace(QWidget):
 
     def mesh_problem(self) -> str:
         """Why the current mesh cannot be sliced (open, no volume, ...), or ''."""
-        centre, axis, _ = main_axis(self.mesh)
         try:
-            slice_mesh(self.mesh, centre, axis)
+            check_surface(self.mesh)
         except MuscleBenchError as exc:
-            text = str(exc)
-            if "does not cut" not in text and "only touches" not in text:
-                return text.removeprefix("slicing: ")
+            return str(exc).removeprefix("slicing: ")
         return ""
 
     def _load_existing_points(self, name: str) -> None:

@@ -316,3 +316,15 @@ def test_axis_options_are_checked(capsule):
         AutoSliceParams(n_planes=5, axis_weight=-1.0)
     with pytest.raises(MuscleBenchError, match="smoothing >= 0"):
         AutoSliceParams(n_planes=5, smoothing=float("nan"))
+
+
+def test_check_surface_names_what_is_wrong():
+    from pipeline.slicing import check_surface
+
+    check_surface(pv.Sphere())
+    with pytest.raises(MuscleBenchError, match="open one with"):
+        check_surface(pv.Sphere().clip("z"))
+    bad = pv.Sphere()
+    bad.points[0] = np.nan
+    with pytest.raises(MuscleBenchError, match="NaN"):
+        check_surface(bad)
