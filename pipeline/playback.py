@@ -318,8 +318,14 @@ class Scene:
         """(F,) bool: frames where some chosen muscle's length is under :data:`MIN_LENGTH_MM`."""
         return np.any([self.end_paths(n).lengths < MIN_LENGTH_MM for n in self._chosen], axis=0)
 
-    def frame(self, index: int) -> Frame:
-        """Frame ``index``: the chosen muscles posed, or skipped with a warning."""
+    def frame(self, index: int, *, out: PoseStack | None = None) -> Frame:
+        """Frame ``index``: the chosen muscles posed, or skipped with a warning.
+
+        ``out``: the poses of a frame the caller is done with, overwritten and
+        reused when they belong to the current muscles and resolution (see
+        :func:`pipeline.muscle_model.pose_stack`); a player passes the frame
+        it last drew.
+        """
         f = self._params.frames
         if not 0 <= int(index) < f:
             raise MuscleBenchError(f"playback: expected a frame index in [0, {f - 1}], got {index!r}")
@@ -335,7 +341,8 @@ class Scene:
             return Frame(index, time_s, None, (f"frame {index + 1} (t = {time_s:.2f} s) skipped: origin meets insertion for {names}",))
         rot_o = _frame_rotations([p.origin_rotations for p in paths], index)
         rot_i = _frame_rotations([p.insertion_rotations for p in paths], index)
-        poses = pose_stack(self.stack, origins, insertions, origin_rotations=rot_o, insertion_rotations=rot_i, mode=self._params.mode)
+        poses = pose_stack(self.stack, origins, insertions, origin_rotations=rot_o, insertion_rotations=rot_i,
+                           mode=self._params.mode, out=out)
         warnings = tuple(w for ws in poses.warnings for w in ws)
         return Frame(index, time_s, poses, warnings)
 

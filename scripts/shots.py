@@ -24,14 +24,26 @@ def wait(app, condition=None, timeout: float = 20.0) -> bool:
 
 def save(widget, name: str) -> Path:
     """Grab ``widget`` and write it as ``docs/screenshots/NAME``, quantised to
-    192 colours to keep the README light."""
+    192 colours to keep the README light. Native-window 3D views
+    (:class:`widgets.native_plotter.NativePlotter`) are pasted from their own
+    render."""
+    import numpy as np
     from PIL import Image
+    from PySide6.QtCore import QPoint
 
+    from widgets.native_plotter import NativePlotter
     from widgets.qt_image import qimage_to_rgb
 
     path = OUT / name
     OUT.mkdir(parents=True, exist_ok=True)
     rgb = qimage_to_rgb(widget.grab().toImage())
+    for view in widget.findChildren(NativePlotter):
+        # Qt cannot grab what VTK draws in a native window: paste VTK's own image.
+        if view.isVisible():
+            corner = view.mapTo(widget, QPoint(0, 0))
+            shot = np.asarray(view.screenshot(return_img=True))[..., :3]
+            h, w = min(shot.shape[0], rgb.shape[0] - corner.y()), min(shot.shape[1], rgb.shape[1] - corner.x())
+            rgb[corner.y():corner.y() + h, corner.x():corner.x() + w] = shot[:h, :w]
     Image.fromarray(rgb).quantize(colors=192, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
     print(f"{path}: {path.stat().st_size // 1024} kB")
     return path

@@ -1,6 +1,7 @@
 """A 3D view of muscle meshes, rings and lines, embedded in a Qt layout.
 
-:class:`MeshView` wraps a :class:`pyvistaqt.QtInteractor` and shows named
+:class:`MeshView` wraps a :class:`pyvistaqt.QtInteractor` (or, for views that
+redraw every frame, a :class:`widgets.native_plotter.NativePlotter`) and shows named
 *layers*: a surface (``set_mesh``), a set of closed loops or open polylines
 (``set_loops``, ``set_polyline``). A layer is replaced by showing another one
 under the same name, hidden or shown with :meth:`MeshView.set_layer_visible`
@@ -14,11 +15,12 @@ from typing import Sequence
 
 import numpy as np
 import pyvista as pv
-from PySide6.QtCore import Qt, QTimer, Signal
+from PySide6.QtCore import QTimer, Signal
 from PySide6.QtWidgets import QVBoxLayout, QWidget
 from pyvistaqt import QtInteractor
 
 from pipeline.errors import MuscleBenchError
+from widgets.native_plotter import NativePlotter
 
 #: Display colour of muscle (a lightened thesis Table 4.1 diffuse red, so the
 #: shading shows on screen).
@@ -76,11 +78,12 @@ class MeshView(QWidget):
         drawn pixel in VTK's shader, which under software OpenGL is a
         measurable share of a frame of a large scene.
     native_window : bool, keyword-only
-        Give the 3D view its own native window. Qt then composes only the
-        view's area when it redraws, instead of the whole top-level window
-        through OpenGL (under software OpenGL, about 12 ms for every change
-        of any label of the window), which matters for views that redraw
-        every frame.
+        Draw with :class:`widgets.native_plotter.NativePlotter`: VTK renders
+        into its own native window and swaps it to the screen, where
+        pyvistaqt's widget renders into a framebuffer that Qt then composes
+        with the whole top-level window through OpenGL on every repaint
+        (under software OpenGL, about as costly as drawing the scene). For
+        views that redraw every frame.
     gradient_background : bool, keyword-only
         A dark vertical gradient behind the scene, else its darker colour
         alone (the gradient is one more pass over every pixel per frame).
@@ -102,10 +105,10 @@ class MeshView(QWidget):
         super().__init__(parent)
         if lighting not in LIGHTINGS:
             raise MuscleBenchError(f"mesh view: expected lighting one of {LIGHTINGS}, got {lighting!r}")
-        self.plotter = QtInteractor(self, auto_update=False, multi_samples=multi_samples)
         if native_window:
-            self.plotter.interactor.setAttribute(Qt.WidgetAttribute.WA_DontCreateNativeAncestors)
-            self.plotter.interactor.setAttribute(Qt.WidgetAttribute.WA_NativeWindow)
+            self.plotter = NativePlotter(self, multi_samples=0 if multi_samples is None else multi_samples)
+        else:
+            self.plotter = QtInteractor(self, auto_update=False, multi_samples=multi_samples)
         self.plotter.set_background(BACKGROUND_BOTTOM, top=BACKGROUND_TOP if gradient_background else None)
         if lighting == "light kit":
             self.plotter.enable_lightkit()

@@ -720,7 +720,8 @@ class TimelineWorkspace(QWidget):
             return
         start = time.perf_counter()
         try:
-            frame = self.scene.frame(min(index, self.scene.params.frames - 1))
+            reuse = None if self.last_frame is None else self.last_frame.poses
+            frame = self.scene.frame(min(index, self.scene.params.frames - 1), out=reuse)
         except MuscleBenchError as exc:
             self.bar.pause()
             show_error(self, "Cannot pose the frame", exc)

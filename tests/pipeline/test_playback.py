@@ -177,6 +177,19 @@ def test_resolution_and_choice_change_the_frame_shape():
         scene.frame(5)
 
 
+def test_frame_reuses_the_arrays_of_the_frame_it_is_given():
+    scene = small_scene()
+    fresh = scene.frame(3).poses
+    previous = scene.frame(1).poses
+    reused = scene.frame(3, out=previous).poses
+    assert np.shares_memory(reused.vertices, previous.vertices)
+    np.testing.assert_allclose(reused.vertices, fresh.vertices, atol=1e-12)
+    np.testing.assert_allclose(reused.normals, fresh.normals, atol=1e-12)
+    scene.set_params(PlaybackParams(lat=10, long=5, frames=5))
+    other = scene.frame(3, out=reused).poses
+    assert other.vertices.shape == (3, 5, 10, 3) and not np.shares_memory(other.vertices, reused.vertices)
+
+
 def test_params_are_validated():
     with pytest.raises(MuscleBenchError, match="lat"):
         PlaybackParams(lat=2)

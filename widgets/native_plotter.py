@@ -1,0 +1,92 @@
+"""A pyvista plotter drawn by VTK straight into its own native window.
+
+:class:`pyvistaqt.QtInteractor` is a ``QOpenGLWidget``: VTK renders into a
+framebuffer object, the frame is blitted into the widget's framebuffer, and Qt
+then composes the whole top-level window through OpenGL on every repaint.
+Under software OpenGL (Mesa llvmpipe, as on Xvfb) that composition costs
+about as much as drawing the scene: the 31-muscle library at 40x40 played at
+21-25 frames per second through it and at 33 here, 43 against 73-106 at
+15x15 (``/tmp``-free figures in the README, ``musclebench bench timeline``).
+
+:class:`NativePlotter` is VTK's own ``QVTKRenderWindowInteractor`` in its
+``QWidget`` form (a native child window handed to VTK's X11 OpenGL render
+window, which swaps its buffers to the screen itself) with pyvista's
+:class:`~pyvista.plotting.BasePlotter` mixed in, as ``QtInteractor`` mixes it
+into its own widget, so the pyvista API (``add_mesh``, ``add_actor``,
+``screenshot``, cameras, lights) is the same. It is meant for views that
+redraw every frame, like the timeline's; it has no drag-and-drop and no
+``render_signal``: call :meth:`render` from the GUI thread.
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+import vtkmodules.vtkRenderingOpenGL2  # noqa: F401  (registers the OpenGL render window the factory makes)
+from pyvista.plotting import BasePlotter
+from pyvista.plotting.render_window_interactor import RenderWindowInteractor
+from PySide6.QtWidgets import QWidget
+from vtkmodules.qt.QVTKRenderWindowInteractor import QVTKRenderWindowInteractor
+
+#: pyvista 0.50 made ``render_window`` settable (``ren_win`` before).
+_RENDER_WINDOW_SETTABLE = BasePlotter.render_window.fset is not None
+
+
+@contextlib.contextmanager
+def _no_base_plotter_init():
+    """Make ``BasePlotter.__init__`` a no-op while the Qt base initialises:
+    PySide continues the cooperative ``super()`` chain past the Qt classes
+    and would call it with no arguments; it is then called once, explicitly."""
+    init = BasePlotter.__init__
+    BasePlotter.__init__ = lambda *args, **kwargs: None
+    try:
+        yield
+    finally:
+        BasePlotter.__init__ = init
+
+
+class NativePlotter(QVTKRenderWindowInteractor, BasePlotter):
+    """pyvista's plotting API on a native-window VTK widget.
+
+    Parameters
+    ----------
+    parent : QWidget, optional
+    multi_samples : int, keyword-only
+        Multisample anti-aliasing samples; 0 (the default) for views that
+        redraw every frame, as each sample costs about a frame under
+        software OpenGL.
+    """
+
+    def __init__(self, parent: QWidget | None = None, *, multi_samples: int = 0):
+        with _no_base_plotter_init():
+            QVTKRenderWindowInteractor.__init__(self, parent)
+        BasePlotter.__init__(self)
+        self.interactor = self
+        window = self.GetRenderWindow()
+        if _RENDER_WINDOW_SETTABLE:
+            self.render_window = window
+        else:
+            self.ren_win = window
+        window.SetMultiSamples(int(multi_samples))
+        for renderer in self.renderers:
+            renderer.view_isometric()
+            window.AddRenderer(renderer)
+        self.iren = RenderWindowInteractor(self, interactor=window.GetInteractor())
+        self.iren.interactor.RemoveObservers("MouseMoveEvent")
+        self.iren.initialize()
+        self.enable_trackball_style()
+        self._first_time = False
+
+    def render(self) -> None:
+        """Draw the scene now (once the widget has a window to draw in)."""
+        if not self._closed and self.isVisible():
+            BasePlotter.render(self)
+
+    def close(self) -> None:
+        """Release the render window and the interactor; the widget stays a
+        plain QWidget (Qt still owns it)."""
+        if getattr(self, "_closed", True):
+            return
+        BasePlotter.close(self)
+        with contextlib.suppress(AttributeError, RuntimeError):
+            self.Finalize()
