@@ -4,9 +4,10 @@
 framebuffer object, the frame is blitted into the widget's framebuffer, and Qt
 then composes the whole top-level window through OpenGL on every repaint.
 Under software OpenGL (Mesa llvmpipe, as on Xvfb) that composition costs
-about as much as drawing the scene: the 31-muscle library at 40x40 played at
-21-25 frames per second through it and at 33 here, 43 against 73-106 at
-15x15 (``/tmp``-free figures in the README, ``musclebench bench timeline``).
+about as much as drawing the scene: in an 800x600 view of a 1500x760 window
+the 31-muscle library at 40x40 played at 21-25 frames per second through it
+and at 33 through this widget, at 15x15 at 43 against 73 (same machine, same
+scene; ``musclebench bench timeline`` measures the workspace).
 
 :class:`NativePlotter` is VTK's own ``QVTKRenderWindowInteractor`` in its
 ``QWidget`` form (a native child window handed to VTK's X11 OpenGL render

@@ -10,6 +10,7 @@ from PySide6.QtWidgets import QApplication
 from pipeline.errors import MuscleBenchError
 from widgets.measure_plots import MeasurePlots
 from widgets.mesh_view import MeshView
+from widgets.native_plotter import NativePlotter
 from widgets.timeline_bar import TimelineBar
 
 pytestmark = pytest.mark.gui
@@ -39,6 +40,37 @@ def test_headlight_native_view_draws_with_one_light(qtbot):
         assert np.all(np.abs(corner.astype(int) - corner[0].astype(int)) <= 1)  # flat background
     finally:
         view.close()
+
+
+def test_native_view_swaps_its_frames_to_the_screen_itself(qtbot):
+    """The native view's frames reach the screen without Qt composing them,
+    and a hidden view skips rendering instead of drawing into nothing."""
+    view = MeshView(lighting="headlight", native_window=True, gradient_background=False)
+    qtbot.addWidget(view)
+    view.resize(240, 240)
+    view.move(0, 0)
+    view.show()
+    qtbot.waitExposed(view)
+    try:
+        assert isinstance(view.plotter, NativePlotter)
+        assert "Generic" not in view.plotter.ren_win.GetClassName()
+        view.set_mesh("muscle", pv.Sphere(radius=10.0))
+        view.reset_camera()
+        view.render()
+        QApplication.processEvents()
+        screen = _reddish(_on_screen(view))
+        assert screen[80:160, 80:160].mean() > 0.9
+        view.hide()
+        view.set_mesh("muscle", pv.Sphere(radius=10.0), color=(0.1, 0.9, 0.1))
+        view.render()  # hidden: nothing drawn, no error
+        view.show()
+        qtbot.waitExposed(view)
+        view.render()
+        QApplication.processEvents()
+        assert not _reddish(_on_screen(view))[80:160, 80:160].any()
+    finally:
+        view.close()
+    view.close()  # closing twice is harmless
 
 
 def test_default_view_keeps_the_light_kit(qtbot):
