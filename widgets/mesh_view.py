@@ -16,6 +16,7 @@ from typing import Sequence
 import numpy as np
 import pyvista as pv
 from PySide6.QtCore import QTimer, Signal
+from PySide6.QtGui import QGuiApplication
 from PySide6.QtWidgets import QVBoxLayout, QWidget
 from pyvistaqt import QtInteractor
 
@@ -63,6 +64,9 @@ def loops_polydata(loops: Sequence[np.ndarray], *, closed: bool = True) -> pv.Po
     return poly
 
 
+#: Qt platforms whose windows VTK can draw into itself (see ``MeshView``).
+NATIVE_PLATFORMS = ("xcb", "windows", "cocoa")
+
 #: Lightings a view offers: VTK's five-light kit, or one headlight.
 LIGHTINGS = ("light kit", "headlight")
 
@@ -77,13 +81,17 @@ class MeshView(QWidget):
         Five lights, or one at the camera: every light is a loop over each
         drawn pixel in VTK's shader, which under software OpenGL is a
         measurable share of a frame of a large scene.
-    native_window : bool, keyword-only
+    native_window : bool, optional, keyword-only
         Draw with :class:`widgets.native_plotter.NativePlotter`: VTK renders
-        into its own native window and swaps it to the screen, where
-        pyvistaqt's widget renders into a framebuffer that Qt then composes
-        with the whole top-level window through OpenGL on every repaint
-        (under software OpenGL, about as costly as drawing the scene). For
-        views that redraw every frame.
+        into its own native window and swaps it to the screen. pyvistaqt's
+        widget (``False``) renders into a framebuffer that Qt then composes
+        with the whole top-level window through OpenGL on every repaint of
+        anything in that window, even while the view sits in a hidden tab:
+        under software OpenGL a label's repaint costs 11 ms of CPU instead of
+        1, and a frame of the 31-muscle library about as much again as
+        drawing it. Default (None): native where Qt runs on X11 (``xcb``),
+        Windows or macOS; pyvistaqt elsewhere (Wayland), where VTK cannot
+        draw into a Qt window itself.
     gradient_background : bool, keyword-only
         A dark vertical gradient behind the scene, else its darker colour
         alone (the gradient is one more pass over every pixel per frame).
@@ -100,13 +108,15 @@ class MeshView(QWidget):
 
     layersChanged = Signal()
 
-    def __init__(self, parent: QWidget | None = None, *, lighting: str = "light kit", native_window: bool = False,
+    def __init__(self, parent: QWidget | None = None, *, lighting: str = "light kit", native_window: bool | None = None,
                  gradient_background: bool = True, multi_samples: int | None = None):
         super().__init__(parent)
         if lighting not in LIGHTINGS:
             raise MuscleBenchError(f"mesh view: expected lighting one of {LIGHTINGS}, got {lighting!r}")
+        if native_window is None:
+            native_window = QGuiApplication.platformName() in NATIVE_PLATFORMS
         if native_window:
-            self.plotter = NativePlotter(self, multi_samples=0 if multi_samples is None else multi_samples)
+            self.plotter = NativePlotter(self, multi_samples=multi_samples)
         else:
             self.plotter = QtInteractor(self, auto_update=False, multi_samples=multi_samples)
         self.plotter.set_background(BACKGROUND_BOTTOM, top=BACKGROUND_TOP if gradient_background else None)

@@ -14,9 +14,9 @@ scene; ``musclebench bench timeline`` measures the workspace).
 window, which swaps its buffers to the screen itself) with pyvista's
 :class:`~pyvista.plotting.BasePlotter` mixed in, as ``QtInteractor`` mixes it
 into its own widget, so the pyvista API (``add_mesh``, ``add_actor``,
-``screenshot``, cameras, lights) is the same. It is meant for views that
-redraw every frame, like the timeline's; it has no drag-and-drop and no
-``render_signal``: call :meth:`render` from the GUI thread.
+``screenshot``, cameras, lights) is the same. It has no drag-and-drop and
+no ``render_signal``: call :meth:`render` from the GUI thread. It needs a
+platform whose windows VTK can draw into (X11, Windows, macOS; not Wayland).
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from __future__ import annotations
 import contextlib
 
 import vtkmodules.vtkRenderingOpenGL2  # noqa: F401  (registers the OpenGL render window the factory makes)
+from pyvista import global_theme
 from pyvista.plotting import BasePlotter
 from pyvista.plotting.render_window_interactor import RenderWindowInteractor
 from PySide6.QtWidgets import QWidget
@@ -52,13 +53,13 @@ class NativePlotter(QVTKRenderWindowInteractor, BasePlotter):
     Parameters
     ----------
     parent : QWidget, optional
-    multi_samples : int, keyword-only
-        Multisample anti-aliasing samples; 0 (the default) for views that
-        redraw every frame, as each sample costs about a frame under
-        software OpenGL.
+    multi_samples : int, optional, keyword-only
+        Multisample anti-aliasing samples (None: pyvista's theme); 0 for
+        views that redraw every frame, as each sample costs about a frame
+        under software OpenGL.
     """
 
-    def __init__(self, parent: QWidget | None = None, *, multi_samples: int = 0):
+    def __init__(self, parent: QWidget | None = None, *, multi_samples: int | None = None):
         with _no_base_plotter_init():
             QVTKRenderWindowInteractor.__init__(self, parent)
         BasePlotter.__init__(self)
@@ -68,7 +69,7 @@ class NativePlotter(QVTKRenderWindowInteractor, BasePlotter):
             self.render_window = window
         else:
             self.ren_win = window
-        window.SetMultiSamples(int(multi_samples))
+        window.SetMultiSamples(int(global_theme.multi_samples if multi_samples is None else multi_samples))
         for renderer in self.renderers:
             renderer.view_isometric()
             window.AddRenderer(renderer)

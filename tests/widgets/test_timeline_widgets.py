@@ -6,6 +6,7 @@ import pytest
 import pyvista as pv
 from PySide6.QtCore import QPoint, Qt
 from PySide6.QtWidgets import QApplication
+from pyvistaqt import QtInteractor
 
 from pipeline.errors import MuscleBenchError
 from widgets.measure_plots import MeasurePlots
@@ -73,12 +74,30 @@ def test_native_view_swaps_its_frames_to_the_screen_itself(qtbot):
     view.close()  # closing twice is harmless
 
 
-def test_default_view_keeps_the_light_kit(qtbot):
+def test_default_view_keeps_the_light_kit_and_is_native_on_x11(qtbot):
     view = MeshView()
     qtbot.addWidget(view)
     try:
         assert view.plotter.renderer.GetLights().GetNumberOfItems() == 5
+        assert QApplication.platformName() == "xcb"  # the suite runs under Xvfb
+        assert isinstance(view.plotter, NativePlotter)
+    finally:
+        view.close()
+
+
+def test_pyvistaqt_view_remains_available(qtbot):
+    view = MeshView(native_window=False)
+    qtbot.addWidget(view)
+    view.resize(200, 200)
+    view.show()
+    qtbot.waitExposed(view)
+    try:
+        assert isinstance(view.plotter, QtInteractor)
         assert not view.plotter.interactor.testAttribute(Qt.WidgetAttribute.WA_NativeWindow)
+        view.set_mesh("muscle", pv.Sphere(radius=10.0))
+        view.reset_camera()
+        shown = _reddish(view.screenshot())
+        assert shown[70:130, 70:130].mean() > 0.9
     finally:
         view.close()
 
