@@ -56,6 +56,12 @@ class DecimationParams:
         tolerance of the reduced surface (1.0: all of them, the Hausdorff
         distance; below 1 a few outlying vertices, at folds and tunnels, no
         longer force the whole mesh to stay fine).
+    settle : float
+        Quadric: an accepted trial whose distance is at least this fraction
+        of the tolerance ends the search (the distance is a step function of
+        the count, so closing the bracket further mostly buys trials, each a
+        replay and two measures, for a few percent fewer triangles); 1.0:
+        only the bracket or ``search_steps`` end it.
     """
 
     method: str = "schroeder"
@@ -64,6 +70,7 @@ class DecimationParams:
     feature_angle: float = 45.0
     search_steps: int = 5
     coverage: float = 1.0
+    settle: float = 1.0
 
     def __post_init__(self) -> None:
         if self.method not in DECIMATION_METHODS:
@@ -80,6 +87,8 @@ class DecimationParams:
             raise MuscleBenchError(f"quadric search steps must be >= 1, got {self.search_steps}")
         if not 0.5 <= self.coverage <= 1.0:
             raise MuscleBenchError(f"quadric coverage must lie in [0.5, 1], got {self.coverage}")
+        if not 0.5 <= self.settle <= 1.0:
+            raise MuscleBenchError(f"quadric settle fraction must lie in [0.5, 1], got {self.settle}")
 
 
 @dataclass(frozen=True)
@@ -179,13 +188,25 @@ class QuadricSequence:
     def __init__(self, mesh: pv.PolyData, *, floor: int, replay: bool = True):
         import fast_simplification
 
+        self.mesh = mesh
         self.points = np.asarray(mesh.points, dtype=float)
         self.faces = triangles_of(mesh).astype(np.int32)
         self.collapses = None
+        self._measures: tuple[dict, np.ndarray, SurfaceDistance] | None = None
         if replay:
             _, _, self.collapses = fast_simplification.simplify(
                 self.points, self.faces, target_count=int(min(floor, self.faces.shape[0])), return_collapses=True
             )
+
+    def input_measures(self) -> tuple[dict, np.ndarray, SurfaceDistance]:
+        """The input's topology, its measured vertices and its distance function.
+
+        Computed on first use and kept, so that the high- and low-resolution
+        searches on one sequence build the input's cell locator once.
+        """
+        if self._measures is None:
+            self._measures = (mesh_topology(self.mesh), _measured_vertices(self.mesh), SurfaceDistance(self.mesh))
+        return self._measures
 
     def reduce(self, triangles: int) -> tuple[np.ndarray, np.ndarray]:
         """About ``triangles`` triangles (each collapse removes two), flaps removed.
@@ -304,6 +325,7 @@ def decimate_quadric(
     tolerance_mm: float,
     coverage: float = 1.0,
     search_steps: int = 5,
+    settle: float = 1.0,
     sequence: QuadricSequence | None = None,
     start_triangles: int | None = None,
     cancelled: Callable[[], bool] | None = None,
@@ -319,8 +341,9 @@ def decimate_quadric(
     of at most :data:`MEASURED_VERTICES`. The distance falls about as a power
     of the count, so each trial aims at the tolerance along the line through
     the last two trials in log-log space, within the bracket found so far;
-    the search stops after ``search_steps`` trials or when the bracket is
-    within 15%.
+    the search stops after ``search_steps`` trials, when the bracket is
+    within 15%, or when an accepted trial's distance is at least ``settle``
+    times the tolerance.
 
     Parameters
     ----------
@@ -331,6 +354,8 @@ def decimate_quadric(
         Fraction of the input's vertices that must lie within the tolerance.
     search_steps : int
         Most trials.
+    settle : float
+        Fraction of the tolerance at which an accepted trial ends the search.
     sequence : QuadricSequence, optional
         The mesh's collapse sequence, when already computed (shared by the
         high and low sets).
@@ -350,9 +375,7 @@ def decimate_quadric(
     n = triangles_of(mesh).shape[0]
     floor = max(8, int(0.002 * n))
     seq = sequence if sequence is not None else QuadricSequence(mesh, floor=floor)
-    topo_in = mesh_topology(mesh)
-    measured = _measured_vertices(mesh)
-    to_input = SurfaceDistance(mesh)  # its locator serves every trial
+    topo_in, measured, to_input = seq.input_measures()  # one locator serves every trial
     best: tuple[pv.PolyData, int] = (mesh, n)
     rejected = floor
     search: list[dict] = []
@@ -379,7 +402,7 @@ def decimate_quadric(
             best = (candidate, count)
         elif not ok:
             rejected = max(rejected, count)
-        if best[1] <= 1.15 * rejected:
+        if best[1] <= 1.15 * rejected or (ok and distance >= settle * tolerance_mm):
             break
         count = _next_count(search, tolerance_mm, rejected, best[1])
     return best[0], search
@@ -404,7 +427,7 @@ def _next_count(search: list[dict], tolerance_mm: float, rejected: int, accepted
 
 
 #: Most input vertices whose distance to a trial reduction is measured.
-MEASURED_VERTICES = 6000
+MEASURED_VERTICES = 2000
 
 
 def _measured_vertices(mesh: pv.PolyData) -> np.ndarray:
@@ -466,6 +489,7 @@ def decimate_mesh(
             tolerance_mm=params.tolerance_mm,
             coverage=params.coverage,
             search_steps=params.search_steps,
+            settle=params.settle,
             sequence=sequence,
             start_triangles=start_triangles,
             cancelled=cancelled,

@@ -128,3 +128,33 @@ def test_fresh_runs_without_replay_stay_on_the_surface(ellipsoid):
     lo, hi = ellipsoid.points.min(axis=0), ellipsoid.points.max(axis=0)
     assert np.all(points >= lo - 0.5) and np.all(points <= hi + 0.5)
     assert SurfaceDistance(ellipsoid)(points).max() < 0.5
+
+
+def test_settle_ends_the_search_at_a_close_accepted_count_and_keeps_the_tolerance(ellipsoid):
+    exact = decimate_mesh(ellipsoid, params=DecimationParams(method="quadric", tolerance_mm=0.25))
+    settled = decimate_mesh(ellipsoid, params=DecimationParams(method="quadric", tolerance_mm=0.25, settle=0.6))
+    trials_exact, trials_settled = exact.report["search"], settled.report["search"]
+    assert len(trials_settled) <= len(trials_exact)
+    last = trials_settled[-1]
+    # either the bracket closed, or the last trial was accepted within [0.6, 1] of the tolerance
+    accepted = [t["triangles"] for t in trials_settled if t["accepted"]]
+    rejected = [t["triangles"] for t in trials_settled if not t["accepted"]]
+    closed = bool(rejected) and min(accepted) <= 1.15 * max(rejected)
+    assert closed or (last["accepted"] and 0.6 * 0.25 <= last["distance_mm"] <= 0.25)
+    assert settled.report["distance_mm"] <= 0.25
+    assert SurfaceDistance(ellipsoid)(settled.mesh.points).max() <= 0.25 + 1e-9
+    with pytest.raises(MuscleBenchError, match="settle"):
+        DecimationParams(settle=0.3)
+
+
+def test_a_sequence_measures_its_input_once_for_both_sets(ellipsoid):
+    seq = QuadricSequence(ellipsoid, floor=100)
+    topology, measured, distance = seq.input_measures()
+    assert seq.input_measures()[2] is distance
+    assert topology["closed"] and topology["euler"] == 2
+    assert measured.shape[1] == 3 and measured.shape[0] <= ellipsoid.n_points
+    assert distance(measured).max() < 1e-9
+    low = decimate_mesh(ellipsoid, params=DecimationParams(method="quadric", tolerance_mm=0.25), sequence=seq)
+    high = decimate_mesh(ellipsoid, params=DecimationParams(method="quadric", tolerance_mm=0.1), sequence=seq)
+    assert seq.input_measures()[2] is distance
+    assert high.mesh.n_cells > low.mesh.n_cells
