@@ -112,3 +112,27 @@ def test_missing_study_on_the_command_line_exits_2(capsys, tmp_path):
 
     assert main(["gui", str(tmp_path / "nowhere")]) == 2
     assert "study.json is missing" in capsys.readouterr().err
+
+
+def _on_screen(widget) -> np.ndarray:
+    """What the X server shows of ``widget``: native 3D views included."""
+    from PySide6.QtWidgets import QApplication
+
+    corner = widget.mapToGlobal(QPoint(0, 0))
+    shot = QApplication.primaryScreen().grabWindow(0, corner.x(), corner.y(), widget.width(), widget.height())
+    return qimage_to_rgb(shot.toImage())
+
+
+def test_3d_views_of_hidden_tabs_stay_off_screen(window, qtbot):
+    """The 3D views draw in native windows; once their tab is left, the
+    screen shows exactly what Qt paints for the current tab."""
+    window.move(0, 0)
+    for k in range(window.tabs.count()):
+        window.tabs.setCurrentIndex(k)
+        qtbot.wait(150)
+    window.tabs.setCurrentIndex(0)
+    qtbot.wait(300)
+    painted = qimage_to_rgb(window.tabs.grab().toImage()).astype(int)
+    screen = _on_screen(window.tabs).astype(int)
+    assert screen.shape == painted.shape
+    assert np.mean(np.abs(screen - painted).max(axis=2) > 8) < 0.001
