@@ -490,11 +490,24 @@ class AutoSliceParams:
         closer in the area of a slice changes by tens of percent for a
         degree of tilt or a millimetre of shift, while the volume left out
         beyond both end planes stays under about 1.5% (phantom, seed 0).
+        A blunt end keeps its plane nearer (see ``end_volume``).
+    end_volume : float
+        At most this fraction of the volume is left beyond each end plane,
+        in (0, 0.25): where ``end_inset`` would leave more (a blunt end,
+        whose section is still large near its tip), the end plane moves
+        towards the tip until it leaves this much (the volume beyond is the
+        integral of the surface's cross-sections between the plane and the
+        tip). The model built from the planes ends at the end planes, so this
+        bounds the volume it loses there: the phantom's deltoid left 2.7% of
+        its volume beyond its broad superior end plane (model volume -3.2%),
+        1.0% with the default (-1.6%); the spindles' planes stay put.
     smoothing : float
         Weight of the bending penalty of the refined centreline, >= 0
         (see :func:`auto_slice`); larger is straighter. Bending is penalised
         by the tilt it gives the planes across each section (``r^2`` times
-        the curvature), so with the default the centroids of a 5 mm tube
+        the curvature, ``r`` the section radius but not less than the
+        muscle's area-weighted mean one, so thin tips bend no more easily
+        than the body), so with the default the centroids of a 5 mm tube
         bent through 90 degrees on a 40 mm radius lie within 0.01 mm of its
         arc (the planes next to its ends tilt by 5 to 8 degrees, the end
         planes in its round tips by 10), while a wide muscle's centreline does not
@@ -503,17 +516,27 @@ class AutoSliceParams:
         neighbouring planes cross).
     axis_weight : float
         With an ``axis`` given to :func:`auto_slice`, the weight of the
-        penalty on the centreline's tilt away from it (``r^2`` times the
-        squared sine of the tilt, against the centroids' misfit), >= 0. A
-        muscle wider than about a third of its length has no stable
-        perpendicular: tilted planes reach towards its belly on one side and
-        its tip on the other, so their centroids slide the way that tilts
-        the refitted line further (the phantom's deltoid turned from the
-        vertical to 78 degrees in four passes, the brachialis settled at 22
-        degrees). The default 1 keeps them within a few degrees of the axis;
-        it also pulls a slender muscle's planes a few degrees towards the
-        axis where its centroids step sideways (the phantom's
-        coracobrachialis: a -5.0% area error on one plane, -2.6% without).
+        penalty on the centreline's local tilt away from the muscle's
+        overall direction in the stack (``r^2`` times the squared sine of the
+        tilt, against the centroids' misfit), >= 0. That direction is the
+        area-weighted line through the centroids of the surface's sections
+        across the axis, which are fixed planes; the refined centreline's
+        area-weighted mean tangent is held parallel to it. A muscle wider
+        than about a third of its length has no stable perpendicular: tilted
+        planes reach towards its belly on one side and its tip on the other,
+        so their centroids slide the way that tilts the refitted line
+        further (the phantom's deltoid turned from the vertical to 78
+        degrees in four passes, the brachialis settled at 22 degrees); the
+        mean-tangent condition stops that turn. Pulled towards the axis
+        itself instead, the deltoid, whose line is 7.9 degrees off the
+        vertical, settled 3.5 to 5.3 degrees off its line (area errors +3.5%
+        to -2.0%); held to the direction alone with this weight 0 it settled,
+        but with the weight 0 the phantom's triceps medial's planes
+        follow its centroids at its thin origin 6 degrees further (-3.5%).
+        When some plane across the axis cuts the surface in two or more
+        pieces (a muscle bending back along the axis) there is no such
+        direction: the penalty then pulls towards the axis itself, without
+        the mean-tangent condition, and the result carries a warning.
     """
 
     n_planes: int
@@ -523,6 +546,7 @@ class AutoSliceParams:
     size: float = 1.0
     degree: int = 4
     end_inset: float = 0.05
+    end_volume: float = 0.01
     smoothing: float = 3.0
     axis_weight: float = 1.0
 
@@ -535,6 +559,7 @@ class AutoSliceParams:
             (math.isfinite(self.size) and self.size > 0, "size > 0", self.size),
             (isinstance(self.degree, (int, np.integer)) and 1 <= self.degree <= 9, "degree from 1 to 9", self.degree),
             (math.isfinite(self.end_inset) and 0 < self.end_inset < 0.25, "end_inset in (0, 0.25)", self.end_inset),
+            (math.isfinite(self.end_volume) and 0 < self.end_volume < 0.25, "end_volume in (0, 0.25)", self.end_volume),
             (math.isfinite(self.smoothing) and self.smoothing >= 0, "smoothing >= 0", self.smoothing),
             (math.isfinite(self.axis_weight) and self.axis_weight >= 0, "axis_weight >= 0", self.axis_weight),
         ]
@@ -594,6 +619,8 @@ _DENSE = 512
 #: The centreline is refitted to the centroids of at least this many planes per
 #: refinement (the N planes themselves when there are more).
 _SAMPLES = 24
+#: Cross-sections between a tip and its default end plane that measure the volume beyond it.
+_END_STEPS = 16
 
 
 class _Centreline:
@@ -631,20 +658,30 @@ class _Centreline:
         extension: float,
         axis: np.ndarray | None = None,
         axis_weight: float = 0.0,
+        mean_along_axis: bool = False,
     ) -> "_Centreline":
         """Penalised cubic B-spline of the cross-section centroids ``through``
         against arc length ``param``.
 
-        It minimises ``sum_i w_i |p_i - f(s_i)|^2 + smoothing * mean((r^2 f'')^2)
+        It minimises ``sum_i w_i |p_i - f(s_i)|^2 + smoothing * mean((R^2 f'')^2)
         + axis_weight * sum_i w_i r_i^2 |f'(s_i) - (f'(s_i).a) a|^2`` with area
         weights ``w`` scaled to sum 1, ``r = sqrt(area / pi)`` the local
         section radius, ``f''`` the curvature in arc length (P-spline second
-        differences) and ``a`` the given ``axis``. Bending is penalised by how
-        far it moves the planes' rims (planes perpendicular to a curve meet
-        at its centre of curvature), so a thin tube may follow a tight bend
-        while a wide muscle's centreline ignores the sideways steps of its
-        centroids; the last term does the same for a tilt away from the
-        axis. All terms are in mm^2, so the weights have no unit.
+        differences) and ``a`` the given ``axis``; with ``mean_along_axis``,
+        subject to the weighted mean tangent ``sum_i w_i f'(s_i)`` being
+        parallel to ``a``. All terms are in mm^2, so the weights have no unit.
+
+        Bending is penalised by how far it moves the planes' rims (planes
+        perpendicular to a curve meet at its centre of curvature), ``R^2 f''``
+        with ``R`` the local radius but never less than the muscle's
+        area-weighted mean one: a thin tube may follow a tight bend while a
+        wide muscle's centreline ignores the sideways steps of its centroids,
+        and the thin sections near a muscle's tips, whose areas change most
+        with a tilt and whose centroids slide sideways with every clip, cannot
+        bend its ends more sharply than its belly could bend (with the local
+        radius there, the planes at the phantom's triceps medial's thin
+        origin followed its centroids to 15 degrees from its line: -11% area).
+        The axis term does the same for a tilt away from the axis.
         """
         s = np.asarray(param, float) - param[0]
         length = float(s[-1])
@@ -655,16 +692,22 @@ class _Centreline:
         basis = BSpline.design_matrix(where, knots, 3).toarray()
         n_coef = basis.shape[1]
         greville = (knots[1:-3] + knots[2:-2] + knots[3:-1]) / 3.0
-        radius2 = np.interp(greville[1:-1], s, areas / np.pi)
+        radius2 = np.maximum(np.interp(greville[1:-1], s, areas), np.average(areas, weights=areas)) / np.pi
         second = (np.eye(n_coef)[:-2] - 2 * np.eye(n_coef, k=1)[:-2] + np.eye(n_coef, k=2)[:-2]) * (radius2 / h**2)[:, None]
         w = areas / areas.sum()
         lhs = np.kron(basis.T @ (w[:, None] * basis) + (smoothing / len(second)) * second.T @ second, np.eye(3))
-        if axis is not None and axis_weight > 0:
+        rhs = (basis.T @ (w[:, None] * through)).reshape(-1)
+        if axis is None:
+            coef = np.linalg.solve(lhs, rhs).reshape(n_coef, 3)
+        else:
             slope = BSpline(knots, np.eye(n_coef), 3).derivative()(where)
             across = np.eye(3) - np.outer(axis, axis)
             lhs += axis_weight * np.kron(slope.T @ ((w * areas / np.pi)[:, None] * slope), across)
-        rhs = (basis.T @ (w[:, None] * through)).reshape(-1)
-        coef = np.linalg.solve(lhs, rhs).reshape(n_coef, 3)
+            # two directions across the axis along which the weighted mean tangent has no component
+            normal_pair = np.linalg.svd(across)[0][:, :2]
+            constraint = np.stack([np.kron(w @ slope, normal_pair[:, k]) for k in range(2)]) if mean_along_axis else np.zeros((0, len(rhs)))
+            kkt = np.block([[lhs, constraint.T], [constraint, np.zeros((len(constraint), len(constraint)))]])
+            coef = np.linalg.solve(kkt, np.r_[rhs, np.zeros(len(constraint))])[: len(rhs)].reshape(n_coef, 3)
         spline = BSpline(knots, coef, 3)
         sd = np.linspace(0.0, length, _DENSE)
         return cls(spline(sd), spline.derivative()(sd), extension)
@@ -722,6 +765,76 @@ def _initial_points(surface: _Surface, slabs: int, axis: np.ndarray | None) -> n
     return sums[keep] / weight[keep, None]
 
 
+def _transverse_line(surface: _Surface, axis: np.ndarray, levels: int) -> tuple[np.ndarray | None, int]:
+    """The overall direction of a muscle cut across ``axis``, as a stack is.
+
+    It is the unit direction (pointing along ``axis``) of the area-weighted
+    straight line through the centroids of the surface's whole cross-sections
+    across the axis (holes subtracted), on ``levels`` planes spread evenly
+    between its extremes along it. These planes are fixed, so unlike the
+    sections perpendicular to a refined centreline their centroids do not
+    slide when the line tilts.
+
+    Returns
+    -------
+    direction : (3,) ndarray or None
+        None when the muscle does not run along the axis: some plane cuts it
+        into two or more pieces (each over 5% of the largest), as across a
+        muscle that bends back along the axis, whose sections then mix both
+        of its arms.
+    split : int
+        How many of the planes cut it into two or more such pieces.
+    """
+    height = surface.points @ axis
+    lo, hi = float(height.min()), float(height.max())
+    areas, centroids, split = [], [], 0
+    for level in lo + (np.arange(levels) + 0.5) / levels * (hi - lo):
+        fans = [_fan(loop, axis) for loop in _loops(surface, level * axis, axis) if len(loop) >= 3]
+        signed = np.array([f[0] for f in fans])
+        if not len(signed) or signed.max() <= 0.0:
+            continue
+        split += int((signed > 0.05 * signed.max()).sum() > 1)
+        areas.append(float(signed.sum()))
+        centroids.append((signed[:, None] * np.array([f[1] for f in fans])).sum(axis=0) / signed.sum())
+    if split or len(areas) < 2:
+        return None, split
+    w = np.asarray(areas)
+    c = np.asarray(centroids)
+    t = c @ axis
+    tm, cm = np.average(t, weights=w), np.average(c, axis=0, weights=w)
+    slope = (w[:, None] * (t - tm)[:, None] * (c - cm)).sum(axis=0) / float((w * (t - tm) ** 2).sum())
+    return slope / np.linalg.norm(slope), 0
+
+
+def _section_area(surface: _Surface, origin: np.ndarray, normal: np.ndarray) -> float:
+    """Area of the surface's whole cross-section by a plane: every loop, holes
+    subtracted (0 where the plane misses the surface)."""
+    return float(sum(_fan(loop, normal)[0] for loop in _loops(surface, origin, normal) if len(loop) >= 3))
+
+
+def _end_planes(
+    surface: _Surface, curve: _Centreline, s0: float, s1: float, end_inset: float, end_volume: float
+) -> tuple[float, float]:
+    """Arc lengths of the first and last planes: ``end_inset`` of the tip-to-tip
+    length inside the tips, or nearer a blunt tip, where that would leave more
+    than ``end_volume`` of the surface's volume beyond the plane.
+
+    The volume beyond is the integral of the whole cross-sections of
+    ``_END_STEPS`` planes between the tip and the default plane (trapezoids,
+    zero area at the tip).
+    """
+    inset = end_inset * (s1 - s0)
+    target = end_volume * surface.volume_mm3
+    depth = np.linspace(0.0, inset, _END_STEPS + 1)
+    ends = []
+    for tip, sign in ((s0, 1.0), (s1, -1.0)):
+        positions, tangents = curve.at(tip + sign * depth[1:])
+        areas = np.r_[0.0, [_section_area(surface, p, t) for p, t in zip(positions, tangents)]]
+        beyond = np.r_[0.0, np.cumsum(0.5 * (areas[1:] + areas[:-1]) * np.diff(depth))]
+        ends.append(tip + sign * (float(np.interp(target, beyond, depth)) if beyond[-1] > target else inset))
+    return ends[0], ends[1]
+
+
 def auto_slice(
     mesh: pv.PolyData,
     n_planes: int,
@@ -732,6 +845,7 @@ def auto_slice(
     size: float = 1.0,
     degree: int = 4,
     end_inset: float = 0.05,
+    end_volume: float = 0.01,
     smoothing: float = 3.0,
     axis=None,
     axis_weight: float = 1.0,
@@ -742,7 +856,8 @@ def auto_slice(
     the surface across its principal axis, smoothed by a polynomial. N planes
     are placed perpendicular to it at equal arc length, the end ones
     ``end_inset`` of the length inside the tips (the extreme points of the
-    surface along the centreline's end tangents). Then, as SPEC section 5
+    surface along the centreline's end tangents), nearer a blunt tip (see
+    ``end_volume``). Then, as SPEC section 5
     asks, the centroids of the cross-sections define a new centreline and the
     planes are placed again, until no plane moves more than ``tol_mm``.
 
@@ -764,12 +879,14 @@ def auto_slice(
         A closed triangle surface in mm.
     n_planes : int
         Number of planes (>= 2).
-    origin, tol_mm, max_iter, size, degree, end_inset, smoothing : keyword-only
+    origin, tol_mm, max_iter, size, degree, end_inset, end_volume, smoothing : keyword-only
         See :class:`AutoSliceParams`.
     axis : (3,) array_like, optional, keyword-only
-        The direction the muscle runs in (either way): the first centreline
-        runs through slabs across it, and the refinement keeps the planes
-        near perpendicular to it (see ``axis_weight``). Default none: the
+        The direction the muscle runs in (either way), as the normal of a
+        stack's slices: the muscle's overall direction is measured from its
+        sections across it, the first centreline runs through slabs across
+        that direction, and the refinement keeps the centreline's mean
+        tangent along it (see ``axis_weight``). Default none: the
         principal axis, the direction the surface is longest in, for the
         first centreline, and no such constraint; pass ``(0, 0, 1)`` for a
         muscle along a limb in a transverse stack, as it may be wider than
@@ -789,11 +906,13 @@ def auto_slice(
     """
     params = AutoSliceParams(
         n_planes=n_planes, origin=origin, tol_mm=tol_mm, max_iter=max_iter, size=size, degree=degree, end_inset=end_inset,
-        smoothing=smoothing, axis_weight=axis_weight,
+        end_volume=end_volume, smoothing=smoothing, axis_weight=axis_weight,
     )
     surface = _prepare(mesh)
     n, m = params.n_planes, max(params.n_planes, _SAMPLES)
-    direction = None if axis is None else _unit(axis, "the muscle's axis")
+    direction, split = (None, 0) if axis is None else _transverse_line(surface, _unit(axis, "the muscle's axis"), m)
+    if axis is not None and direction is None:
+        direction = _unit(axis, "the muscle's axis")
     slabs = _initial_points(surface, m, direction)
     curve, s0, s1 = _fit_centreline(lambda reach: _Centreline.polynomial(slabs, params.degree, reach), surface.points)
     history: list[dict] = []
@@ -802,8 +921,8 @@ def auto_slice(
     previous: tuple[np.ndarray, np.ndarray] | None = None
     slices: list[MeshSlice] = []
     for iteration in range(params.max_iter + 1):
-        inset = params.end_inset * (s1 - s0)
-        along = np.linspace(s0 + inset, s1 - inset, m)
+        first, last = _end_planes(surface, curve, s0, s1, params.end_inset, params.end_volume)
+        along = np.linspace(first, last, m)
         positions, tangents = curve.at(along)
         try:
             samples = _cut_along(surface, positions, tangents, params.size)
@@ -812,9 +931,9 @@ def auto_slice(
                 raise MuscleBenchError(f"auto-slice: {exc}") from exc
             stopped = f"refinement {iteration} failed ({exc}); kept refinement {iteration - 1}"
             break
-        slices, kept = samples, (curve, s0, s1)
+        slices, kept = samples, (curve, s0, s1, first, last)
         areas = np.array([c.area_mm2 for c in samples])
-        planes = curve.at(np.linspace(s0 + inset, s1 - inset, n))
+        planes = curve.at(np.linspace(first, last, n))
         if previous is not None:
             reach = np.sqrt(np.interp(np.linspace(0, 1, n), np.linspace(0, 1, m), areas) / np.pi)
             move = np.linalg.norm(planes[0] - previous[0], axis=1) + reach * np.linalg.norm(planes[1] - previous[1], axis=1)
@@ -828,14 +947,13 @@ def auto_slice(
         centroids = np.array([c.centroid for c in samples])
         curve, s0, s1 = _fit_centreline(
             lambda reach: _Centreline.smoothing(
-                centroids, along, areas, params.smoothing, reach, direction, params.axis_weight
+                centroids, along, areas, params.smoothing, reach, direction, params.axis_weight, axis is not None and not split
             ),
             surface.points,
         )
-    curve, s0, s1 = kept
+    curve, s0, s1, first, last = kept
     if m != n:
-        inset = params.end_inset * (s1 - s0)
-        slices = _cut_along(surface, *curve.at(np.linspace(s0 + inset, s1 - inset, n)), params.size)
+        slices = _cut_along(surface, *curve.at(np.linspace(first, last, n)), params.size)
     line = curve.at(np.linspace(s0, s1, 101))[0]
     first_z, last_z = slices[0].centroid[2], slices[-1].centroid[2]
     if (params.origin == "superior") == (last_z > first_z):
@@ -843,6 +961,11 @@ def auto_slice(
         line = line[::-1].copy()
     check_slice_order(slices)
     warnings = tuple(f"plane {k}: {w}" for k, c in enumerate(slices) for w in c.warnings)
+    if split:
+        warnings += (
+            f"the muscle does not run along the axis {np.round(direction, 4).tolist()}: {split} of {m} planes "
+            "across it cut it in two or more pieces; the axis only pulls the planes' tilt",
+        )
     if stopped:
         warnings += (stopped,)
     elif not converged:
