@@ -328,3 +328,42 @@ def test_check_surface_names_what_is_wrong():
     bad.points[0] = np.nan
     with pytest.raises(MuscleBenchError, match="NaN"):
         check_surface(bad)
+
+
+def test_axis_pull_follows_a_tilted_wide_muscle_not_the_axis():
+    """A wide ellipsoid tilted 8 degrees from the given axis: pulled towards
+    the axis itself its planes stayed 4.8 to 5.3 degrees off its long axis;
+    held to its direction measured from sections across the axis they are
+    within 2.9 (that direction is the ellipsoid's diameter conjugate to those
+    sections, not quite its long axis, as wide muscles have no stable
+    perpendicular)."""
+    e = pv.ParametricEllipsoid(14, 10, 24, u_res=96, v_res=96, w_res=96).triangulate().clean()
+    e = e.rotate_y(8.0, inplace=False).translate((3, 1, 2), inplace=False)
+    long_axis = np.array([np.sin(np.radians(8)), 0.0, np.cos(np.radians(8))])
+    result = auto_slice(e, 12, axis=(0, 0, 1))
+    tilt = np.degrees(np.arccos(np.abs([s.normal @ long_axis for s in result.slices])))
+    assert result.converged and tilt.max() < 3.2
+    assert not any("does not run along" in w for w in result.warnings)
+
+
+def test_end_planes_move_towards_a_blunt_tip():
+    """A flat-ended cylinder 100 mm long: 5% inside its tips the end planes
+    would leave 5% of its volume beyond each; they leave about 1%."""
+    c = pv.Cylinder(radius=5, height=100, resolution=96, capping=True).triangulate().subdivide(3).clean()
+    result = auto_slice(c, 8, axis=(1, 0, 0))
+    beyond = 50.0 - np.abs([result.slices[0].origin[0], result.slices[-1].origin[0]])  # mm of the 100 mm length
+    assert np.all((beyond > 0.9) & (beyond < 1.25))
+    wider = auto_slice(c, 8, axis=(1, 0, 0), end_volume=0.2)  # more than 5% allowed: the plain inset
+    np.testing.assert_allclose(np.abs([wider.slices[0].origin[0], wider.slices[-1].origin[0]]), 45.0, atol=1e-6)
+    with pytest.raises(MuscleBenchError, match="end_volume in"):
+        AutoSliceParams(n_planes=5, end_volume=0.0)
+
+
+def test_axis_the_muscle_bends_back_along_is_only_a_pull(capsule):
+    """Planes across (1, 0, -1) cut the 90-degree capsule's two arms: no
+    overall direction, a warning, and the centroids still follow the arc."""
+    mesh, arc = capsule
+    result = auto_slice(mesh, 12, axis=(1, 0, -1))
+    assert result.converged
+    assert any("does not run along the axis" in w and "two or more pieces" in w for w in result.warnings)
+    assert cKDTree(arc).query(result.line_of_action[2:-2])[0].max() < 0.2
