@@ -273,7 +273,8 @@ def prereduce(mesh: pv.PolyData, *, triangles: int = PREREDUCED_TRIANGLES) -> tu
         The reduction, flaps removed (the input itself when it is no larger).
     distance_mm : float
         Largest distance, both ways, between :data:`MEASURED_VERTICES`
-        vertices of each mesh and the other surface.
+        vertices of each mesh and the other surface (from the reduced
+        vertices to the input an upper bound, :func:`local_distance_bound`).
     """
     import fast_simplification
 
@@ -283,9 +284,55 @@ def prereduce(mesh: pv.PolyData, *, triangles: int = PREREDUCED_TRIANGLES) -> tu
     points = np.asarray(mesh.points, dtype=float)
     p, f = fast_simplification.simplify(points, faces.astype(np.int32), target_count=int(triangles))
     reduced = polydata(*remove_flaps(np.asarray(p, dtype=float), np.asarray(f, dtype=np.int64)))
-    to_reduced = SurfaceDistance(reduced)(_measured_vertices(mesh))
-    back = SurfaceDistance(mesh)(_measured_vertices(reduced))
-    return reduced, float(max(to_reduced.max(), back.max()))
+    to_reduced = float(SurfaceDistance(reduced)(_measured_vertices(mesh)).max())
+    back = local_distance_bound(mesh, _measured_vertices(reduced), reach_mm=max(1.0, 4.0 * to_reduced))
+    return reduced, float(max(to_reduced, back.max()))
+
+
+def local_distance_bound(mesh: pv.PolyData, points: np.ndarray, *, reach_mm: float) -> np.ndarray:
+    """Distances from ``points`` to the triangles of ``mesh`` near them: upper bounds.
+
+    Only the triangles with a vertex in a cell of ``reach_mm`` next to (or
+    holding) one of the points are measured, so the cell locator is built on
+    a few per cent of a large mesh instead of all of it (on a two-million
+    triangle surface that is most of the pre-reduction's measuring time). A
+    distance to a subset of the triangles is never smaller than the distance
+    to all of them, and it is the same whenever the nearest triangle has a
+    vertex within ``reach_mm`` of the point, which holds whenever the point
+    is closer to the surface than ``reach_mm`` minus the mesh's longest edge.
+
+    Parameters
+    ----------
+    mesh : pyvista.PolyData
+        Triangle mesh in mm.
+    points : (N, 3) array_like
+    reach_mm : float
+        Cell size of the neighbourhood, mm.
+
+    Returns
+    -------
+    (N,) ndarray
+        At least the exact distance of each point to ``mesh``.
+    """
+    if not np.isfinite(reach_mm) or reach_mm <= 0:
+        raise MuscleBenchError(f"reach must be a positive number of mm, got {reach_mm}")
+    q = np.asarray(points, dtype=float).reshape(-1, 3)
+    vertices = np.asarray(mesh.points, dtype=float)
+    origin = vertices.min(axis=0)
+    size = np.floor((vertices.max(axis=0) - origin) / reach_mm).astype(np.int64) + 3
+
+    def cell_keys(cells: np.ndarray) -> np.ndarray:
+        return (cells[:, 0] * size[1] + cells[:, 1]) * size[2] + cells[:, 2]
+
+    near = np.floor((q - origin) / reach_mm).astype(np.int64) + 1
+    steps = np.stack(np.meshgrid(*([np.arange(-1, 2)] * 3), indexing="ij"), axis=-1).reshape(-1, 3)
+    wanted = np.unique(cell_keys((near[:, None, :] + steps[None]).reshape(-1, 3)))
+    vertex_cells = cell_keys(np.floor((vertices - origin) / reach_mm).astype(np.int64) + 1)
+    faces = triangles_of(mesh)
+    selected = np.isin(vertex_cells, wanted)[faces].any(axis=1)
+    if not selected.any():
+        return SurfaceDistance(mesh)(q)
+    return SurfaceDistance(polydata(vertices, faces[selected]))(q)
 
 
 def remove_flaps(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -446,6 +493,7 @@ def decimate_mesh(
     sequence: QuadricSequence | None = None,
     start_triangles: int | None = None,
     cancelled: Callable[[], bool] | None = None,
+    input_volume_mm3: float | None = None,
 ) -> DecimationResult:
     """Reduce a closed triangle mesh by the chosen method and measure the loss.
 
@@ -461,6 +509,8 @@ def decimate_mesh(
         Quadric: the first count tried (e.g. predicted from another set).
     cancelled : callable, optional
         Checked between passes and search steps.
+    input_volume_mm3 : float, optional
+        The volume ``mesh`` encloses, when already known (not summed again).
 
     Returns
     -------
@@ -500,7 +550,8 @@ def decimate_mesh(
         else:
             extra = {"hausdorff_mm": 0.0, "distance_mm": 0.0}
         extra["search"] = search
-    v_in, v_out = mesh_volume(mesh), mesh_volume(out)
+    v_in = mesh_volume(mesh) if input_volume_mm3 is None else float(input_volume_mm3)
+    v_out = mesh_volume(out)
     report = {
         "size_pct": 100.0 * out.n_cells / n_in,
         "volume_change_pct": 100.0 * (v_out - v_in) / v_in if v_in else 0.0,

@@ -265,7 +265,7 @@ def reconstruct(
     t = time.perf_counter()
     surface = extract_surface(volume, params=params.surface)
     raw = surface.mesh
-    topology = mesh_topology(raw)
+    topology = mesh_topology(raw, components=surface.components)
     if surface.dropped:
         total = sum(abs(d["volume_mm3"]) for d in surface.dropped)
         warnings.append(
@@ -275,7 +275,7 @@ def reconstruct(
     if not topology["closed"]:
         warnings.append(f"the raw surface has {topology['boundary_edges']} open edges ({params.surface.method})")
     stages.append(
-        _stage("surface", time.perf_counter() - t, raw, mesh_volume(raw), {"topology": topology, "dropped": surface.dropped})
+        _stage("surface", time.perf_counter() - t, raw, surface.volume_mm3, {"topology": topology, "dropped": surface.dropped})
     )
 
     _check_cancel(cancelled, "smoothing")
@@ -287,8 +287,9 @@ def reconstruct(
         params=params.smoothing,
         progress=lambda f: report("smoothing", lo + (hi - lo) * f),
         cancelled=cancelled,
+        volume_mm3=surface.volume_mm3,
     )
-    v_raw, v_smooth = stages[-1].volume_mm3, mesh_volume(smoothed.mesh)
+    v_raw, v_smooth = surface.volume_mm3, smoothed.volume_mm3
     stages.append(
         _stage(
             "smoothing",
@@ -319,6 +320,7 @@ def reconstruct(
         )
         shared_seconds += time.perf_counter() - t
     v_smooth_mm3 = v_smooth
+    v_base = v_smooth if base is smoothed.mesh else mesh_volume(base)
     # low first: its count predicts where the high set's search starts
     start = None
     for name in ("low", "high"):
@@ -333,7 +335,14 @@ def reconstruct(
                 search_steps=min(level.search_steps, PREREDUCED_SEARCH_STEPS),
             )
         t = time.perf_counter()
-        reduced = decimate_mesh(source, params=level, sequence=sequence, start_triangles=start, cancelled=cancelled)
+        reduced = decimate_mesh(
+            source,
+            params=level,
+            sequence=sequence,
+            start_triangles=start,
+            cancelled=cancelled,
+            input_volume_mm3=v_smooth if source is smoothed.mesh else v_base,
+        )
         seconds = time.perf_counter() - t
         volume_mm3 = mesh_volume(reduced.mesh)
         result = dict(reduced.report)

@@ -107,10 +107,13 @@ class SmoothingResult:
         Per pass: ``name``, ``radius_mm`` (thesis passes),
         ``volume_change_pct`` (against the volume before the pass) and
         ``max_displacement_mm``.
+    volume_mm3 : float
+        The volume the smoothed mesh encloses (summed once, for the chain).
     """
 
     mesh: pv.PolyData
     passes: list[dict] = field(default_factory=list)
+    volume_mm3: float = 0.0
 
 
 def vertex_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -296,6 +299,7 @@ def smooth_mesh(
     params: SmoothingParams = SmoothingParams(),
     progress: Callable[[float], None] | None = None,
     cancelled: Callable[[], bool] | None = None,
+    volume_mm3: float | None = None,
 ) -> SmoothingResult:
     """Smooth a closed triangle mesh by the chosen method.
 
@@ -310,45 +314,50 @@ def smooth_mesh(
     cancelled : callable, optional
         Checked between passes and batches (raises
         :class:`~pipeline.errors.CancelledError`).
+    volume_mm3 : float, optional
+        The input's enclosed volume when already known (the surface stage
+        sums it): each pass's volume change is then measured with one sum
+        instead of two.
 
     Returns
     -------
     SmoothingResult
-        The smoothed mesh and, per pass, its volume change and largest
-        displacement.
+        The smoothed mesh, its volume and, per pass, its volume change and
+        largest displacement.
     """
     faces = triangles_of(mesh)
     points = np.asarray(mesh.points, dtype=float)
+    before = signed_volume(points, faces) if volume_mm3 is None else float(volume_mm3)
     if params.method == "none":
-        return SmoothingResult(mesh=polydata(points, faces), passes=[])
+        return SmoothingResult(mesh=polydata(points, faces), passes=[], volume_mm3=before)
     if params.method == "sinc":
-        before = signed_volume(points, faces)
         smoothed = np.asarray(
             windowed_sinc_smooth(mesh, iterations=params.sinc_iterations, pass_band=params.sinc_pass_band).points,
             dtype=float,
         )
-        passes = [_pass_report("windowed sinc", None, points, smoothed, faces, before)]
+        report, after = _pass_report("windowed sinc", None, points, smoothed, faces, before)
         if progress is not None:
             progress(1.0)
-        return SmoothingResult(mesh=polydata(smoothed, faces), passes=passes)
+        return SmoothingResult(mesh=polydata(smoothed, faces), passes=[report], volume_mm3=after)
     passes = []
     for i, radius in enumerate(params.radii):
         if cancelled is not None and cancelled():
             raise CancelledError("smoothing cancelled")
-        before = signed_volume(points, faces)
         new = polynomial_patch_smooth(
             points, faces, radius=radius, patch_points=params.patch_points, cancelled=cancelled
         )
-        passes.append(_pass_report(f"patch fit {radius:g} mm", radius, points, new, faces, before))
+        report, before = _pass_report(f"patch fit {radius:g} mm", radius, points, new, faces, before)
+        passes.append(report)
         points = new
         if progress is not None:
             progress((i + 1) / len(params.radii))
-    return SmoothingResult(mesh=polydata(points, faces), passes=passes)
+    return SmoothingResult(mesh=polydata(points, faces), passes=passes, volume_mm3=before)
 
 
 def _pass_report(
     name: str, radius: float | None, old: np.ndarray, new: np.ndarray, faces: np.ndarray, before: float
-) -> dict:
+) -> tuple[dict, float]:
+    """One pass's report, and the volume after it."""
     after = signed_volume(new, faces)
     report = {
         "name": name,
@@ -357,4 +366,4 @@ def _pass_report(
     }
     if radius is not None:
         report["radius_mm"] = float(radius)
-    return report
+    return report, after

@@ -80,10 +80,18 @@ class SurfaceResult:
     dropped : list of dict
         Each removed outer component: ``vertices``, ``volume_mm3``,
         ``bounds`` (xmin, xmax, ymin, ymax, zmin, zmax in mm).
+    volume_mm3 : float
+        The volume ``mesh`` encloses (:func:`mesh_volume`), summed once here
+        so that the chain need not sum a million triangles again.
+    components : int
+        Connected pieces of ``mesh`` (the outer surface and its cavities),
+        for :func:`mesh_topology`'s ``components``.
     """
 
     mesh: pv.PolyData
     dropped: list[dict]
+    volume_mm3: float
+    components: int
 
 
 def enable_vtk_threads() -> None:
@@ -134,11 +142,19 @@ def extract_surface(volume: MuscleVolume, *, params: SurfaceParams = SurfacePara
         raise MuscleBenchError("the volume holds no surface: the muscle has no voxel")
     a = volume.affine
     world = points @ a[:3, :3].T + a[:3, 3]
-    faces = orient_outward(world, faces)
+    enclosed = signed_volume(world, faces)
+    if enclosed < 0:
+        faces, enclosed = faces[:, ::-1].copy(), -enclosed
     dropped: list[dict] = []
+    labelled = _face_components(world.shape[0], faces)
+    face_label = labelled[1][faces[:, 0]]
     if params.keep_largest:
-        world, faces, dropped = keep_largest_component(world, faces)
-    return SurfaceResult(mesh=polydata(world, faces), dropped=dropped)
+        world, faces, dropped = keep_largest_component(world, faces, components=labelled)
+        if dropped:
+            enclosed = signed_volume(world, faces)
+            face_label = _face_components(world.shape[0], faces)[1][faces[:, 0]]
+    pieces = int(np.count_nonzero(np.bincount(face_label))) if face_label.size else 0
+    return SurfaceResult(mesh=polydata(world, faces), dropped=dropped, volume_mm3=float(enclosed), components=pieces)
 
 
 def _touches_box(mask: np.ndarray) -> bool:
@@ -194,17 +210,18 @@ def _vtk_surface(volume: np.ndarray, params: SurfaceParams) -> tuple[np.ndarray,
         return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
     if not out.is_all_triangles:
         out = out.triangulate()
-    if not _already_merged(out, volume, params):
+    if not _already_merged(out, params):
         out = out.clean(tolerance=0.0)
     return np.asarray(out.points, dtype=float), triangles_of(out)
 
 
-def _already_merged(out: pv.PolyData, volume: np.ndarray, params: SurfaceParams) -> bool:
+def _already_merged(out: pv.PolyData, params: SurfaceParams) -> bool:
     """Whether a large flying-edges surface can skip ``clean``.
 
     Flying edges puts one point on each grid edge the level crosses, so its
     points are distinct unless the field takes the level exactly at a grid
-    point; then cleaning would only renumber them, which on a million
+    point (then the point has integer grid coordinates, which is what is
+    tested); otherwise cleaning would only renumber them, which on a million
     vertices costs half a second. Smaller surfaces are always cleaned, so
     their vertex order stays what it was.
     """
@@ -212,8 +229,10 @@ def _already_merged(out: pv.PolyData, volume: np.ndarray, params: SurfaceParams)
 
     if params.method not in ("flying-edges", "shape-based") or out.n_cells <= LARGE_MESH_TRIANGLES:
         return False
-    level = 0.0 if params.method == "shape-based" else params.level
-    return not np.any(volume == level)
+    # a point of flying edges sits on a grid point exactly when the field
+    # takes the level there: test the points, not the whole field
+    points = np.asarray(out.points)
+    return not np.any(np.all(points == np.round(points), axis=1))
 
 
 def polydata(points: np.ndarray, faces: np.ndarray) -> pv.PolyData:
@@ -276,13 +295,18 @@ def _face_components(n_points: int, faces: np.ndarray) -> tuple[int, np.ndarray]
     return csgraph.connected_components(graph, directed=False)
 
 
-def keep_largest_component(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+def keep_largest_component(
+    points: np.ndarray, faces: np.ndarray, *, components: tuple[int, np.ndarray] | None = None
+) -> tuple[np.ndarray, np.ndarray, list[dict]]:
     """Keep the largest outer surface and the cavities it encloses.
 
     Components of positive enclosed volume are outer surfaces; negative ones
     are cavities (a hole kept through the outlines, closed at both ends).
     The largest outer surface is kept with every cavity whose box lies inside
     its box; the other outer surfaces are dropped and described.
+
+    ``components``, the count and per-vertex labels of the connected pieces
+    when already known, saves finding them again.
 
     Returns
     -------
@@ -293,7 +317,7 @@ def keep_largest_component(points: np.ndarray, faces: np.ndarray) -> tuple[np.nd
         ``vertices``, ``volume_mm3`` and ``bounds`` of each dropped outer
         surface, largest first.
     """
-    n, labels = _face_components(points.shape[0], faces)
+    n, labels = components if components is not None else _face_components(points.shape[0], faces)
     face_label = labels[faces[:, 0]]
     if n == 1 or np.unique(face_label).size == 1:
         keep_faces = faces
@@ -326,12 +350,14 @@ def keep_largest_component(points: np.ndarray, faces: np.ndarray) -> tuple[np.nd
             key=lambda d: -abs(d["volume_mm3"]),
         )
     used_points = np.flatnonzero(np.bincount(keep_faces.ravel(), minlength=points.shape[0]))
+    if used_points.size == points.shape[0]:
+        return np.asarray(points), keep_faces, dropped
     remap = np.full(points.shape[0], -1, dtype=np.int64)
     remap[used_points] = np.arange(used_points.size)
     return np.asarray(points)[used_points], remap[keep_faces], dropped
 
 
-def mesh_topology(mesh: pv.PolyData, *, thorough: bool = False) -> dict:
+def mesh_topology(mesh: pv.PolyData, *, thorough: bool = False, components: int | None = None) -> dict:
     """Closedness and manifoldness of a triangle mesh.
 
     Parameters
@@ -341,6 +367,9 @@ def mesh_topology(mesh: pv.PolyData, *, thorough: bool = False) -> dict:
     thorough : bool
         Also ask pymeshlab's topological measures (non-manifold vertices,
         genus), which catch what edge counts alone miss.
+    components : int, optional
+        The connected pieces when already counted (:class:`SurfaceResult`),
+        not counted again.
 
     Returns
     -------
@@ -351,17 +380,23 @@ def mesh_topology(mesh: pv.PolyData, *, thorough: bool = False) -> dict:
         ``genus`` from pymeshlab.
     """
     faces = triangles_of(mesh)
-    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-    key = edges[:, 0] * np.int64(max(mesh.n_points, 1)) + edges[:, 1]
-    _, counts = np.unique(key, return_counts=True)
+    # each edge as (smaller, larger) vertex index, by element-wise min and max
+    # (a row sort of six million pairs costs five times as much)
+    start = faces.T.ravel()
+    end = faces[:, [1, 2, 0]].T.ravel()
+    key = np.minimum(start, end) * np.int64(max(mesh.n_points, 1)) + np.maximum(start, end)
+    key.sort()
+    change = np.flatnonzero(np.diff(key)) + 1
+    counts = np.diff(np.concatenate([[0], change, [key.size]])) if key.size else np.zeros(0, dtype=np.int64)
     # bincounts, not np.unique: on a million-vertex surface they are ten times faster
     used = np.flatnonzero(np.bincount(faces.ravel(), minlength=mesh.n_points))
-    n_comp, labels = _face_components(mesh.n_points, faces) if faces.size else (0, np.zeros(0, int))
-    components = int(np.count_nonzero(np.bincount(labels[used], minlength=n_comp))) if faces.size else 0
+    if components is None:
+        n_comp, labels = _face_components(mesh.n_points, faces) if faces.size else (0, np.zeros(0, int))
+        components = int(np.count_nonzero(np.bincount(labels[used], minlength=n_comp))) if faces.size else 0
     out = {
         "boundary_edges": int(np.count_nonzero(counts == 1)),
         "non_manifold_edges": int(np.count_nonzero(counts > 2)),
-        "components": components,
+        "components": int(components),
         "euler": int(used.size - counts.size + faces.shape[0]),
     }
     out["closed"] = out["boundary_edges"] == 0 and faces.shape[0] > 0

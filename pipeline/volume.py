@@ -339,7 +339,10 @@ def slice_distance_volume(mask: np.ndarray, *, pixel_mm: float, blur_px: float =
     cols_in = mask.any(axis=1)
     outlined = rows_in.any(axis=1)
     far = -1e3 * np.float32(max(h, w) * pixel_mm)
-    field = np.full(mask.shape, far, dtype=np.float32)
+    threaded = mask.size >= THREADED_FIELD_VOXELS
+    # a large field is written plane by plane on the threads (first touch of
+    # half a gigabyte costs most of a second on one core)
+    field = np.empty(mask.shape, dtype=np.float32) if threaded else np.full(mask.shape, far, dtype=np.float32)
     # Only the box of a slice's and its neighbours' outlines, plus the blur's
     # reach, can hold a crossing of the level between slices; outside it the
     # field stays ``far`` and the transforms run on a fraction of the grid.
@@ -358,8 +361,10 @@ def slice_distance_volume(mask: np.ndarray, *, pixel_mm: float, blur_px: float =
         return cv2.distanceTransform(binary.view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
 
     peak = np.zeros(k, dtype=np.float32)
-    if mask.size >= THREADED_FIELD_VOXELS:
-        _threaded_slice_fields(field, peak, mask, outlined, box, distance, pixel_mm=pixel_mm, blur_px=blur_px)
+    if threaded:
+        _threaded_slice_fields(
+            field, peak, mask, outlined, box, distance, pixel_mm=pixel_mm, blur_px=blur_px, far=float(far)
+        )
         return field
     # Smaller volumes keep this order (every transform, then every blur): it
     # keeps their fields bit for bit what they were, since OpenCV's precise
@@ -400,12 +405,14 @@ def _threaded_slice_fields(
     *,
     pixel_mm: float,
     blur_px: float,
+    far: float,
 ) -> None:
     """:func:`slice_distance_volume`'s slices of a large volume, on threads.
 
     The same arithmetic slice by slice, each slice blurred as soon as it is
-    made; every slice writes only its own plane of ``field`` and OpenCV
-    releases the GIL, so on 2 cores a whole muscle's field takes half the
+    made; every slice writes only its own plane of ``field`` (``far`` outside
+    its box: ``field`` arrives uninitialised) and OpenCV and numpy's fill
+    release the GIL, so on 2 cores a whole muscle's field takes half the
     time. ``peak`` receives each outlined slice's largest inside distance.
     """
     import cv2
@@ -418,6 +425,7 @@ def _threaded_slice_fields(
         return cv2.GaussianBlur(values, (0, 0), blur_px, borderType=cv2.BORDER_REPLICATE)
 
     def outlined_slice(s: int) -> float:
+        field[s] = far
         rs, cs = box(s)
         inside = np.ascontiguousarray(mask[s, rs, cs])
         signed = distance(inside)
@@ -427,6 +435,8 @@ def _threaded_slice_fields(
         return float(signed.max())
 
     def cap_slice(s: int, near: list[int]) -> None:
+        if not near:
+            return
         rs, cs = box(s)
         union = np.logical_or.reduce([mask[t, rs, cs] for t in near])
         cap = distance(np.ascontiguousarray(~union))
@@ -434,11 +444,15 @@ def _threaded_slice_fields(
         cap -= 0.5 * max(peak[t] for t in near)
         field[s, rs, cs] = blurred(cap)
 
+    def empty_slice(s: int) -> None:
+        field[s] = far
+
     rows = np.flatnonzero(outlined)
     caps = [(s, [t for t in (s - 1, s + 1) if 0 <= t < k and outlined[t]]) for s in np.flatnonzero(~outlined)]
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        list(pool.map(empty_slice, np.flatnonzero(~outlined)))
         peak[rows] = list(pool.map(outlined_slice, rows))
-        list(pool.map(lambda job: cap_slice(*job), [job for job in caps if job[1]]))
+        list(pool.map(lambda job: cap_slice(*job), caps))
 
 
 def _with_neighbours(occupied: np.ndarray) -> np.ndarray:
