@@ -19,7 +19,7 @@ from scipy import sparse
 from scipy.sparse import csgraph
 
 from pipeline.errors import MuscleBenchError
-from pipeline.volume import MuscleVolume, slice_distance_volume
+from pipeline.volume import END_CAPS, MuscleVolume, slice_distance_volume
 
 #: The surface extraction methods, by their CLI names.
 SURFACE_METHODS = ("shape-based", "flying-edges", "mc", "surface-nets", "discrete-flying-edges")
@@ -45,6 +45,10 @@ class SurfaceParams:
         contouring methods.
     blur_px : float
         Shape-based: in-plane Gaussian sigma of the distance field, pixels.
+    end_cap : str
+        Shape-based: how the surface closes beyond the last outlines,
+        ``"taper"`` (the shrinking of the last cross-sections continued) or
+        ``"dome"`` (see :func:`pipeline.volume.slice_distance_volume`).
     nets_iterations : int
         Smoothing iterations of surface nets (0: the raw voxel-face surface).
     keep_largest : bool
@@ -55,6 +59,7 @@ class SurfaceParams:
     method: str = "shape-based"
     level: float = 0.5
     blur_px: float = 0.6
+    end_cap: str = "taper"
     nets_iterations: int = 16
     keep_largest: bool = True
 
@@ -65,6 +70,8 @@ class SurfaceParams:
             raise MuscleBenchError(f"surface level must lie strictly between 0 and 1, got {self.level}")
         if not np.isfinite(self.blur_px) or not 0.0 <= self.blur_px <= 5.0:
             raise MuscleBenchError(f"shape-based blur must lie in [0, 5] pixels, got {self.blur_px}")
+        if self.end_cap not in END_CAPS:
+            raise MuscleBenchError(f"end cap must be one of {', '.join(END_CAPS)}, got {self.end_cap!r}")
         if self.nets_iterations < 0:
             raise MuscleBenchError(f"surface nets iterations must be >= 0, got {self.nets_iterations}")
 
@@ -134,7 +141,9 @@ def extract_surface(volume: MuscleVolume, *, params: SurfaceParams = SurfacePara
         pixel = np.linalg.norm(volume.affine[:3, :2], axis=0)
         if not np.isclose(pixel[0], pixel[1], rtol=1e-6):
             raise MuscleBenchError(f"shape-based surfaces need square pixels, got {pixel[0]:g} x {pixel[1]:g} mm")
-        field = slice_distance_volume(mask, pixel_mm=float(pixel[0]), blur_px=params.blur_px)
+        field = slice_distance_volume(
+            mask, pixel_mm=float(pixel[0]), blur_px=params.blur_px, end_cap=params.end_cap
+        )
         points, faces = _vtk_surface(field, params)
     else:
         points, faces = _vtk_surface(mask, params)

@@ -292,12 +292,126 @@ def interpolate_slices(mask: np.ndarray, affine: np.ndarray, *, factor: int) -> 
     return fine, fine_affine
 
 
+#: The end caps :func:`slice_distance_volume` can put beyond the last outlines.
+END_CAPS = ("taper", "dome")
+
+#: Bounds of a fitted end taper: where the muscle closes, in slice spacings
+#: beyond the last outline (strictly inside the empty slice, so the surface
+#: stays closed), and the exponent of its profile (0.25: nearly flat, 1: a
+#: cone, 1.5: a cusp).
+TAPER_END_RANGE = (0.05, 0.95)
+TAPER_EXPONENT_RANGE = (0.25, 1.5)
+
+
+def end_taper(radii: tuple[float, float, float]) -> tuple[float, float] | None:
+    """Where a muscle closes beyond its last slice, from its last three cross-sections.
+
+    The cross-section's equivalent radius is taken as a power of the
+    distance to the end, ``rho(z) = c (z_end - z)**p`` (a cone for p = 1, a
+    round end for p = 1/2, blunter below), the three slices one spacing
+    apart: the ratio of the logarithmic steps fixes the end, then either
+    step the exponent.
+
+    Parameters
+    ----------
+    radii : tuple of float
+        Equivalent radii (``sqrt(area / pi)``) of the last, the second last
+        and the third last outlined cross-sections.
+
+    Returns
+    -------
+    (end, exponent) or None
+        ``end`` in slice spacings beyond the last slice and the exponent;
+        None when the cross-sections do not shrink towards the end over the
+        three slices (a muscle cut off, or swelling there), or when the fit
+        puts the end or the exponent outside :data:`TAPER_END_RANGE` or
+        :data:`TAPER_EXPONENT_RANGE` (the three slices do not follow a
+        power-law end: the belly's own curve dominates them).
+    """
+    last, second, third = (float(r) for r in radii)
+    if not (0.0 < last < second < third):
+        return None
+    lo, hi = TAPER_END_RANGE
+    steps = np.log(second / last) / np.log(third / second)
+
+    def step_ratio(h: float) -> float:
+        return float(np.log1p(1.0 / h) / np.log1p(1.0 / (h + 1.0)))
+
+    # step_ratio falls from infinity towards 1 as the end moves out: bisect
+    if not step_ratio(hi) < steps < step_ratio(lo):
+        return None
+    a, b = lo, hi
+    for _ in range(40):
+        mid = 0.5 * (a + b)
+        a, b = (mid, b) if step_ratio(mid) > steps else (a, mid)
+    end = 0.5 * (a + b)
+    exponent = float(np.log(second / last) / np.log1p(1.0 / end))
+    if not TAPER_EXPONENT_RANGE[0] <= exponent <= TAPER_EXPONENT_RANGE[1]:
+        return None
+    return end, exponent
+
+
+def cap_field(signed_last: np.ndarray, *, taper: tuple[float, float] | None) -> np.ndarray:
+    """The field of the empty slice beyond a last outline: where the end cap closes.
+
+    Flying edges interpolates the field linearly between the last slice
+    (value ``d``) and this one (value ``F``), so the surface crosses at the
+    fraction ``d / (d - F)`` of the spacing; ``F`` is chosen per pixel to
+    put that crossing where the end model puts it. The taper model shrinks
+    the last cross-section inward (its level sets of ``d``) by
+    ``r_last (1 - ((z_end - z) / z_end)**p)``, which closes at its thickest
+    point ``end`` spacings out and meets the last slice at its outline; the
+    dome (no taper known) rises to two thirds of a spacing at the thickest
+    point. Outside the last outline the field stays negative.
+
+    Parameters
+    ----------
+    signed_last : (H, W) ndarray of float32
+        The last outlined slice's signed distance (positive inside), mm.
+    taper : (end, exponent) or None
+        From :func:`end_taper`; None for the dome.
+
+    Returns
+    -------
+    (H, W) ndarray of float32
+        Negative everywhere.
+    """
+    d = np.asarray(signed_last, dtype=np.float32)
+    peak = float(d.max())
+    if peak <= 0:
+        return np.minimum(d, 0.0) - np.float32(0.5)
+    if taper is None:
+        return np.minimum(d, 0.0) - np.float32(0.5 * peak)
+    end, exponent = taper
+    rim = np.float32(exponent * peak / end)
+    out = np.minimum(d, 0.0) - rim
+    inside = d > 0
+    depth = d[inside] / peak
+    crossing = end * (1.0 - np.power(np.maximum(1.0 - depth, 0.0), 1.0 / exponent))
+    # the crossing's limit at the rim is the rim value: no division by ~0
+    tiny = crossing < 1e-6
+    value = np.where(tiny, -rim, d[inside] * (1.0 - 1.0 / np.maximum(crossing, 1e-6)))
+    out[inside] = value.astype(np.float32)
+    return out
+
+
+def _last_radii(areas: np.ndarray, cap: int, last: int) -> tuple[float, float, float] | None:
+    """Equivalent radii of the three outlined slices inward of ``cap`` (None if fewer)."""
+    step = last - cap
+    idx = [last, last + step, last + 2 * step]
+    if not all(0 <= i < areas.size and areas[i] > 0 for i in idx):
+        return None
+    return tuple(float(np.sqrt(areas[i] / np.pi)) for i in idx)
+
+
 #: Volumes of at least this many voxels get their distance field on threads
 #: (a whole muscle on a 0.33 mm grid; the phantom's muscles are far smaller).
 THREADED_FIELD_VOXELS = 20_000_000
 
 
-def slice_distance_volume(mask: np.ndarray, *, pixel_mm: float, blur_px: float = 0.6) -> np.ndarray:
+def slice_distance_volume(
+    mask: np.ndarray, *, pixel_mm: float, blur_px: float = 0.6, end_cap: str = "taper"
+) -> np.ndarray:
     """Each slice's in-plane signed distance, the field shape-based surfaces contour.
 
     Contouring this field at 0 (flying edges interpolates it linearly between
@@ -306,14 +420,14 @@ def slice_distance_volume(mask: np.ndarray, *, pixel_mm: float, blur_px: float =
     stepping half-way, with no slice inserted. A Gaussian of ``blur_px``
     pixels in the plane rounds the pixel staircase of the outlines (the
     distance is nearly linear across the outline, so the blur hardly moves
-    it). An empty slice next to an outlined one holds minus (its distance to
-    the neighbour's outline plus half the neighbour's largest inside
-    distance): the end cap is a dome rising to two thirds of a slice spacing
-    at the thickest point of the last cross-section and meeting the slice at
-    its rim, where marching cubes puts a flat cap half a spacing out (on the
-    phantom this halves the distance to the true tapering ends and keeps the
-    volume within 1.3%; linear interpolation between slices slightly
-    underestimates bulging muscles, as the trapezoid rule does).
+    it). An empty slice next to an outlined one holds the end cap's field
+    (:func:`cap_field`), where marching cubes puts a flat cap half a spacing
+    out: ``"taper"`` continues the shrinking of the last three
+    cross-sections (:func:`end_taper`) to where it closes, and falls back
+    to ``"dome"`` where they do not shrink; ``"dome"`` rises to two thirds
+    of a slice spacing at the thickest point of the last cross-section and
+    meets the slice at its rim (linear interpolation between slices
+    slightly underestimates bulging muscles, as the trapezoid rule does).
 
     Parameters
     ----------
@@ -323,6 +437,8 @@ def slice_distance_volume(mask: np.ndarray, *, pixel_mm: float, blur_px: float =
         The (square) pixel's edge in mm.
     blur_px : float
         In-plane Gaussian sigma in pixels; 0 for none.
+    end_cap : str
+        ``"taper"`` or ``"dome"`` (see above).
 
     Returns
     -------
@@ -334,10 +450,18 @@ def slice_distance_volume(mask: np.ndarray, *, pixel_mm: float, blur_px: float =
 
     if not np.isfinite(pixel_mm) or pixel_mm <= 0:
         raise MuscleBenchError(f"pixel size must be a positive number of mm, got {pixel_mm}")
+    if end_cap not in END_CAPS:
+        raise MuscleBenchError(f"end cap must be one of {', '.join(END_CAPS)}, got {end_cap!r}")
     k, h, w = mask.shape
     rows_in = mask.any(axis=2)
     cols_in = mask.any(axis=1)
     outlined = rows_in.any(axis=1)
+    areas = np.count_nonzero(mask.reshape(k, -1), axis=1) if end_cap == "taper" else None
+
+    def taper_at(s: int, t: int) -> tuple[float, float] | None:
+        radii = _last_radii(areas, s, t) if end_cap == "taper" else None
+        return end_taper(radii) if radii is not None else None
+
     far = -1e3 * np.float32(max(h, w) * pixel_mm)
     threaded = mask.size >= THREADED_FIELD_VOXELS
     # a large field is written plane by plane on the threads (first touch of
@@ -360,10 +484,9 @@ def slice_distance_volume(mask: np.ndarray, *, pixel_mm: float, blur_px: float =
     def distance(binary: np.ndarray) -> np.ndarray:
         return cv2.distanceTransform(binary.view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
 
-    peak = np.zeros(k, dtype=np.float32)
     if threaded:
         _threaded_slice_fields(
-            field, peak, mask, outlined, box, distance, pixel_mm=pixel_mm, blur_px=blur_px, far=float(far)
+            field, mask, outlined, box, distance, taper_at, pixel_mm=pixel_mm, blur_px=blur_px, far=float(far)
         )
         return field
     # Smaller volumes keep this order (every transform, then every blur): it
@@ -377,16 +500,14 @@ def slice_distance_volume(mask: np.ndarray, *, pixel_mm: float, blur_px: float =
         signed -= distance(~inside)
         signed *= pixel_mm
         field[s, rs, cs] = signed
-        peak[s] = signed.max()
     for s in np.flatnonzero(~outlined):
         near = [t for t in (s - 1, s + 1) if 0 <= t < k and outlined[t]]
         if near:
             boxes[s] = rs, cs = box(s)
-            union = np.logical_or.reduce([mask[t, rs, cs] for t in near])
-            cap = distance(np.ascontiguousarray(~union))
-            cap *= -pixel_mm
-            cap -= 0.5 * max(peak[t] for t in near)
-            field[s, rs, cs] = cap
+            # the unblurred fields of the neighbours (the blur comes below)
+            field[s, rs, cs] = np.maximum.reduce(
+                [cap_field(field[t, rs, cs], taper=taper_at(s, t)) for t in near]
+            )
     if blur_px > 0:
         for s, (rs, cs) in boxes.items():
             field[s, rs, cs] = cv2.GaussianBlur(
@@ -397,11 +518,11 @@ def slice_distance_volume(mask: np.ndarray, *, pixel_mm: float, blur_px: float =
 
 def _threaded_slice_fields(
     field: np.ndarray,
-    peak: np.ndarray,
     mask: np.ndarray,
     outlined: np.ndarray,
     box: Callable[[int], tuple[slice, slice]],
     distance: Callable[[np.ndarray], np.ndarray],
+    taper_at: Callable[[int, int], tuple[float, float] | None],
     *,
     pixel_mm: float,
     blur_px: float,
@@ -413,7 +534,9 @@ def _threaded_slice_fields(
     made; every slice writes only its own plane of ``field`` (``far`` outside
     its box: ``field`` arrives uninitialised) and OpenCV and numpy's fill
     release the GIL, so on 2 cores a whole muscle's field takes half the
-    time. ``peak`` receives each outlined slice's largest inside distance.
+    time. An end cap recomputes its neighbour's unblurred field (two
+    transforms on each of the two end slices). ``taper_at(cap, last)`` is
+    the end taper of the cap slice beyond the outlined slice ``last``.
     """
     import cv2
 
@@ -424,35 +547,29 @@ def _threaded_slice_fields(
             return values
         return cv2.GaussianBlur(values, (0, 0), blur_px, borderType=cv2.BORDER_REPLICATE)
 
-    def outlined_slice(s: int) -> float:
-        field[s] = far
-        rs, cs = box(s)
+    def signed_in(s: int, rs: slice, cs: slice) -> np.ndarray:
         inside = np.ascontiguousarray(mask[s, rs, cs])
         signed = distance(inside)
         signed -= distance(~inside)
         signed *= pixel_mm
-        field[s, rs, cs] = blurred(signed)
-        return float(signed.max())
+        return signed
 
-    def cap_slice(s: int, near: list[int]) -> None:
-        if not near:
-            return
-        rs, cs = box(s)
-        union = np.logical_or.reduce([mask[t, rs, cs] for t in near])
-        cap = distance(np.ascontiguousarray(~union))
-        cap *= -pixel_mm
-        cap -= 0.5 * max(peak[t] for t in near)
-        field[s, rs, cs] = blurred(cap)
-
-    def empty_slice(s: int) -> None:
+    def outlined_slice(s: int) -> None:
         field[s] = far
+        rs, cs = box(s)
+        field[s, rs, cs] = blurred(signed_in(s, rs, cs))
 
-    rows = np.flatnonzero(outlined)
-    caps = [(s, [t for t in (s - 1, s + 1) if 0 <= t < k and outlined[t]]) for s in np.flatnonzero(~outlined)]
+    def other_slice(s: int) -> None:
+        field[s] = far
+        near = [t for t in (s - 1, s + 1) if 0 <= t < k and outlined[t]]
+        if near:
+            rs, cs = box(s)
+            cap = np.maximum.reduce([cap_field(signed_in(t, rs, cs), taper=taper_at(s, t)) for t in near])
+            field[s, rs, cs] = blurred(cap)
+
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        list(pool.map(empty_slice, np.flatnonzero(~outlined)))
-        peak[rows] = list(pool.map(outlined_slice, rows))
-        list(pool.map(lambda job: cap_slice(*job), caps))
+        list(pool.map(outlined_slice, np.flatnonzero(outlined)))
+        list(pool.map(other_slice, np.flatnonzero(~outlined)))
 
 
 def _with_neighbours(occupied: np.ndarray) -> np.ndarray:
