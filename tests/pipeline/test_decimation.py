@@ -4,7 +4,14 @@ import numpy as np
 import pytest
 import pyvista as pv
 
-from pipeline.decimation import DecimationParams, QuadricSequence, decimate_mesh, prereduce, remove_flaps
+from pipeline.decimation import (
+    DecimationParams,
+    QuadricSequence,
+    decimate_mesh,
+    local_distance_bound,
+    prereduce,
+    remove_flaps,
+)
 from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.surface import SurfaceDistance, mesh_topology, mesh_volume, polydata, triangles_of
 
@@ -158,3 +165,16 @@ def test_a_sequence_measures_its_input_once_for_both_sets(ellipsoid):
     high = decimate_mesh(ellipsoid, params=DecimationParams(method="quadric", tolerance_mm=0.1), sequence=seq)
     assert seq.input_measures()[2] is distance
     assert high.mesh.n_cells > low.mesh.n_cells
+
+
+def test_local_distance_bound_is_exact_near_the_surface_and_never_below_the_distance(ellipsoid):
+    rng = np.random.default_rng(3)
+    surface_points = np.asarray(ellipsoid.points)[rng.choice(ellipsoid.n_points, 200, replace=False)]
+    near = surface_points + rng.normal(scale=0.05, size=surface_points.shape)
+    far = surface_points * 1.8
+    exact = SurfaceDistance(ellipsoid)(np.vstack([near, far]))
+    bound = local_distance_bound(ellipsoid, np.vstack([near, far]), reach_mm=1.0)
+    np.testing.assert_allclose(bound[:200], exact[:200], atol=1e-9)
+    assert np.all(bound >= exact - 1e-9)
+    with pytest.raises(MuscleBenchError, match="reach"):
+        local_distance_bound(ellipsoid, near, reach_mm=0.0)

@@ -75,6 +75,9 @@ def test_sinc_and_none(raw_capsule):
     none = smooth_mesh(raw_capsule, params=SmoothingParams(method="none"))
     np.testing.assert_array_equal(none.mesh.points, raw_capsule.points)
     assert signed_volume(sinc.mesh.points, triangles_of(sinc.mesh)) > 0
+    assert sinc.volume_mm3 == pytest.approx(mesh_volume(sinc.mesh), rel=1e-12)
+    given = smooth_mesh(raw_capsule, params=SmoothingParams(method="sinc"), volume_mm3=mesh_volume(raw_capsule))
+    assert given.passes == sinc.passes
 
 
 def test_cancel_stops_inside_the_passes(raw_capsule):

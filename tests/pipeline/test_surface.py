@@ -92,8 +92,9 @@ def test_separate_pieces_keep_the_largest_and_report_the_others():
     mask, affine = sphere_stack(8.0, 0.5)
     mask[14:18, 2:6, 2:6] = True  # a 2 mm cube beside the sphere, on slices it spans
     result = extract_surface(crop_mask_stack(mask, affine), params=SurfaceParams(method="flying-edges"))
-    assert mesh_topology(result.mesh)["components"] == 1
+    assert mesh_topology(result.mesh)["components"] == 1 == result.components
     assert mesh_volume(result.mesh) == pytest.approx(4.0 / 3.0 * np.pi * 512, rel=0.03)
+    assert result.volume_mm3 == pytest.approx(mesh_volume(result.mesh), rel=1e-12)
     assert len(result.dropped) == 1
     assert result.dropped[0]["volume_mm3"] == pytest.approx(8.0, rel=0.3)
     bounds = result.dropped[0]["bounds"]
@@ -106,7 +107,9 @@ def test_cavity_is_kept_inside_the_muscle():
     mask &= ~inner
     result = extract_surface(crop_mask_stack(mask, affine))
     assert result.dropped == []
-    assert mesh_topology(result.mesh)["components"] == 2
+    assert mesh_topology(result.mesh)["components"] == 2 == result.components
+    assert mesh_topology(result.mesh, components=result.components) == mesh_topology(result.mesh)
+    assert result.volume_mm3 == pytest.approx(mesh_volume(result.mesh), rel=1e-12)
     assert mesh_volume(result.mesh) == pytest.approx(4.0 / 3.0 * np.pi * (9.0**3 - 4.0**3), rel=0.04)
 
 

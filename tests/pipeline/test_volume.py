@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from pipeline.errors import MuscleBenchError
-from pipeline.volume import VolumeParams, check_mask_stack, crop_mask_stack, interpolate_slices
+from pipeline.surface import SurfaceParams, extract_surface
+from pipeline.volume import VolumeParams, cap_field, check_mask_stack, crop_mask_stack, end_taper, interpolate_slices
 
 AFFINE = np.array([[0.5, 0, 0, 10.0], [0, 0.5, 0, -4.0], [0, 0, -4.0, 30.0], [0, 0, 0, 1]])
 
@@ -96,3 +97,47 @@ def test_interpolation_factor_one_is_identity():
     fine, affine = interpolate_slices(mask, AFFINE, factor=1)
     np.testing.assert_array_equal(fine, mask)
     np.testing.assert_allclose(affine, AFFINE)
+
+
+@pytest.mark.parametrize("end, exponent", [(0.5, 1.0), (0.3, 0.5), (0.8, 0.35)])
+def test_end_taper_recovers_a_power_law_end_from_three_cross_sections(end, exponent):
+    radii = tuple((end + i) ** exponent for i in range(3))
+    found = end_taper(radii)
+    assert found == pytest.approx((end, exponent), rel=1e-6)
+
+
+def test_end_taper_declines_swelling_cut_off_and_unfittable_ends():
+    assert end_taper((5.0, 4.0, 3.0)) is None  # swelling towards the end
+    assert end_taper((5.0, 5.0, 6.0)) is None  # cut off: not shrinking
+    # shrinking, but less and less inward: the belly's curve, no power-law end
+    assert end_taper((23.66, 30.54, 32.93)) is None
+
+
+def test_cap_field_puts_the_crossing_where_the_taper_closes():
+    rows, cols = np.mgrid[0:81, 0:81]
+    d = (20.0 - np.hypot(rows - 40, cols - 40)).astype(np.float32)  # a disc's signed distance, peak 20
+    end, exponent = 0.6, 0.5
+    cap = cap_field(d, taper=(end, exponent))
+    assert cap.max() < 0
+    # linear interpolation between the slices crosses at d / (d - F)
+    crossing = d / (d - cap)
+    assert crossing[40, 40] == pytest.approx(end, rel=1e-5)
+    q = d[40, 50] / 20.0  # half-way to the rim
+    assert crossing[40, 50] == pytest.approx(end * (1 - (1 - q) ** (1 / exponent)), rel=1e-5)
+    # the dome: two thirds of a spacing at the thickest point
+    dome = cap_field(d, taper=None)
+    assert (d / (d - dome))[40, 40] == pytest.approx(2 / 3, rel=1e-5)
+
+
+def test_double_cone_closes_between_the_last_slices_with_its_volume():
+    px, dz = 0.25, 2.0
+    affine = np.array([[px, 0, 0, 0], [0, px, 0, 0], [0, 0, dz, 0], [0, 0, 0, 1.0]])
+    k = np.arange(11)
+    radius = 6.0 * np.clip(np.minimum(k - 0.5, 9.5 - k), 0, None)  # tips at k = 0.5 and 9.5
+    rows, cols = np.mgrid[0:80, 0:80]
+    mask = ((rows - 40) ** 2 + (cols - 40) ** 2)[None] < radius[:, None, None] ** 2
+    exact = 2 * np.pi * (6 * 4.5 * px) ** 2 * (4.5 * dz) / 3
+    surface = extract_surface(crop_mask_stack(mask, affine), params=SurfaceParams(end_cap="taper"))
+    z = surface.mesh.points[:, 2] / dz
+    assert 0.4 < z.min() < 0.7 and 9.3 < z.max() < 9.6
+    assert surface.volume_mm3 == pytest.approx(exact, rel=0.02)
