@@ -375,6 +375,7 @@ def decimate_quadric(
     settle: float = 1.0,
     sequence: QuadricSequence | None = None,
     start_triangles: int | None = None,
+    prior: list[dict] | None = None,
     cancelled: Callable[[], bool] | None = None,
 ) -> tuple[pv.PolyData, list[dict]]:
     """Quadric edge collapse to about the fewest triangles within a tolerance.
@@ -390,7 +391,12 @@ def decimate_quadric(
     the last two trials in log-log space, within the bracket found so far;
     the search stops after ``search_steps`` trials, when the bracket is
     within 15%, or when an accepted trial's distance is at least ``settle``
-    times the tolerance.
+    times the tolerance. Trials of another search on the same mesh
+    (``prior``: the low set's, for the high set) are points of the same
+    curve: the second trial's line runs through the nearest of them, so a
+    rejected first trial is followed by one aimed on the measured slope
+    instead of an assumed one, and those farther than the tolerance bound
+    the bracket from below.
 
     Parameters
     ----------
@@ -408,6 +414,9 @@ def decimate_quadric(
         high and low sets).
     start_triangles : int, optional
         First count tried (default: 5% of the input).
+    prior : list of dict, optional
+        The ``search`` of another tolerance's search on the same mesh and
+        sequence (its ``triangles`` and ``distance_mm`` are used).
     cancelled : callable, optional
         Checked between trials.
 
@@ -424,7 +433,8 @@ def decimate_quadric(
     seq = sequence if sequence is not None else QuadricSequence(mesh, floor=floor)
     topo_in, measured, to_input = seq.input_measures()  # one locator serves every trial
     best: tuple[pv.PolyData, int] = (mesh, n)
-    rejected = floor
+    known = [t for t in (prior or ()) if t["triangles"] > 0 and t["distance_mm"] > 0]
+    rejected = max([floor] + [t["triangles"] for t in known if t["distance_mm"] > tolerance_mm])
     search: list[dict] = []
     count = int(np.clip(start_triangles if start_triangles else 0.05 * n, floor, seq.faces.shape[0]))
     for _ in range(search_steps):
@@ -451,16 +461,27 @@ def decimate_quadric(
             rejected = max(rejected, count)
         if best[1] <= 1.15 * rejected or (ok and distance >= settle * tolerance_mm):
             break
-        count = _next_count(search, tolerance_mm, rejected, best[1])
+        count = _next_count(search, tolerance_mm, rejected, best[1], prior=known)
     return best[0], search
 
 
-def _next_count(search: list[dict], tolerance_mm: float, rejected: int, accepted: int) -> int:
-    """The count whose distance the last two trials predict is 0.9 of the tolerance."""
+def _next_count(
+    search: list[dict], tolerance_mm: float, rejected: int, accepted: int, *, prior: list[dict] = ()
+) -> int:
+    """The count whose distance the last two trials predict is 0.9 of the tolerance.
+
+    After the first trial, the other point is the ``prior`` trial nearest to
+    it in count, when there is one.
+    """
     last = search[-1]
     slope = 1.0
+    others = [t for t in prior if t["triangles"] != last["triangles"]]
+    prev = None
     if len(search) >= 2:
         prev = search[-2]
+    elif others:
+        prev = min(others, key=lambda t: abs(np.log(t["triangles"] / last["triangles"])))
+    if prev is not None:
         dn = np.log(last["triangles"] / prev["triangles"])
         dd = np.log(max(last["distance_mm"], 1e-12) / max(prev["distance_mm"], 1e-12))
         if dn != 0 and dd < 0:
@@ -492,6 +513,7 @@ def decimate_mesh(
     params: DecimationParams = DecimationParams(),
     sequence: QuadricSequence | None = None,
     start_triangles: int | None = None,
+    prior: list[dict] | None = None,
     cancelled: Callable[[], bool] | None = None,
     input_volume_mm3: float | None = None,
 ) -> DecimationResult:
@@ -507,6 +529,9 @@ def decimate_mesh(
         Quadric: the mesh's collapse sequence, when already computed.
     start_triangles : int, optional
         Quadric: the first count tried (e.g. predicted from another set).
+    prior : list of dict, optional
+        Quadric: another set's ``search`` on the same mesh (see
+        :func:`decimate_quadric`).
     cancelled : callable, optional
         Checked between passes and search steps.
     input_volume_mm3 : float, optional
@@ -542,6 +567,7 @@ def decimate_mesh(
             settle=params.settle,
             sequence=sequence,
             start_triangles=start_triangles,
+            prior=prior,
             cancelled=cancelled,
         )
         chosen = [t for t in search if t["accepted"] and t["triangles"] == out.n_cells]

@@ -321,8 +321,9 @@ def reconstruct(
         shared_seconds += time.perf_counter() - t
     v_smooth_mm3 = v_smooth
     v_base = v_smooth if base is smoothed.mesh else mesh_volume(base)
-    # low first: its count predicts where the high set's search starts
-    start = None
+    # low first: its count predicts where the high set's search starts, and
+    # its trials are points of the high set's distance-against-count curve
+    start, prior = None, None
     for name in ("low", "high"):
         _check_cancel(cancelled, name)
         report(name, weights[name][0])
@@ -340,6 +341,7 @@ def reconstruct(
             params=level,
             sequence=sequence,
             start_triangles=start,
+            prior=prior,
             cancelled=cancelled,
             input_volume_mm3=v_smooth if source is smoothed.mesh else v_base,
         )
@@ -349,7 +351,11 @@ def reconstruct(
         if level.method == "quadric":
             # the shared collapse sequence (and pre-reduction) is charged to the sets equally
             seconds += shared_seconds / n_quadric
-            start = int(reduced.mesh.n_cells * params.low.tolerance_mm / params.high.tolerance_mm)
+            # the ratio of the tolerances the searches are held to (less the
+            # pre-reduction's distance), the count's ratio if distance ~ 1/count
+            held = [getattr(params, n).tolerance_mm - pre_error for n in ("low", "high")]
+            start = int(reduced.mesh.n_cells * held[0] / held[1])
+            prior = reduced.report["search"] if params.high.method == "quadric" else None
         if source is not smoothed.mesh:
             # against the smoothed mesh; the distances are bounds (triangle inequality)
             result.update(
