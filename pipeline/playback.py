@@ -318,6 +318,27 @@ class Scene:
         """(F,) bool: frames where some chosen muscle's length is under :data:`MIN_LENGTH_MM`."""
         return np.any([self.end_paths(n).lengths < MIN_LENGTH_MM for n in self._chosen], axis=0)
 
+    def frame_inputs(self, index: int) -> "FrameInputs":
+        """What posing frame ``index`` needs, gathered from the scene (cheap):
+        :func:`pose_frame` turns it into the frame without touching the scene,
+        so a worker thread can pose a frame while the scene keeps changing."""
+        f = self._params.frames
+        if not 0 <= int(index) < f:
+            raise MuscleBenchError(f"playback: expected a frame index in [0, {f - 1}], got {index!r}")
+        index = int(index)
+        paths = [self.end_paths(n) for n in self._chosen]
+        return FrameInputs(
+            index=index,
+            time_s=index / self._params.fps,
+            names=tuple(self._chosen),
+            stack=self.stack,
+            origins=np.stack([p.origins[index] for p in paths]),
+            insertions=np.stack([p.insertions[index] for p in paths]),
+            origin_rotations=_frame_rotations([p.origin_rotations for p in paths], index),
+            insertion_rotations=_frame_rotations([p.insertion_rotations for p in paths], index),
+            mode=self._params.mode,
+        )
+
     def frame(self, index: int, *, out: PoseStack | None = None) -> Frame:
         """Frame ``index``: the chosen muscles posed, or skipped with a warning.
 
@@ -326,25 +347,7 @@ class Scene:
         :func:`pipeline.muscle_model.pose_stack`); a player passes the frame
         it last drew.
         """
-        f = self._params.frames
-        if not 0 <= int(index) < f:
-            raise MuscleBenchError(f"playback: expected a frame index in [0, {f - 1}], got {index!r}")
-        index = int(index)
-        time_s = index / self._params.fps
-        paths = [self.end_paths(n) for n in self._chosen]
-        origins = np.stack([p.origins[index] for p in paths])
-        insertions = np.stack([p.insertions[index] for p in paths])
-        lengths = np.linalg.norm(insertions - origins, axis=1)
-        short = np.flatnonzero(lengths < MIN_LENGTH_MM)
-        if len(short):
-            names = ", ".join(f"{self._chosen[k]} ({lengths[k]:.3g} mm)" for k in short)
-            return Frame(index, time_s, None, (f"frame {index + 1} (t = {time_s:.2f} s) skipped: origin meets insertion for {names}",))
-        rot_o = _frame_rotations([p.origin_rotations for p in paths], index)
-        rot_i = _frame_rotations([p.insertion_rotations for p in paths], index)
-        poses = pose_stack(self.stack, origins, insertions, origin_rotations=rot_o, insertion_rotations=rot_i,
-                           mode=self._params.mode, out=out)
-        warnings = tuple(w for ws in poses.warnings for w in ws)
-        return Frame(index, time_s, poses, warnings)
+        return pose_frame(self.frame_inputs(index), out=out)
 
     def muscle_series(self, name: str, *, slices: Sequence[int] = ()) -> dict[str, np.ndarray]:
         """One muscle's measures at every frame, posed all at once.
@@ -392,6 +395,62 @@ class Scene:
         for k in slices:
             out[f"area {int(k)}"] = areas[:, int(k)]
         return out
+
+
+@dataclass(frozen=True, eq=False)
+class FrameInputs:
+    """Everything posing one frame reads (see :meth:`Scene.frame_inputs`).
+
+    The stack is never changed once built (a scene builds a new one when its
+    muscles or resolution change) and the arrays are the frame's own, so
+    these inputs stay valid however the scene changes afterwards.
+    """
+
+    index: int
+    time_s: float
+    names: tuple[str, ...]
+    stack: object
+    origins: np.ndarray
+    insertions: np.ndarray
+    origin_rotations: list | None
+    insertion_rotations: list | None
+    mode: str
+
+    def same_as(self, other: "FrameInputs") -> bool:
+        """Whether ``other`` poses to the same frame (same stack, ends, rotations and mode)."""
+        def same_rotations(a, b) -> bool:
+            if a is None or b is None:
+                return a is b
+            return len(a) == len(b) and all(
+                (x is None and y is None) or (x is not None and y is not None and np.array_equal(np.asarray(x), np.asarray(y)))
+                for x, y in zip(a, b)
+            )
+
+        return (
+            self.index == other.index
+            and self.stack is other.stack
+            and self.mode == other.mode
+            and np.array_equal(self.origins, other.origins)
+            and np.array_equal(self.insertions, other.insertions)
+            and same_rotations(self.origin_rotations, other.origin_rotations)
+            and same_rotations(self.insertion_rotations, other.insertion_rotations)
+        )
+
+
+def pose_frame(inputs: FrameInputs, *, out: PoseStack | None = None) -> Frame:
+    """Pose one frame from its inputs: the chosen muscles, or skipped with a
+    warning when a muscle's origin meets its insertion. Reads nothing but
+    ``inputs`` (and writes nothing but ``out``), so it may run on a worker
+    thread."""
+    lengths = np.linalg.norm(inputs.insertions - inputs.origins, axis=1)
+    short = np.flatnonzero(lengths < MIN_LENGTH_MM)
+    if len(short):
+        names = ", ".join(f"{inputs.names[k]} ({lengths[k]:.3g} mm)" for k in short)
+        return Frame(inputs.index, inputs.time_s, None,
+                     (f"frame {inputs.index + 1} (t = {inputs.time_s:.2f} s) skipped: origin meets insertion for {names}",))
+    poses = pose_stack(inputs.stack, inputs.origins, inputs.insertions, origin_rotations=inputs.origin_rotations,
+                       insertion_rotations=inputs.insertion_rotations, mode=inputs.mode, out=out)
+    return Frame(inputs.index, inputs.time_s, poses, tuple(w for ws in poses.warnings for w in ws))
 
 
 def _frame_rotations(per_muscle: list[np.ndarray | None], index: int):

@@ -155,6 +155,18 @@ class TimelineBar(QWidget):
         """Frames drawn per second over the last second of playback (0 before)."""
         return self._measured_fps
 
+    def frame_after(self, seconds: float) -> int | None:
+        """The frame the playing clock will have reached ``seconds`` from now
+        (wrapped when looping; None past the end, or when paused): what a
+        player can prepare while it draws the current frame."""
+        if not self._playing:
+            return None
+        position = self._position + (time.perf_counter() - self._last_tick + seconds) * self.speed * self._nominal_fps
+        frame = int(position)
+        if frame >= self._n_frames:
+            return frame % self._n_frames if self.loop else None
+        return frame
+
     def set_timeline(self, n_frames: int, nominal_fps: float | None = None) -> None:
         """Set the number of frames (>= 2) and the nominal rate (> 0); keeps the
         playhead when it still fits."""

@@ -1,9 +1,11 @@
 """Benchmark: timeline playback and export in the real workspace.
 
 The 31-muscle synthetic library is played in a :class:`TimelineWorkspace`
-whose 3D view is 800x600, at 40x40 and at 15x15: the timeline bar's clock
-is set far above the drawing rate so every tick draws a frame, and the
-drawn frames per second are measured, with the model's share of each frame
+whose 3D view is 800x600, at 40x40 and at 15x15: first with the timeline
+bar's clock set far above the drawing rate so every tick draws a frame (the
+most the view can draw), then on a timeline at the target rate (30 and 60
+frames per second: does playback keep up, and how many frames were posed
+ahead on the worker), and the drawn frames per second are measured, with the model's share of each frame
 (posing and the in-place mesh update, against the whole frame with
 rendering), the process CPU time per frame (posing, rendering in Mesa's
 llvmpipe threads and Qt's composition of the window), and the time of one
@@ -90,7 +92,11 @@ def _median_ms(fn, repeats: int) -> float:
     return float(np.median(times) * 1000)
 
 
-def _play(app, ws, res: int, seconds: float, probe: _GapProbe) -> dict:
+def _play(app, ws, res: int, seconds: float, probe: _GapProbe, nominal_fps: float = 1000.0) -> dict:
+    """Play at ``res`` x ``res`` for ``seconds`` on a timeline of ``nominal_fps``:
+    far above the drawing rate (the default), every tick draws the frame the
+    clock has reached, so the drawn rate is the most the view can draw; at a
+    target rate it says whether playback keeps up with it."""
     ws.lat_spin.setValue(res)
     ws.long_spin.setValue(res)
     _spin(app, 60, until=lambda: not ws.preparing)
@@ -99,7 +105,8 @@ def _play(app, ws, res: int, seconds: float, probe: _GapProbe) -> dict:
     _spin(app, 0.2)
     model, total = [], []
     conn = ws.frameDrawn.connect(lambda i, m, t: (model.append(m), total.append(t)))
-    ws.bar.set_timeline(ws.bar.n_frames, 1000.0)
+    ws.bar.set_timeline(ws.bar.n_frames, nominal_fps)
+    ahead = ws.frames_posed_ahead
     probe.start()
     cpu = time.process_time()
     start = time.perf_counter()
@@ -121,6 +128,8 @@ def _play(app, ws, res: int, seconds: float, probe: _GapProbe) -> dict:
         "model_share": float(m.sum() / t.sum()) if len(t) else None,
         "render_ms_median": render_ms,
         "cpu_ms_per_frame": cpu * 1000 / max(len(t), 1),
+        "posed_ahead_share": (ws.frames_posed_ahead - ahead) / max(len(t), 1),
+        "nominal_fps": nominal_fps,
         **gaps,
     }
 
@@ -231,10 +240,11 @@ def run(quick: bool = False) -> dict:
         probe = _GapProbe()
         results = {"view_size": list(size), "muscles": len(ws.scene.chosen), "cores": os.cpu_count(),
                    "empty_render_ms_median": empty_ms}
-        for res in (40, 15):
+        for res, target in ((40, 30.0), (15, 60.0)):
             r = _play(app, ws, res, seconds, probe)
             r["fps_ratio_to_empty_render"] = r["fps"] * empty_ms / 1000.0
             results[f"playback_{res}x{res}"] = r
+            results[f"playback_{res}x{res}_timeline_at_{target:.0f}fps"] = _play(app, ws, res, seconds, probe, target)
 
         results["resolution_change_while_playing"] = _change_resolution(app, ws, probe)
 
@@ -258,12 +268,13 @@ def run(quick: bool = False) -> dict:
             base = _previous_path_fps(app, ws.scene.snapshot(), res, seconds)
             base["speedup_of_workspace"] = results[f"playback_{res}x{res}"]["fps"] / base["fps"]
             results[f"baseline_previous_path_{res}x{res}"] = base
-        worst = max(results["playback_40x40"]["max_event_gap_ms"], results["playback_15x15"]["max_event_gap_ms"],
-                    results["export_png_15x15"]["max_event_gap_ms"],
-                    results["resolution_change_while_playing"]["max_event_gap_ms"])
+        worst = max(r["max_event_gap_ms"] for k, r in results.items()
+                    if isinstance(r, dict) and "max_event_gap_ms" in r)
         results["targets"] = {
             "fps_40x40_at_least_30": results["playback_40x40"]["fps"] >= 30,
             "fps_15x15_at_least_60": results["playback_15x15"]["fps"] >= 60,
+            "keeps_up_with_a_30fps_timeline_at_40x40": results["playback_40x40_timeline_at_30fps"]["fps"] >= 29.5,
+            "keeps_up_with_a_60fps_timeline_at_15x15": results["playback_15x15_timeline_at_60fps"]["fps"] >= 59,
             "no_gap_over_100ms": worst <= STALL_MS,
         }
         ws.close_workspace()

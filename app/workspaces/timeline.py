@@ -13,7 +13,9 @@ and the exports.
 Every frame comes from :class:`pipeline.playback.Scene`; the view's
 PolyData are overwritten in place (:class:`pipeline.playback.SceneMesh`), so
 a frame costs one pose of every muscle, one upload of points and normals and
-one render. When the resolution or the chosen muscles change, the new
+one render. During playback the next frame is posed on a worker thread while
+the current one renders (VTK releases Python's lock while it draws), so the
+model's share of a frame overlaps the drawing. When the resolution or the chosen muscles change, the new
 wireframes and meshes (half a second for 31 muscles) are built in a worker
 while the view keeps its last frame, then swapped in
 (:func:`pipeline.playback.prepare_scene_mesh`). PNG and movie exports render
@@ -26,6 +28,7 @@ from __future__ import annotations
 
 import queue
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -44,7 +47,7 @@ from app.worker import run_task
 from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.playback import (
     DEFAULT_TRAJECTORY, FrameWriter, PlaybackParams, Scene, SceneMesh, export_measures_csv,
-    export_vtp_series, path_polydata, prepare_scene_mesh,
+    export_vtp_series, path_polydata, pose_frame, prepare_scene_mesh,
 )
 from pipeline.points_format import read_library
 from pipeline.synthetic_library import write_synthetic_library
@@ -134,6 +137,13 @@ class TimelineWorkspace(QWidget):
         self.library_path: Path | None = None
         self.broken: list = []
         self.last_frame = None
+        #: Poses the next frame of a playback while the current one renders.
+        self._posing = ThreadPoolExecutor(max_workers=1, thread_name_prefix="pose-ahead")
+        #: (inputs, future) of the frame being posed ahead, or None.
+        self._ahead = None
+        #: Frames drawn from poses made ahead (the rest were posed when asked for).
+        self.frames_posed_ahead = 0
+        self._cycle_start: float | None = None
         self._keyframes: dict[str, tuple[object, list[Keyframe]]] = {}
         self.export_task = None
         self.prepare_task = None
@@ -720,8 +730,13 @@ class TimelineWorkspace(QWidget):
             return
         start = time.perf_counter()
         try:
-            reuse = None if self.last_frame is None else self.last_frame.poses
-            frame = self.scene.frame(min(index, self.scene.params.frames - 1), out=reuse)
+            inputs = self.scene.frame_inputs(min(index, self.scene.params.frames - 1))
+            frame = self._take_ahead(inputs)
+            if frame is None:
+                reuse = None if self.last_frame is None else self.last_frame.poses
+                frame = pose_frame(inputs, out=reuse)
+            else:
+                self.frames_posed_ahead += 1
         except MuscleBenchError as exc:
             self.bar.pause()
             show_error(self, "Cannot pose the frame", exc)
@@ -732,9 +747,40 @@ class TimelineWorkspace(QWidget):
         self.last_frame = frame
         self.bar.set_warning(frame.warnings[0] if frame.warnings else "")
         self.plots.set_playhead(frame.time_s)
+        if self.bar.playing and frame.poses is not None:
+            self._pose_ahead(frame)
+        else:
+            self._cycle_start = None
         self.plotter.render()
         total_s = time.perf_counter() - start
         self.frameDrawn.emit(frame.index, model_s, total_s)
+
+    def _pose_ahead(self, frame) -> None:
+        """Start posing, into ``frame``'s arrays (the view has copied them),
+        the frame the clock will have reached when this one is drawn: one
+        frame's drawing time from now, as long as the last frame took."""
+        now = time.perf_counter()
+        cycle = now - self._cycle_start if self._cycle_start is not None else 1.0 / self.bar.nominal_fps
+        self._cycle_start = now
+        nxt = self.bar.frame_after(min(cycle, 0.5))
+        if nxt is None or nxt == frame.index or nxt >= self.scene.params.frames:
+            return
+        inputs = self.scene.frame_inputs(nxt)
+        self._ahead = (inputs, self._posing.submit(pose_frame, inputs, out=frame.poses))
+
+    def _take_ahead(self, inputs):
+        """The frame posed ahead if it is the one ``inputs`` asks for, else
+        None; either way the worker is idle afterwards, so its arrays may be
+        reused."""
+        if self._ahead is None:
+            return None
+        ahead, future = self._ahead
+        self._ahead = None
+        try:
+            frame = future.result()
+        except MuscleBenchError:
+            return None
+        return frame if ahead.same_as(inputs) else None
 
     # -- plots --------------------------------------------------------------
     def plotted_slices(self) -> list[int]:
@@ -938,6 +984,8 @@ class TimelineWorkspace(QWidget):
         if self._closed:
             return
         self.bar.pause()
+        self._ahead = None
+        self._posing.shutdown(wait=True, cancel_futures=True)
         self.cancel_export()
         self._cancel_prepare()
         self._cancel_plots()

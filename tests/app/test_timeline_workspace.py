@@ -65,6 +65,22 @@ def test_play_a_few_frames_moves_the_view_and_the_playhead(workspace, qtbot):
     assert "fps" in ws.bar.fps_label.text() and "-" not in ws.bar.fps_label.text()
 
 
+def test_frames_posed_ahead_during_playback_are_the_frames_asked_for(workspace, qtbot):
+    ws = workspace
+    ws.bar.set_timeline(ws.bar.n_frames, 10.0)  # slow enough that every frame is drawn, one step apart
+    ws.bar.seek(0)
+    drawn = []
+    ws.frameDrawn.connect(lambda i, m, t: drawn.append((i, surface_points(ws))))
+    ws.bar.play()
+    qtbot.waitUntil(lambda: len(drawn) >= 8, timeout=10000)
+    ws.bar.pause()
+    assert ws.frames_posed_ahead >= 4
+    for index, points in drawn:
+        expected = ws.scene.frame(index).poses.vertices.reshape(3, -1, 3)
+        n = expected.shape[1] + 2
+        np.testing.assert_allclose(points.reshape(3, n, 3)[:, : n - 2], expected, atol=1e-9)
+
+
 def test_scrub_updates_view_and_plots(workspace, qtbot):
     ws = workspace
     redraws = ws.plots.redraw_count

@@ -49,7 +49,7 @@ def test_native_view_swaps_its_frames_to_the_screen_itself(qtbot):
     view = MeshView(lighting="headlight", native_window=True, gradient_background=False)
     qtbot.addWidget(view)
     view.resize(240, 240)
-    view.move(0, 0)
+    view.move(900, 500)  # clear of the other tests' windows at the origin
     view.show()
     qtbot.waitExposed(view)
     try:
@@ -59,16 +59,19 @@ def test_native_view_swaps_its_frames_to_the_screen_itself(qtbot):
         view.reset_camera()
         view.render()
         QApplication.processEvents()
-        screen = _reddish(_on_screen(view))
-        assert screen[80:160, 80:160].mean() > 0.9
+        qtbot.waitUntil(lambda: _reddish(_on_screen(view))[80:160, 80:160].mean() > 0.9, timeout=3000)
         view.hide()
         view.set_mesh("muscle", pv.Sphere(radius=10.0), color=(0.1, 0.9, 0.1))
         view.render()  # hidden: nothing drawn, no error
         view.show()
         qtbot.waitExposed(view)
         view.render()
-        QApplication.processEvents()
-        assert not _reddish(_on_screen(view))[80:160, 80:160].any()
+        def green_not_red() -> bool:
+            shot = _on_screen(view)[80:160, 80:160].astype(int)
+            green = (shot[..., 1] > 90) & (shot[..., 1] > 2 * shot[..., 0])
+            return green.mean() > 0.9 and not _reddish(shot).any()
+
+        qtbot.waitUntil(green_not_red, timeout=3000)
     finally:
         view.close()
     view.close()  # closing twice is harmless
@@ -143,10 +146,13 @@ def test_playhead_moves_on_screen_by_repainting_its_band(qtbot):
         count = plots.redraw_count
         plots.set_playhead(when)
         qtbot.waitUntil(lambda: plots.redraw_count > count, timeout=3000)
-        qtbot.wait(100)
-        columns = _playhead_columns(_on_screen(plots))
         x = left + when * (right - left)
-        assert len(columns) and np.all(np.abs(columns - x) <= 3), (when, columns, x)
+
+        def shown_at_x():
+            columns = _playhead_columns(_on_screen(plots))
+            return len(columns) and np.all(np.abs(columns - x) <= 3)
+
+        qtbot.waitUntil(shown_at_x, timeout=3000)  # the screen shows it once the window is flushed
 
 
 def test_render_measure_plots_rejects_mismatched_series():
@@ -174,3 +180,22 @@ def test_bar_plays_frame_after_frame_and_a_slot_can_pause_it(qtbot):
     qtbot.wait(50)
     assert len(seen) == 5 and seen == sorted(seen)
     assert not bar._timer.isActive()
+
+
+def test_bar_tells_which_frame_its_clock_reaches_next(qtbot):
+    bar = TimelineBar(n_frames=40, nominal_fps=10.0)
+    qtbot.addWidget(bar)
+    assert bar.frame_after(0.5) is None  # paused
+    bar.seek(10)
+    bar.play()
+    try:
+        assert bar.frame_after(0.0) in (10, 11)
+        assert bar.frame_after(1.0) in (20, 21)  # 10 frames per second of clock
+        bar.set_speed(2.0)
+        assert bar.frame_after(1.0) in (30, 31)
+        bar.loop_box.setChecked(True)
+        assert bar.frame_after(2.0) in (10, 11)  # 50 wraps to 10 on a 40-frame loop
+        bar.loop_box.setChecked(False)
+        assert bar.frame_after(2.0) is None  # past the end
+    finally:
+        bar.pause()
