@@ -9,7 +9,7 @@ import pytest
 from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.measures import pose_mesh
 from pipeline.playback import (
-    FrameWriter, PlaybackParams, Scene, SceneMesh, export_measures_csv, export_vtp_series, path_polydata,
+    FrameWriter, PlaybackParams, Scene, SceneMesh, export_measures_csv, export_vtp_series, path_polydata, pose_frame,
     prepare_scene_mesh,
 )
 from pipeline.synthetic_library import make_synthetic_library
@@ -188,6 +188,19 @@ def test_frame_reuses_the_arrays_of_the_frame_it_is_given():
     scene.set_params(PlaybackParams(lat=10, long=5, frames=5))
     other = scene.frame(3, out=reused).poses
     assert other.vertices.shape == (3, 5, 10, 3) and not np.shares_memory(other.vertices, reused.vertices)
+
+
+def test_frame_inputs_pose_apart_from_the_scene_and_tell_a_changed_frame():
+    scene = small_scene(trajectory="stretch:1:0.5")
+    inputs = scene.frame_inputs(2)
+    np.testing.assert_allclose(pose_frame(inputs).poses.vertices, scene.frame(2).poses.vertices, atol=1e-12)
+    assert inputs.same_as(scene.frame_inputs(2))
+    assert not inputs.same_as(scene.frame_inputs(3))
+    scene.set_trajectory("stretch:1:0.8")
+    assert not inputs.same_as(scene.frame_inputs(2))  # same stack, other ends
+    scene.set_params(PlaybackParams(lat=5, long=4, frames=5))
+    assert not inputs.same_as(scene.frame_inputs(2))
+    assert pose_frame(inputs).poses.vertices.shape == (3, 7, 8, 3)  # the inputs keep their own stack
 
 
 def test_params_are_validated():
