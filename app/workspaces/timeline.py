@@ -669,6 +669,8 @@ class TimelineWorkspace(QWidget):
             self.bar.set_warning("every frame is skipped: some muscle's origin meets its insertion throughout")
             return
         self._build_actors(mesh)
+        if self.bar.playing:
+            return  # the bar's next tick draws it, once the event loop has had a turn between two long steps
         self.show_frame(self.bar.frame)
 
     def _on_prepare_failed(self, task, exc) -> None:
