@@ -19,7 +19,15 @@ from scipy import sparse
 from scipy.sparse import csgraph
 
 from pipeline.errors import MuscleBenchError
-from pipeline.volume import END_CAPS, MuscleVolume, slice_distance_volume
+from pipeline.volume import (
+    BETWEEN_SLICES,
+    END_CAPS,
+    MuscleVolume,
+    far_field_value,
+    refine_slice_fields,
+    slice_distance_volume,
+    sub_slices,
+)
 
 #: The surface extraction methods, by their CLI names.
 SURFACE_METHODS = ("shape-based", "flying-edges", "mc", "surface-nets", "discrete-flying-edges")
@@ -49,6 +57,15 @@ class SurfaceParams:
         Shape-based: how the surface closes beyond the last outlines,
         ``"taper"`` (the shrinking of the last cross-sections continued) or
         ``"dome"`` (see :func:`pipeline.volume.slice_distance_volume`).
+    between_slices : str
+        Shape-based: how each pixel's distance runs between the slices,
+        ``"cubic"`` (a Catmull-Rom spline in z through four slices, on
+        sub-slices, :func:`pipeline.volume.refine_slice_fields`) or
+        ``"linear"`` (flying edges on the slices alone).
+    sub_slice_px : float
+        Shape-based, cubic: the thinnest sub-slice in pixels
+        (:func:`pipeline.volume.sub_slices`); slices closer than twice it
+        are contoured as they are.
     nets_iterations : int
         Smoothing iterations of surface nets (0: the raw voxel-face surface).
     keep_largest : bool
@@ -60,6 +77,8 @@ class SurfaceParams:
     level: float = 0.5
     blur_px: float = 0.6
     end_cap: str = "taper"
+    between_slices: str = "cubic"
+    sub_slice_px: float = 3.0
     nets_iterations: int = 16
     keep_largest: bool = True
 
@@ -72,6 +91,12 @@ class SurfaceParams:
             raise MuscleBenchError(f"shape-based blur must lie in [0, 5] pixels, got {self.blur_px}")
         if self.end_cap not in END_CAPS:
             raise MuscleBenchError(f"end cap must be one of {', '.join(END_CAPS)}, got {self.end_cap!r}")
+        if self.between_slices not in BETWEEN_SLICES:
+            raise MuscleBenchError(
+                f"between-slice interpolation must be one of {', '.join(BETWEEN_SLICES)}, got {self.between_slices!r}"
+            )
+        if not np.isfinite(self.sub_slice_px) or self.sub_slice_px <= 0:
+            raise MuscleBenchError(f"thinnest sub-slice must be a positive number of pixels, got {self.sub_slice_px}")
         if self.nets_iterations < 0:
             raise MuscleBenchError(f"surface nets iterations must be >= 0, got {self.nets_iterations}")
 
@@ -144,6 +169,22 @@ def extract_surface(volume: MuscleVolume, *, params: SurfaceParams = SurfacePara
         field = slice_distance_volume(
             mask, pixel_mm=float(pixel[0]), blur_px=params.blur_px, end_cap=params.end_cap
         )
+        factor = 1
+        if params.between_slices == "cubic":
+            spacing = float(np.linalg.norm(volume.affine[:3, 2]))
+            factor = sub_slices(spacing_mm=spacing, pixel_mm=float(pixel[0]), min_px=params.sub_slice_px)
+        if factor > 1:
+            field = refine_slice_fields(
+                field,
+                factor=factor,
+                outlined=mask.reshape(mask.shape[0], -1).any(axis=1),
+                valid_above=0.5 * float(far_field_value(mask.shape, float(pixel[0]))),
+            )
+            shrink = np.eye(4)
+            shrink[2, 2] = 1.0 / factor
+            volume = MuscleVolume(
+                mask=volume.mask, affine=volume.affine @ shrink, offset=volume.offset, warnings=volume.warnings
+            )
         points, faces = _vtk_surface(field, params)
     else:
         points, faces = _vtk_surface(mask, params)

@@ -324,9 +324,12 @@ def end_taper(radii: tuple[float, float, float]) -> tuple[float, float] | None:
         ``end`` in slice spacings beyond the last slice and the exponent;
         None when the cross-sections do not shrink towards the end over the
         three slices (a muscle cut off, or swelling there), or when the fit
-        puts the end or the exponent outside :data:`TAPER_END_RANGE` or
+        puts the end outside :data:`TAPER_END_RANGE` or the exponent above
         :data:`TAPER_EXPONENT_RANGE` (the three slices do not follow a
-        power-law end: the belly's own curve dominates them).
+        power-law end). An exponent below the range (the belly's own curve
+        flattens the third section, as at the deltoid's blunt top) is
+        clamped to the range's bluntest and the end refitted to the last two
+        sections, unless that end falls outside the range too.
     """
     last, second, third = (float(r) for r in radii)
     if not (0.0 < last < second < third):
@@ -346,7 +349,14 @@ def end_taper(radii: tuple[float, float, float]) -> tuple[float, float] | None:
         a, b = (mid, b) if step_ratio(mid) > steps else (a, mid)
     end = 0.5 * (a + b)
     exponent = float(np.log(second / last) / np.log1p(1.0 / end))
-    if not TAPER_EXPONENT_RANGE[0] <= exponent <= TAPER_EXPONENT_RANGE[1]:
+    if exponent < TAPER_EXPONENT_RANGE[0]:
+        # blunter than the model's bluntest end: the belly's curve flattens
+        # the third section; the bluntest end through the last two instead
+        exponent = TAPER_EXPONENT_RANGE[0]
+        end = float(1.0 / np.expm1(np.log(second / last) / exponent))
+        if not lo <= end <= hi:
+            return None
+    if exponent > TAPER_EXPONENT_RANGE[1]:
         return None
     return end, exponent
 
@@ -462,7 +472,7 @@ def slice_distance_volume(
         radii = _last_radii(areas, s, t) if end_cap == "taper" else None
         return end_taper(radii) if radii is not None else None
 
-    far = -1e3 * np.float32(max(h, w) * pixel_mm)
+    far = far_field_value(mask.shape, pixel_mm)
     threaded = mask.size >= THREADED_FIELD_VOXELS
     # a large field is written plane by plane on the threads (first touch of
     # half a gigabyte costs most of a second on one core)
@@ -514,6 +524,15 @@ def slice_distance_volume(
                 np.ascontiguousarray(field[s, rs, cs]), (0, 0), blur_px, borderType=cv2.BORDER_REPLICATE
             )
     return field
+
+
+def far_field_value(shape: tuple[int, ...], pixel_mm: float) -> np.float32:
+    """The filler :func:`slice_distance_volume` puts far from any outline.
+
+    A thousand times the slice's larger side: below any distance or end
+    cap value of the field, so half of it separates fillers from distances.
+    """
+    return -1e3 * np.float32(max(shape[-2:]) * pixel_mm)
 
 
 def _threaded_slice_fields(
@@ -578,3 +597,106 @@ def _with_neighbours(occupied: np.ndarray) -> np.ndarray:
     out[1:] |= occupied[:-1]
     out[:-1] |= occupied[1:]
     return out
+
+
+#: How the shape-based field is interpolated between slices (see
+#: :func:`refine_slice_fields`).
+BETWEEN_SLICES = ("cubic", "linear")
+
+
+def sub_slices(*, spacing_mm: float, pixel_mm: float, min_px: float = 3.0) -> int:
+    """Sub-intervals per slice spacing for :func:`refine_slice_fields`.
+
+    As many as keep each sub-interval at least ``min_px`` pixels thick, so
+    only slices ``2 min_px`` or more pixels apart get their gaps subdivided
+    (with 3 pixels: 4 mm slices at 0.66 mm pixels in two, 1 mm slices at
+    0.33 mm pixels not at all). Thinner sub-slices add triangles without
+    adding accuracy: on the phantom's muscles the low meshes of halves are
+    nearer the truth than those of thirds or quarters.
+
+    Parameters
+    ----------
+    spacing_mm, pixel_mm : float
+        The slice spacing and the in-plane pixel, mm.
+    min_px : float
+        Thinnest sub-interval, in pixels.
+
+    Returns
+    -------
+    int
+        At least 1.
+    """
+    if not (np.isfinite(spacing_mm) and spacing_mm > 0 and np.isfinite(pixel_mm) and pixel_mm > 0):
+        raise MuscleBenchError(f"slice spacing and pixel must be positive mm, got {spacing_mm} and {pixel_mm}")
+    if not np.isfinite(min_px) or min_px <= 0:
+        raise MuscleBenchError(f"thinnest sub-slice must be a positive number of pixels, got {min_px}")
+    return max(1, int(np.floor(spacing_mm / (min_px * pixel_mm) + 1e-9)))
+
+
+def refine_slice_fields(
+    field: np.ndarray, *, factor: int, outlined: np.ndarray, valid_above: float, method: str = "cubic"
+) -> np.ndarray:
+    """The slice fields of :func:`slice_distance_volume` at ``factor`` sub-slices per gap.
+
+    Flying edges on the slices alone interpolates each pixel's distance
+    linearly in z: the surface between two slices is a ruled morph, with a
+    crease at every slice where its slope in z changes, so a bulging muscle
+    is cut short between slices (the trapezoid rule's bias) and its
+    cross-section changes in kinks. ``"cubic"`` interpolates each pixel's
+    distance along z by the Catmull-Rom spline through the four nearest
+    outlined slices (C1 across the slices, exact on the slices themselves),
+    which follows the belly's curvature; at the first and last gap of a
+    muscle the missing slice is extrapolated linearly from its two
+    neighbours, so the spline there is the parabola through three slices.
+    ``"linear"`` reproduces the slices' own interpolation on the finer grid.
+    Gaps to an end cap's slice (:func:`cap_field`) and pixels where a value
+    is not a distance (beyond the boxes around the outlines, ``<=
+    valid_above``) stay linear, so the end caps keep the crossing they were
+    made for.
+
+    Parameters
+    ----------
+    field : (K, H, W) ndarray of float32
+        The slices' fields.
+    factor : int
+        Sub-intervals per gap (1: the field itself).
+    outlined : (K,) ndarray of bool
+        The slices with an outline (the others are end caps or far).
+    valid_above : float
+        Values at or below it are "far" fillers, not distances.
+    method : str
+        ``"cubic"`` or ``"linear"``.
+
+    Returns
+    -------
+    ((K - 1) * factor + 1, H, W) ndarray of float32
+        The original slices at every ``factor``-th index.
+    """
+    if not isinstance(factor, (int, np.integer)) or factor < 1:
+        raise MuscleBenchError(f"sub-slices per gap must be an integer >= 1, got {factor!r}")
+    if method not in BETWEEN_SLICES:
+        raise MuscleBenchError(f"between-slice interpolation must be one of {', '.join(BETWEEN_SLICES)}, got {method!r}")
+    outlined = np.asarray(outlined, dtype=bool)
+    if outlined.shape != field.shape[:1]:
+        raise MuscleBenchError(f"outlined flags must be one per slice ({field.shape[0]}), got shape {outlined.shape}")
+    if factor == 1:
+        return field
+    k = field.shape[0]
+    fine = np.empty(((k - 1) * factor + 1, *field.shape[1:]), dtype=np.float32)
+    fine[::factor] = field
+    t = np.arange(1, factor, dtype=np.float32) / np.float32(factor)
+    # Catmull-Rom: the Hermite cubic with tangents (p2 - p0) / 2 and (p3 - p1) / 2
+    weights = np.stack(
+        [(-t**3 + 2 * t**2 - t) / 2, (3 * t**3 - 5 * t**2 + 2) / 2, (-3 * t**3 + 4 * t**2 + t) / 2, (t**3 - t**2) / 2]
+    )[:, :, None, None]
+    for s in range(k - 1):
+        p1, p2 = field[s], field[s + 1]
+        linear = (1 - t)[:, None, None] * p1 + t[:, None, None] * p2
+        if method == "cubic" and outlined[s] and outlined[s + 1]:
+            p0 = field[s - 1] if s >= 1 and outlined[s - 1] else 2 * p1 - p2
+            p3 = field[s + 2] if s + 2 < k and outlined[s + 2] else 2 * p2 - p1
+            usable = (p0 > valid_above) & (p1 > valid_above) & (p2 > valid_above) & (p3 > valid_above)
+            cubic = weights[0] * p0 + weights[1] * p1 + weights[2] * p2 + weights[3] * p3
+            linear = np.where(usable, cubic, linear)
+        fine[s * factor + 1 : (s + 1) * factor] = linear
+    return fine

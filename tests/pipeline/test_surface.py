@@ -88,6 +88,34 @@ def test_shape_based_surface_morphs_between_slices_and_domes_the_caps():
         assert topo["closed"] and topo["manifold"] and topo["genus"] == 0
 
 
+def test_cubic_between_slices_is_nearer_a_spheroid_sampled_every_4_mm():
+    # a spheroid (semi-axes 12, 12, 16 mm) on 4 mm slices at 0.5 mm pixels:
+    # linear interpolation of the slice distances cuts the belly short
+    # between slices, the cubic follows its curvature
+    px, spacing, a, c, centre = 0.5, 4.0, 12.0, 16.0, 16.0
+    rows, cols = np.mgrid[0:64, 0:64]
+    z = -19.0 + spacing * np.arange(11)  # -19 ... 21: no slice on the tips
+    r2 = ((cols * px - centre) ** 2 + (rows * px - centre) ** 2)[None]
+    mask = r2 / a**2 + (z[:, None, None] / c) ** 2 <= 1.0
+    affine = np.array([[px, 0, 0, 0], [0, px, 0, 0], [0, 0, spacing, z[0]], [0, 0, 0, 1]])
+    volume = crop_mask_stack(mask, affine)
+    errors, volumes = {}, {}
+    for mode in ("linear", "cubic"):
+        mesh = extract_surface(volume, params=SurfaceParams(between_slices=mode)).mesh
+        topo = mesh_topology(mesh, thorough=True)
+        assert topo["closed"] and topo["manifold"] and topo["genus"] == 0
+        p = mesh.points
+        belly = np.abs(p[:, 2]) < 11.0  # away from the end caps
+        radius = np.hypot(p[belly, 0] - centre, p[belly, 1] - centre)
+        errors[mode] = np.abs(radius - a * np.sqrt(1.0 - (p[belly, 2] / c) ** 2)).mean()
+        volumes[mode] = mesh_volume(mesh)
+    # measured: 0.121 mm linear, 0.079 mm cubic
+    assert errors["cubic"] < 0.75 * errors["linear"]
+    assert errors["cubic"] < 0.1
+    true_volume = 4.0 / 3.0 * np.pi * a * a * c
+    assert abs(volumes["cubic"] - true_volume) < 0.8 * abs(volumes["linear"] - true_volume)
+
+
 def test_separate_pieces_keep_the_largest_and_report_the_others():
     mask, affine = sphere_stack(8.0, 0.5)
     mask[14:18, 2:6, 2:6] = True  # a 2 mm cube beside the sphere, on slices it spans
@@ -120,6 +148,10 @@ def test_bad_params():
         SurfaceParams(level=1.0)
     with pytest.raises(MuscleBenchError, match="blur"):
         SurfaceParams(blur_px=-1.0)
+    with pytest.raises(MuscleBenchError, match="between-slice"):
+        SurfaceParams(between_slices="spline")
+    with pytest.raises(MuscleBenchError, match="sub-slice"):
+        SurfaceParams(sub_slice_px=0.0)
 
 
 def test_surface_distance_is_exact_on_a_sphere():

@@ -5,7 +5,16 @@ import pytest
 
 from pipeline.errors import MuscleBenchError
 from pipeline.surface import SurfaceParams, extract_surface
-from pipeline.volume import VolumeParams, cap_field, check_mask_stack, crop_mask_stack, end_taper, interpolate_slices
+from pipeline.volume import (
+    VolumeParams,
+    cap_field,
+    check_mask_stack,
+    crop_mask_stack,
+    end_taper,
+    interpolate_slices,
+    refine_slice_fields,
+    sub_slices,
+)
 
 AFFINE = np.array([[0.5, 0, 0, 10.0], [0, 0.5, 0, -4.0], [0, 0, -4.0, 30.0], [0, 0, 0, 1]])
 
@@ -109,8 +118,15 @@ def test_end_taper_recovers_a_power_law_end_from_three_cross_sections(end, expon
 def test_end_taper_declines_swelling_cut_off_and_unfittable_ends():
     assert end_taper((5.0, 4.0, 3.0)) is None  # swelling towards the end
     assert end_taper((5.0, 5.0, 6.0)) is None  # cut off: not shrinking
-    # shrinking, but less and less inward: the belly's curve, no power-law end
-    assert end_taper((23.66, 30.54, 32.93)) is None
+    # shrinking, but less and less inward: the belly's curve flattens the
+    # third section (the three-point exponent is 0.12); the bluntest end the
+    # model has, through the last two sections, closes 0.56 spacings out
+    end, exponent = end_taper((23.66, 30.54, 32.93))
+    assert exponent == 0.25
+    assert (end / (end + 1.0)) ** 0.25 == pytest.approx(23.66 / 30.54, rel=1e-9)
+    assert end == pytest.approx(0.563, abs=0.001)
+    # hardly shrinking at all: even the bluntest end would close beyond the empty slice
+    assert end_taper((10.0, 11.0, 11.4)) is None
 
 
 def test_cap_field_puts_the_crossing_where_the_taper_closes():
@@ -141,3 +157,47 @@ def test_double_cone_closes_between_the_last_slices_with_its_volume():
     z = surface.mesh.points[:, 2] / dz
     assert 0.4 < z.min() < 0.7 and 9.3 < z.max() < 9.6
     assert surface.volume_mm3 == pytest.approx(exact, rel=0.02)
+
+
+def test_sub_slices_keep_each_at_least_the_thinnest_pixels():
+    assert sub_slices(spacing_mm=4.0, pixel_mm=0.66) == 2  # the phantom: 6.1 px apart
+    assert sub_slices(spacing_mm=1.0, pixel_mm=0.33) == 1  # a 1 mm stack: 3.0 px, not divided
+    assert sub_slices(spacing_mm=4.0, pixel_mm=0.5, min_px=2.0) == 4
+    assert sub_slices(spacing_mm=0.5, pixel_mm=1.0) == 1
+    with pytest.raises(MuscleBenchError, match="positive"):
+        sub_slices(spacing_mm=0.0, pixel_mm=1.0)
+    with pytest.raises(MuscleBenchError, match="sub-slice"):
+        sub_slices(spacing_mm=4.0, pixel_mm=1.0, min_px=0.0)
+
+
+def test_cubic_refinement_is_exact_on_a_parabola_in_z_and_linear_at_the_ends():
+    # every pixel's value a parabola of the slice index: Catmull-Rom's
+    # central tangents are exact for it, the linear blend is not
+    z = np.arange(7, dtype=np.float32)
+    field = np.repeat((10.0 - (z - 3.0) ** 2)[:, None, None], 4, axis=1).repeat(5, axis=2).astype(np.float32)
+    outlined = np.ones(7, bool)
+    fine = refine_slice_fields(field, factor=4, outlined=outlined, valid_above=-1e6)
+    assert fine.shape == (25, 4, 5)
+    np.testing.assert_array_equal(fine[::4], field)
+    zf = np.arange(25) / 4.0
+    exact = 10.0 - (zf - 3.0) ** 2
+    inner = (zf > 1) & (zf < 5)  # gaps with two slices on either side
+    np.testing.assert_allclose(fine[inner, 2, 3], exact[inner], atol=1e-4)
+    linear = refine_slice_fields(field, factor=4, outlined=outlined, valid_above=-1e6, method="linear")
+    assert np.abs(linear[inner, 2, 3] - exact[inner]).max() > 0.2
+    # the gap next to a slice that is not outlined (an end cap) stays linear
+    capped = outlined.copy()
+    capped[0] = False
+    ends = refine_slice_fields(field, factor=4, outlined=capped, valid_above=-1e6)
+    np.testing.assert_allclose(ends[1:4, 0, 0], linear[1:4, 0, 0], atol=1e-6)
+    # and so does a pixel where a neighbour holds the far filler
+    far = field.copy()
+    far[4, 0, 0] = -1e9
+    mixed = refine_slice_fields(far, factor=4, outlined=outlined, valid_above=-1e6)
+    blend = (1 - np.arange(1, 4) / 4.0) * far[2, 0, 0] + np.arange(1, 4) / 4.0 * far[3, 0, 0]
+    np.testing.assert_allclose(mixed[9:12, 0, 0], blend, rtol=1e-6)
+    np.testing.assert_allclose(mixed[9:12, 1, 1], fine[9:12, 1, 1])
+    with pytest.raises(MuscleBenchError, match="between-slice"):
+        refine_slice_fields(field, factor=2, outlined=outlined, valid_above=-1e6, method="spline")
+    with pytest.raises(MuscleBenchError, match="one per slice"):
+        refine_slice_fields(field, factor=2, outlined=outlined[:3], valid_above=-1e6)
