@@ -312,15 +312,29 @@ def face_signed_volumes(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
     The triple product is written out on coordinate columns: on a
     million-vertex surface that is four times faster than gathering
-    ``(M, 3)`` corners and calling ``np.cross``.
+    ``(M, 3)`` corners and calling ``np.cross``. It runs on blocks of
+    :data:`FACE_BLOCK` triangles, whose temporaries stay in the cache and
+    the allocator's pool (whole-mesh temporaries are fresh pages every
+    time: twice the time on two million triangles); the values are the
+    same bit for bit.
     """
-    x, y, z = (np.ascontiguousarray(c, dtype=float) for c in np.asarray(points).T)
-    a, b, c = faces[:, 0], faces[:, 1], faces[:, 2]
-    yb, zb, yc, zc = y[b], z[b], y[c], z[c]
-    triple = x[a] * (yb * zc - zb * yc)
-    triple += y[a] * (z[b] * x[c] - x[b] * zc)
-    triple += z[a] * (x[b] * yc - yb * x[c])
-    return triple / 6.0
+    x, y, z = (np.ascontiguousarray(col, dtype=float) for col in np.asarray(points).T)
+    faces = np.asarray(faces)
+    out = np.empty(faces.shape[0], dtype=float)
+    for start in range(0, faces.shape[0], FACE_BLOCK):
+        block = faces[start : start + FACE_BLOCK]
+        a, b, c = block[:, 0], block[:, 1], block[:, 2]
+        xb, yb, zb, xc, yc, zc = x[b], y[b], z[b], x[c], y[c], z[c]
+        triple = x[a] * (yb * zc - zb * yc)
+        triple += y[a] * (zb * xc - xb * zc)
+        triple += z[a] * (xb * yc - yb * xc)
+        out[start : start + FACE_BLOCK] = triple
+    out /= 6.0
+    return out
+
+
+#: Triangles per block of :func:`face_signed_volumes`.
+FACE_BLOCK = 1 << 16
 
 
 def mesh_volume(mesh: pv.PolyData) -> float:

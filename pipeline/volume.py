@@ -146,7 +146,12 @@ def check_mask_stack(mask_stack: np.ndarray) -> tuple[np.ndarray, list[str]]:
         raise MuscleBenchError(
             f"slices {shown} have no outline between slices {first} and {last}: outline them or interpolate first"
         )
-    overlap = (mask[first:last] & mask[first + 1 : last + 1]).reshape(last - first, -1).any(axis=1)
+    # slice pair by slice pair into one buffer: the whole stack's AND at once
+    # would first-touch as much memory as the stack (half a second at 150 MB)
+    both = np.empty(mask.shape[1:], dtype=bool)
+    overlap = np.array(
+        [np.logical_and(mask[k], mask[k + 1], out=both).any() for k in range(first, last)], dtype=bool
+    )
     apart = np.flatnonzero(~overlap) + first
     if apart.size:
         pairs = ", ".join(f"{k} and {k + 1}" for k in apart[:5]) + (" ..." if apart.size > 5 else "")
