@@ -322,7 +322,7 @@ def reconstruct(
     v_smooth_mm3 = v_smooth
     v_base = v_smooth if base is smoothed.mesh else mesh_volume(base)
     # low first: its count predicts where the high set's search starts, and
-    # its trials are points of the high set's distance-against-count curve
+    # (pre-reduced) its trials are points of the high set's distance curve
     start, prior = None, None
     for name in ("low", "high"):
         _check_cancel(cancelled, name)
@@ -355,7 +355,14 @@ def reconstruct(
             # pre-reduction's distance), the count's ratio if distance ~ 1/count
             held = [getattr(params, n).tolerance_mm - pre_error for n in ("low", "high")]
             start = int(reduced.mesh.n_cells * held[0] / held[1])
-            prior = reduced.report["search"] if params.high.method == "quadric" else None
+            # On a pre-reduced mesh (150 000 triangles, a smooth curve of
+            # distance against count, every trial a fresh collapse run) the
+            # low set's trials give the slope for the high set's second
+            # trial; on the phantom's small meshes the distance is a step
+            # function of the count and that chord misleads (measured:
+            # triceps medial 4 trials instead of 2), so there the slope is 1.
+            pre_reduced = source is not smoothed.mesh and params.high.method == "quadric"
+            prior = reduced.report["search"] if pre_reduced else None
         if source is not smoothed.mesh:
             # against the smoothed mesh; the distances are bounds (triangle inequality)
             result.update(
