@@ -8,6 +8,7 @@ from pipeline.decimation import (
     DecimationParams,
     QuadricSequence,
     decimate_mesh,
+    decimate_quadric,
     local_distance_bound,
     prereduce,
     remove_flaps,
@@ -178,3 +179,26 @@ def test_local_distance_bound_is_exact_near_the_surface_and_never_below_the_dist
     assert np.all(bound >= exact - 1e-9)
     with pytest.raises(MuscleBenchError, match="reach"):
         local_distance_bound(ellipsoid, near, reach_mm=0.0)
+
+
+def test_next_count_takes_the_slope_from_another_sets_trials():
+    from pipeline.decimation import _next_count
+
+    first = [{"triangles": 1000, "distance_mm": 0.2}]
+    # alone: distance ~ 1/count, aimed at 0.9 of the tolerance
+    assert _next_count(first, 0.1, 1000, 10**6) == pytest.approx(1000 * 0.2 / 0.09, abs=1)
+    # the low set measured 0.4 mm at 250 triangles: distance ~ count^-0.5 there
+    prior = [{"triangles": 250, "distance_mm": 0.4}, {"triangles": 4000, "distance_mm": 0.05}]
+    assert _next_count(first, 0.1, 1000, 10**6, prior=prior) == pytest.approx(1000 * (0.2 / 0.09) ** 2, abs=1)
+
+
+def test_prior_trials_farther_than_the_tolerance_bound_the_search_from_below():
+    mesh = pv.Sphere(radius=10.0, theta_resolution=90, phi_resolution=90).triangulate().clean()
+    seq = QuadricSequence(mesh, floor=40)
+    n = mesh.n_cells
+    # a prior trial at a third of the mesh, too far for this tolerance: no count below it is tried
+    prior = [{"triangles": n // 3, "distance_mm": 1.0}]
+    _, search = decimate_quadric(mesh, tolerance_mm=0.01, sequence=seq, start_triangles=n // 10, prior=prior)
+    assert all(t["triangles"] > n // 3 for t in search[1:])
+    _, alone = decimate_quadric(mesh, tolerance_mm=0.01, sequence=seq, start_triangles=n // 10)
+    assert any(t["triangles"] < n // 3 for t in alone[1:])
