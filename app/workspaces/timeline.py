@@ -15,13 +15,13 @@ PolyData are overwritten in place (:class:`pipeline.playback.SceneMesh`), so
 a frame costs one pose of every muscle, one upload of points and normals and
 one render. During playback the next frame is posed on a worker thread while
 the current one renders (VTK releases Python's lock while it draws), so the
-model's share of a frame overlaps the drawing. When the resolution or the chosen muscles change, the new
-wireframes and meshes (half a second for 31 muscles) are built in a worker
-while the view keeps its last frame, then swapped in
-(:func:`pipeline.playback.prepare_scene_mesh`). PNG and movie exports render
-on the GUI thread one frame per timer tick and hand the images to a writer
-in a worker; the ``.vtp`` series and the measures CSV run wholly in a
-worker. Both show progress and Cancel.
+model's share of a frame overlaps the drawing. When the resolution or the
+chosen muscles change, the new wireframes and meshes (half a second for 31
+muscles) are built in a worker while the view keeps its last frame, then
+swapped in (:func:`pipeline.playback.prepare_scene_mesh`). PNG and movie
+exports render on the GUI thread one frame per timer tick and hand the
+images to a writer in a worker; the ``.vtp`` series and the measures CSV run
+wholly in a worker. Both show progress and Cancel.
 """
 
 from __future__ import annotations
