@@ -1,8 +1,8 @@
 """A 3D view of muscle meshes, rings and lines, embedded in a Qt layout.
 
-:class:`MeshView` wraps a :class:`pyvistaqt.QtInteractor` (or, for views that
-redraw every frame, a :class:`widgets.native_plotter.NativePlotter`) and shows named
-*layers*: a surface (``set_mesh``), a set of closed loops or open polylines
+:class:`MeshView` wraps a :class:`widgets.native_plotter.NativePlotter` (or
+a :class:`pyvistaqt.QtInteractor` where VTK cannot draw into a native
+window) and shows named *layers*: a surface (``set_mesh``), a set of closed loops or open polylines
 (``set_loops``, ``set_polyline``). A layer is replaced by showing another one
 under the same name, hidden or shown with :meth:`MeshView.set_layer_visible`
 and removed with :meth:`MeshView.remove_layer`. The view never changes a

@@ -4,10 +4,13 @@
 framebuffer object, the frame is blitted into the widget's framebuffer, and Qt
 then composes the whole top-level window through OpenGL on every repaint.
 Under software OpenGL (Mesa llvmpipe, as on Xvfb) that composition costs
-about as much as drawing the scene: in an 800x600 view of a 1500x760 window
-the 31-muscle library at 40x40 played at 21-25 frames per second through it
-and at 33 through this widget, at 15x15 at 43 against 73 (same machine, same
-scene; ``musclebench bench timeline`` measures the workspace).
+about as much as drawing a simple scene: in an 800x600 view of a bare
+1500x760 window the 31-muscle library played at 20 frames per second through
+it and at 33 through this widget at 40x40, at 43 against 73 at 15x15; in the
+timeline workspace, where the frame itself costs more, at 24 against 26 and
+42 against 51 (one-off scripts, same machine, one after the other). And one
+such widget anywhere in a window, even in a hidden tab, makes every repaint
+of that window cost about 11 ms of CPU instead of 1.
 
 :class:`NativePlotter` is VTK's own ``QVTKRenderWindowInteractor`` in its
 ``QWidget`` form (a native child window handed to VTK's X11 OpenGL render
