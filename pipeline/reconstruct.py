@@ -14,7 +14,9 @@ thesis did (marching cubes, the patch fit on every vertex within the radius,
 Schroeder decimation); the default is the chain that measures best on the
 phantom, in accuracy and time (``musclebench bench reconstruct``): the
 shape-based surface (flying edges on each slice's blurred signed distance,
-which morphs between slices instead of leaving the 4 mm ridges), 3D Slicer's
+which morphs between slices instead of leaving the 4 mm ridges, the distance
+interpolated in z by a cubic spline on sub-slices where the slices are six or
+more pixels apart), 3D Slicer's
 windowed-sinc smoothing, and one quadric collapse sequence replayed to the
 high- and low-resolution sets within the same tolerances (99% of the
 smoothed vertices within them).

@@ -432,7 +432,8 @@ def slice_distance_volume(
     Contouring this field at 0 (flying edges interpolates it linearly between
     slices) is shape-based interpolation done by the contouring itself: the
     surface between two slices morphs from one outline to the next instead of
-    stepping half-way, with no slice inserted. A Gaussian of ``blur_px``
+    stepping half-way, with no slice inserted (:func:`refine_slice_fields`
+    inserts cubic sub-slices into this field where the slices are far apart). A Gaussian of ``blur_px``
     pixels in the plane rounds the pixel staircase of the outlines (the
     distance is nearly linear across the outline, so the blur hardly moves
     it). An empty slice next to an outlined one holds the end cap's field
