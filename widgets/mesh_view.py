@@ -2,11 +2,12 @@
 
 :class:`MeshView` wraps a :class:`widgets.native_plotter.NativePlotter` (or
 a :class:`pyvistaqt.QtInteractor` where VTK cannot draw into a native
-window) and shows named *layers*: a surface (``set_mesh``), a set of closed loops or open polylines
-(``set_loops``, ``set_polyline``). A layer is replaced by showing another one
-under the same name, hidden or shown with :meth:`MeshView.set_layer_visible`
-and removed with :meth:`MeshView.remove_layer`. The view never changes a
-study; workspaces feed it what to draw.
+window) and shows named *layers*: a surface (``set_mesh``), a set of closed
+loops or open polylines (``set_loops``, ``set_polyline``). A layer is
+replaced by showing another one under the same name, hidden or shown with
+:meth:`MeshView.set_layer_visible` and removed with
+:meth:`MeshView.remove_layer`. The view never changes a study; workspaces
+feed it what to draw.
 """
 
 from __future__ import annotations
