@@ -8,11 +8,12 @@ longer than a frame). The slot connected to it draws the frame
 synchronously, so the rate of ``frameChanged`` during playback is the rate of
 drawn frames: the bar measures it and shows it as frames per second.
 
-The timer is single-shot and restarted after each tick, so the next tick
-comes :data:`TICK_MS` after the previous frame was drawn, not on a fixed
-beat: when drawing is slower than the beat, a repeating timer would always be
-due, and every other timer of the program (other views, probes, the plots'
-redraw) would wait for two frames instead of one.
+The timer is single-shot and restarted after each tick for the moment the
+clock reaches the next frame (at once, with a zero timeout, when drawing is
+behind), not on a fixed beat: there is no idle tick and no wait between a
+frame that is due and its drawing, and since a zero-timeout timer still comes
+after the events already queued, every other timer of the program (other
+views, probes, the plots' redraw) gets its turn between two frames.
 
 The bar shows state and reports intent; it never draws or computes a frame
 itself.
@@ -20,6 +21,7 @@ itself.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
 
@@ -30,9 +32,9 @@ from PySide6.QtWidgets import (
 
 #: Speeds offered, as multiples of the nominal frame rate.
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)
-#: Timer period while playing, ms (the clock is wall-time based; this only
-#: bounds how soon after a frame is due it is drawn).
-TICK_MS = 4
+#: Longest wait between two ticks while playing, ms (a tick is scheduled for
+#: when the next frame is due; this bounds it at slow speeds).
+MAX_TICK_MS = 50
 #: Window over which the drawn frame rate is measured, s.
 FPS_WINDOW_S = 1.0
 
@@ -98,7 +100,7 @@ class TimelineBar(QWidget):
         self._timer = QTimer(self)
         self._timer.setTimerType(Qt.TimerType.PreciseTimer)
         self._timer.setSingleShot(True)
-        self._timer.setInterval(TICK_MS)
+        self._timer.setInterval(0)
         self._timer.timeout.connect(self._on_timer_timeout)
         self.play_button.toggled.connect(self._on_play_toggled)
         self.back_button.clicked.connect(lambda: self.step(-1))
@@ -249,7 +251,7 @@ class TimelineBar(QWidget):
                 self._set_frame(0)
             self._drawn.clear()
             self._last_tick = time.perf_counter()
-            self._timer.start()
+            self._timer.start(0)
         else:
             self._timer.stop()
         self.playingChanged.emit(playing)
@@ -272,7 +274,14 @@ class TimelineBar(QWidget):
             self._set_frame(frame)
             self._count_drawn(time.perf_counter())
         if self._playing:
-            self._timer.start()
+            self._timer.start(self._ms_to_next_frame())
+
+    def _ms_to_next_frame(self) -> int:
+        """Milliseconds until the clock reaches the next frame (0 when it is
+        already due), at most :data:`MAX_TICK_MS`."""
+        rate = self.speed * self._nominal_fps
+        due = (math.floor(self._position) + 1.0 - self._position) / rate - (time.perf_counter() - self._last_tick)
+        return int(math.ceil(min(max(due, 0.0) * 1000.0, MAX_TICK_MS)))
 
     def _count_drawn(self, now: float) -> None:
         self._drawn.append(now)

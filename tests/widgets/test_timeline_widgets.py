@@ -199,3 +199,18 @@ def test_bar_tells_which_frame_its_clock_reaches_next(qtbot):
         assert bar.frame_after(2.0) is None  # past the end
     finally:
         bar.pause()
+
+
+def test_bar_ticks_when_the_next_frame_is_due_and_drops_none_when_drawing_is_quick(qtbot):
+    bar = TimelineBar(n_frames=400, nominal_fps=40.0)
+    qtbot.addWidget(bar)
+    seen, ticks = [], []
+    bar.frameChanged.connect(seen.append)
+    bar._timer.timeout.connect(lambda: ticks.append(1))
+    bar.play()
+    qtbot.wait(1000)
+    bar.pause()
+    steps = np.diff(seen)
+    assert 34 <= len(seen) <= 42  # 40 frames per second of clock
+    assert np.mean(steps == 1) > 0.9  # drawn one after the other
+    assert len(ticks) <= 1.3 * len(seen)  # a tick per frame, not a beat of idle ticks
