@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import importlib
 import os
 import sys
@@ -227,4 +228,19 @@ def run_gui(path: str | None = None) -> int:
     study = initial_study(path)
     window = MainWindow(study)
     window.show()
+    freeze_startup_objects()
     return app.exec()
+
+
+def freeze_startup_objects() -> None:
+    """Exempt every object alive now (modules, Qt, VTK and matplotlib
+    wrappers, the window) from Python's full garbage collections.
+
+    A full collection walks every tracked object; with the libraries of a
+    workbench loaded that took 100-190 ms, a visible stall in the middle of a
+    playback, while the objects made after start-up take a few ms. Objects
+    frozen here are still freed by reference counting; only cycles among
+    them are never collected, and start-up makes few worth collecting.
+    """
+    gc.collect()
+    gc.freeze()

@@ -210,6 +210,7 @@ def run(quick: bool = False) -> dict:
     from PySide6.QtWidgets import QApplication
 
     from app.document import StudyDocument
+    from app.main_window import freeze_startup_objects
     from app.workspaces.timeline import TimelineWorkspace
     from pipeline.study import Study
     from pipeline.synthetic_library import write_synthetic_library
@@ -229,6 +230,7 @@ def run(quick: bool = False) -> dict:
         ws.view.setFixedSize(800, 600)
         _spin(app, 60, until=lambda: not ws.preparing)
         _spin(app, 0.5)
+        freeze_startup_objects()  # as the application does once its window is up
         size = ws.plotter.window_size
 
         ws.set_checked_muscles([])
