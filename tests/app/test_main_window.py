@@ -136,3 +136,16 @@ def test_3d_views_of_hidden_tabs_stay_off_screen(window, qtbot):
     screen = _on_screen(window.tabs).astype(int)
     assert screen.shape == painted.shape
     assert np.mean(np.abs(screen - painted).max(axis=2) > 8) < 0.001
+
+
+def test_start_up_objects_are_frozen_out_of_full_collections():
+    import gc
+
+    from app.main_window import freeze_startup_objects
+
+    before = gc.get_freeze_count()
+    try:
+        freeze_startup_objects()
+        assert gc.get_freeze_count() > max(before, 1000)
+    finally:
+        gc.unfreeze()
