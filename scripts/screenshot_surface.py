@@ -24,7 +24,6 @@ def main() -> int:
         ws.show()
         ws.set_source(SOURCE_TRUTH)
         ws.set_muscle("biceps")
-        ws.decimation_combo.setCurrentText("schroeder")
         ws.start_reconstruction(["biceps"])
         wait(app, lambda: ws.task is None, 600)
         ws.view.plotter.camera.Azimuth(-25)
