@@ -23,7 +23,7 @@ import io
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable, Sequence
+from typing import Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 
@@ -702,18 +702,40 @@ def export_vtp_series(scene: Scene, folder: str | Path, *, stem: str = "muscles"
     return write_series(folder, stem, list(scene.times), _frame_meshes(scene, stem, progress, cancelled))
 
 
-def _frame_meshes(scene: Scene, stem: str, progress: ProgressFn | None, cancelled: CancelledFn | None):
-    """Yield each frame's parts for :func:`pipeline.series_io.write_series`."""
+def play_frames(scene: Scene, *, what: str, cancelled: CancelledFn | None = None) -> tuple[SceneMesh, Iterator[Frame]]:
+    """A scene mesh and every frame of ``scene`` in order, for exports.
+
+    The mesh starts at the first frame the model can pose; each frame is
+    drawn into it as the iterator yields it (a skipped frame leaves the
+    last drawing), posed into the arrays of the frame before (so a yielded
+    frame's poses are only valid until the next one). ``what`` names the
+    export in the error raised when every frame is skipped; ``cancelled``
+    is checked before each frame.
+    """
     skipped = scene.skipped_frames()
     if skipped.all():
-        raise MuscleBenchError("series: expected at least one frame the model can pose, got every frame skipped")
+        raise MuscleBenchError(f"{what}: expected at least one frame the model can pose, got every frame skipped")
+    first = scene.frame(int(np.argmin(skipped)))
+    mesh = SceneMesh(first.poses)
+
+    def frames() -> Iterator[Frame]:
+        poses = first.poses
+        for i in range(scene.params.frames):
+            _check_cancel(cancelled)
+            frame = scene.frame(i, out=poses)
+            if frame.poses is not None:
+                mesh.update(frame.poses)
+                poses = frame.poses
+            yield frame
+
+    return mesh, frames()
+
+
+def _frame_meshes(scene: Scene, stem: str, progress: ProgressFn | None, cancelled: CancelledFn | None):
+    """Yield each frame's parts for :func:`pipeline.series_io.write_series`."""
+    mesh, frames = play_frames(scene, what="series", cancelled=cancelled)
     f = scene.params.frames
-    mesh = SceneMesh(scene.frame(int(np.argmin(skipped))).poses)
-    for i in range(f):
-        _check_cancel(cancelled)
-        frame = scene.frame(i)
-        if frame.poses is not None:
-            mesh.update(frame.poses)
+    for i, _ in enumerate(frames):
         yield [(stem, mesh.surface.copy(deep=True))]
         if progress is not None:
             progress("writing the .vtp series", (i + 1) / f)

@@ -22,7 +22,7 @@ import numpy as np
 
 from app.cli import UsageError, add_json_flag, emit
 from pipeline.errors import MuscleBenchError
-from pipeline.playback import FrameWriter, PlaybackParams, Scene, SceneMesh, actor_material
+from pipeline.playback import FrameWriter, PlaybackParams, Scene, SceneMesh, actor_material, play_frames
 from pipeline.points_format import read_library
 
 #: Set in the environment of the re-run under xvfb-run, so it happens once.
@@ -165,25 +165,22 @@ def render_frames(scene: Scene, out: str | Path, *, size: tuple[int, int] = (800
     """
     import pyvista as pv
 
-    skipped = scene.skipped_frames()
-    if skipped.all():
-        raise MuscleBenchError("render: expected at least one frame the model can pose, got every frame skipped")
     start = time.perf_counter()
+    mesh, frames = play_frames(scene, what="render")
     plotter = pv.Plotter(off_screen=True, window_size=list(size))
     try:
         plotter.set_background(BACKGROUND[0], top=BACKGROUND[1])
         use_headlight(plotter)
-        mesh = SceneMesh(scene.frame(int(np.argmin(skipped))).poses)
         add_scene_actors(plotter, mesh)
         frame_camera(plotter, scene)
         writer = FrameWriter(out, fps=scene.params.fps)
         warnings: list[str] = []
-        for i in range(scene.params.frames):
-            frame = scene.frame(i)
+        skipped: list[int] = []
+        for frame in frames:
             warnings.extend(frame.warnings)
             if frame.skipped:
+                skipped.append(frame.index)
                 continue
-            mesh.update(frame.poses)
             plotter.render()
             writer.write(np.asarray(plotter.screenshot(return_img=True))[..., :3])
         files = writer.close()
@@ -193,7 +190,7 @@ def render_frames(scene: Scene, out: str | Path, *, size: tuple[int, int] = (800
     return {
         "frames": len(files),
         "files": [str(f) for f in files],
-        "skipped": np.flatnonzero(skipped).tolist(),
+        "skipped": skipped,
         "warnings": warnings,
         "seconds": seconds,
         "fps": len(files) / seconds if seconds > 0 else 0.0,
