@@ -24,8 +24,10 @@ from pipeline.volume import (
     END_CAPS,
     MuscleVolume,
     far_field_value,
+    end_tapers,
     refine_slice_fields,
     slice_distance_volume,
+    taper_slope,
     sub_slices,
 )
 
@@ -166,19 +168,27 @@ def extract_surface(volume: MuscleVolume, *, params: SurfaceParams = SurfacePara
         pixel = np.linalg.norm(volume.affine[:3, :2], axis=0)
         if not np.isclose(pixel[0], pixel[1], rtol=1e-6):
             raise MuscleBenchError(f"shape-based surfaces need square pixels, got {pixel[0]:g} x {pixel[1]:g} mm")
+        pixel_mm = float(pixel[0])
+        tapers = end_tapers(mask) if params.end_cap == "taper" else {}
         field = slice_distance_volume(
-            mask, pixel_mm=float(pixel[0]), blur_px=params.blur_px, end_cap=params.end_cap
+            mask, pixel_mm=pixel_mm, blur_px=params.blur_px, end_cap=params.end_cap, tapers=tapers
         )
         factor = 1
         if params.between_slices == "cubic":
             spacing = float(np.linalg.norm(volume.affine[:3, 2]))
             factor = sub_slices(spacing_mm=spacing, pixel_mm=float(pixel[0]), min_px=params.sub_slice_px)
         if factor > 1:
+            valid_above = 0.5 * float(far_field_value(mask.shape, pixel_mm))
+            slopes = {
+                t.last: taper_slope(field[t.last], t, pixel_mm=pixel_mm, valid_above=valid_above)
+                for t in tapers.values()
+            }
             field = refine_slice_fields(
                 field,
                 factor=factor,
                 outlined=mask.reshape(mask.shape[0], -1).any(axis=1),
-                valid_above=0.5 * float(far_field_value(mask.shape, float(pixel[0]))),
+                valid_above=valid_above,
+                end_slopes=slopes,
             )
             shrink = np.eye(4)
             shrink[2, 2] = 1.0 / factor

@@ -366,18 +366,104 @@ def end_taper(radii: tuple[float, float, float]) -> tuple[float, float] | None:
     return end, exponent
 
 
-def cap_field(signed_last: np.ndarray, *, taper: tuple[float, float] | None) -> np.ndarray:
+def closing_point(last: np.ndarray, second: np.ndarray, ratio: float) -> tuple[float, float]:
+    """Where a muscle's cross-sections close beyond its last one, ``(row, col)``.
+
+    The taper model shrinks the last cross-section ``S`` by a factor ``k``
+    towards a fixed point ``c``, so the sections' centroids run along the
+    line ``c + k (centroid(S) - c)``: the second last, ``ratio`` times the
+    last one's size, puts ``c`` where that line reaches ``k = 0``. A
+    muscle whose end leans (a crescent closing against one wall, a
+    tapering belly drifting sideways) closes off its last centroid. The
+    point is kept within the last section's equivalent radius of its
+    centroid, since two nearly equal sections give a line but no scale.
+
+    Parameters
+    ----------
+    last, second : (H, W) ndarray of bool
+        The last and the second last outlined cross-sections, on one grid.
+    ratio : float
+        The second section's equivalent radius over the last one's (> 1).
+
+    Returns
+    -------
+    (float, float)
+        Pixel coordinates on that grid (may lie outside the last section).
+    """
+    a = np.array(ndimage.center_of_mass(last))
+    b = np.array(ndimage.center_of_mass(second))
+    if not ratio > 1.0 or not np.all(np.isfinite(a)) or not np.all(np.isfinite(b)):
+        return float(a[0]), float(a[1])
+    c = (b - ratio * a) / (1.0 - ratio)
+    reach = float(np.sqrt(np.count_nonzero(last) / np.pi))
+    step = np.hypot(*(c - a))
+    if step > reach:
+        c = a + (c - a) * (reach / step)
+    return float(c[0]), float(c[1])
+
+
+def section_gauge(signed: np.ndarray, centre: tuple[float, float], *, pixel_mm: float) -> np.ndarray:
+    """Each inside pixel's place between ``centre`` (0) and the outline (1) along its ray.
+
+    The scale ``k`` at which the section shrunk by ``k`` towards ``centre``
+    still holds the pixel: its distance from the centre over the farthest
+    reach of the section along the same direction. The reach is the largest
+    ``rho + d`` (distance from the centre plus distance to the outline) in
+    each narrow sector, read between sectors and never less than the
+    pixel's own ``rho + d``, so the gauge stays below 1 inside and equals
+    ``1 - d / R`` on a disc about its centre. A centre outside the section
+    works too: a ray's farthest crossing is the one scaling moves.
+
+    Parameters
+    ----------
+    signed : (H, W) ndarray of float32
+        The section's signed distance, mm, positive inside.
+    centre : (float, float)
+        ``(row, col)`` in pixels.
+    pixel_mm : float
+        The pixel's edge, mm.
+
+    Returns
+    -------
+    (N,) ndarray of float
+        The gauge of the pixels ``signed > 0``, in ``np.nonzero`` order.
+    """
+    rows, cols = np.nonzero(signed > 0)
+    d = signed[rows, cols].astype(float)
+    dy, dx = (rows - centre[0]) * pixel_mm, (cols - centre[1]) * pixel_mm
+    rho = np.hypot(dx, dy)
+    theta = np.arctan2(dy, dx)
+    reach_px = (rho + d).max() / pixel_mm
+    bins = int(np.clip(np.ceil(2 * np.pi * reach_px / 1.5), 32, 4096))
+    index = np.floor((theta + np.pi) / (2 * np.pi) * bins).astype(np.intp) % bins
+    reach = np.zeros(bins)
+    np.maximum.at(reach, index, rho + d)
+    centres = (np.arange(bins) + 0.5) * (2 * np.pi / bins) - np.pi
+    along = np.maximum(np.interp(theta, centres, reach, period=2 * np.pi), rho + d)
+    return rho / along
+
+
+def cap_field(
+    signed_last: np.ndarray,
+    *,
+    taper: tuple[float, float] | None,
+    centre: tuple[float, float] | None = None,
+    pixel_mm: float = 1.0,
+) -> np.ndarray:
     """The field of the empty slice beyond a last outline: where the end cap closes.
 
     Flying edges interpolates the field linearly between the last slice
     (value ``d``) and this one (value ``F``), so the surface crosses at the
     fraction ``d / (d - F)`` of the spacing; ``F`` is chosen per pixel to
     put that crossing where the end model puts it. The taper model shrinks
-    the last cross-section inward (its level sets of ``d``) by
-    ``r_last (1 - ((z_end - z) / z_end)**p)``, which closes at its thickest
-    point ``end`` spacings out and meets the last slice at its outline; the
-    dome (no taper known) rises to two thirds of a spacing at the thickest
-    point. Outside the last outline the field stays negative.
+    the last cross-section towards ``centre`` by the factor
+    ``(1 - h / end)**p`` at the height ``h`` (in spacings) beyond the last
+    slice, so a pixel at gauge ``q`` (:func:`section_gauge`) is crossed at
+    ``h = end (1 - q**(1/p))``: the cap closes at the centre, ``end``
+    spacings out, and meets the last slice at its outline with the
+    taper's slope. The dome (no taper known) rises to two thirds of a
+    spacing at the thickest point. Outside the last outline the field
+    stays negative.
 
     Parameters
     ----------
@@ -385,6 +471,11 @@ def cap_field(signed_last: np.ndarray, *, taper: tuple[float, float] | None) -> 
         The last outlined slice's signed distance (positive inside), mm.
     taper : (end, exponent) or None
         From :func:`end_taper`; None for the dome.
+    centre : (float, float) or None
+        ``(row, col)`` pixel where the sections close
+        (:func:`closing_point`); None for the last section's centroid.
+    pixel_mm : float
+        The pixel's edge, mm (the unit of ``signed_last``).
 
     Returns
     -------
@@ -398,15 +489,16 @@ def cap_field(signed_last: np.ndarray, *, taper: tuple[float, float] | None) -> 
     if taper is None:
         return np.minimum(d, 0.0) - np.float32(0.5 * peak)
     end, exponent = taper
+    inside = d > 0
+    if centre is None:
+        centre = tuple(float(v) for v in ndimage.center_of_mass(inside))
+    gauge = section_gauge(d, centre, pixel_mm=pixel_mm)
     rim = np.float32(exponent * peak / end)
     out = np.minimum(d, 0.0) - rim
-    inside = d > 0
-    depth = d[inside] / peak
-    crossing = end * (1.0 - np.power(np.maximum(1.0 - depth, 0.0), 1.0 / exponent))
-    # the crossing's limit at the rim is the rim value: no division by ~0
-    tiny = crossing < 1e-6
-    value = np.where(tiny, -rim, d[inside] * (1.0 - 1.0 / np.maximum(crossing, 1e-6)))
-    out[inside] = value.astype(np.float32)
+    # the gauge is below 1 - d / R inside, so d / crossing stays below
+    # max(1, p) R / end however near the rim
+    crossing = end * (1.0 - np.power(gauge, 1.0 / exponent))
+    out[inside] = (d[inside] * (1.0 - 1.0 / np.maximum(crossing, 1e-9))).astype(np.float32)
     return out
 
 
@@ -419,13 +511,98 @@ def _last_radii(areas: np.ndarray, cap: int, last: int) -> tuple[float, float, f
     return tuple(float(np.sqrt(areas[i] / np.pi)) for i in idx)
 
 
+@dataclass(frozen=True)
+class EndTaper:
+    """How a muscle closes beyond one of its last outlined slices.
+
+    Attributes
+    ----------
+    cap, last : int
+        The empty slice the cap is drawn on and the outlined slice next to it.
+    end, exponent : float
+        From :func:`end_taper`: where it closes, in slice spacings beyond
+        ``last``, and the power of its profile.
+    centre : (float, float)
+        ``(row, col)`` pixel where the cross-sections close (:func:`closing_point`).
+    """
+
+    cap: int
+    last: int
+    end: float
+    exponent: float
+    centre: tuple[float, float]
+
+
+def end_tapers(mask: np.ndarray) -> dict[tuple[int, int], EndTaper]:
+    """The end tapers of a cropped mask stack, keyed by ``(cap, last)``.
+
+    One for every empty slice next to an outlined one whose three outlined
+    neighbours on that side shrink towards it as a power-law end does
+    (:func:`end_taper`); the other ends get the dome.
+    """
+    k = mask.shape[0]
+    areas = np.count_nonzero(mask.reshape(k, -1), axis=1)
+    tapers: dict[tuple[int, int], EndTaper] = {}
+    for cap in np.flatnonzero(areas == 0):
+        for last in (cap - 1, cap + 1):
+            radii = _last_radii(areas, cap, last)
+            fitted = end_taper(radii) if radii is not None else None
+            if fitted is None:
+                continue
+            centre = closing_point(mask[last], mask[2 * last - cap], radii[1] / radii[0])
+            tapers[int(cap), int(last)] = EndTaper(int(cap), int(last), fitted[0], fitted[1], centre)
+    return tapers
+
+
+def taper_slope(last_field: np.ndarray, taper: EndTaper, *, pixel_mm: float, valid_above: float) -> np.ndarray:
+    """How fast the last slice's field grows per spacing inward, by the taper model.
+
+    The sections are the last one scaled by ``k(h) = (1 - h / end)**p``
+    towards the closing point ``c``, and a scaled section's distance field
+    is ``k D((x - c) / k)``, so one spacing inward of the last slice the
+    field grows at ``(p / end) (D - (x - c) . grad D)``: at the rim, the
+    outline's own outward speed. :func:`refine_slice_fields` gives the last
+    gap this tangent at the last slice, so the surface runs on from the cap
+    into the last gap without a crease, bulging as the end's profile does.
+
+    Parameters
+    ----------
+    last_field : (H, W) ndarray of float32
+        The last outlined slice's field (mm, positive inside).
+    taper : EndTaper
+        Its end.
+    pixel_mm : float
+        The pixel's edge, mm.
+    valid_above : float
+        Values at or below it are fillers, not distances.
+
+    Returns
+    -------
+    (H, W) ndarray of float32
+        mm per spacing; NaN where the field or a neighbour is a filler.
+    """
+    d = np.asarray(last_field, dtype=np.float32)
+    grad_rows, grad_cols = np.gradient(d, pixel_mm)
+    rows = (np.arange(d.shape[0], dtype=np.float32) - np.float32(taper.centre[0])) * np.float32(pixel_mm)
+    cols = (np.arange(d.shape[1], dtype=np.float32) - np.float32(taper.centre[1])) * np.float32(pixel_mm)
+    slope = d - rows[:, None] * grad_rows - cols[None, :] * grad_cols
+    slope *= np.float32(taper.exponent / taper.end)
+    valid = ndimage.minimum_filter(d, size=3, mode="nearest") > valid_above
+    return np.where(valid, slope, np.float32(np.nan)).astype(np.float32)
+
+
 #: Volumes of at least this many voxels get their distance field on threads
 #: (a whole muscle on a 0.33 mm grid; the phantom's muscles are far smaller).
 THREADED_FIELD_VOXELS = 20_000_000
 
 
 def slice_distance_volume(
-    mask: np.ndarray, *, pixel_mm: float, blur_px: float = 0.6, end_cap: str = "taper"
+    mask: np.ndarray,
+    *,
+    pixel_mm: float,
+    blur_px: float = 0.6,
+    end_cap: str = "taper",
+    tapers: dict[tuple[int, int], EndTaper] | None = None,
 ) -> np.ndarray:
     """Each slice's in-plane signed distance, the field shape-based surfaces contour.
 
@@ -439,7 +616,8 @@ def slice_distance_volume(
     it). An empty slice next to an outlined one holds the end cap's field
     (:func:`cap_field`), where marching cubes puts a flat cap half a spacing
     out: ``"taper"`` continues the shrinking of the last three
-    cross-sections (:func:`end_taper`) to where it closes, and falls back
+    cross-sections (:func:`end_taper`) to where it closes, towards the
+    point their centroids head for (:func:`closing_point`), and falls back
     to ``"dome"`` where they do not shrink; ``"dome"`` rises to two thirds
     of a slice spacing at the thickest point of the last cross-section and
     meets the slice at its rim (linear interpolation between slices
@@ -455,6 +633,8 @@ def slice_distance_volume(
         In-plane Gaussian sigma in pixels; 0 for none.
     end_cap : str
         ``"taper"`` or ``"dome"`` (see above).
+    tapers : dict or None
+        :func:`end_tapers` of ``mask``, when the caller has them already.
 
     Returns
     -------
@@ -472,11 +652,18 @@ def slice_distance_volume(
     rows_in = mask.any(axis=2)
     cols_in = mask.any(axis=1)
     outlined = rows_in.any(axis=1)
-    areas = np.count_nonzero(mask.reshape(k, -1), axis=1) if end_cap == "taper" else None
+    if end_cap != "taper":
+        tapers = {}
+    elif tapers is None:
+        tapers = end_tapers(mask)
 
-    def taper_at(s: int, t: int) -> tuple[float, float] | None:
-        radii = _last_radii(areas, s, t) if end_cap == "taper" else None
-        return end_taper(radii) if radii is not None else None
+    def end_of(s: int, t: int, signed_t: np.ndarray, rs: slice, cs: slice) -> np.ndarray:
+        """The cap field on slice ``s`` beyond the outlined ``t`` (``signed_t`` its box)."""
+        taper = tapers.get((int(s), int(t)))
+        if taper is None:
+            return cap_field(signed_t, taper=None)
+        centre = (taper.centre[0] - rs.start, taper.centre[1] - cs.start)
+        return cap_field(signed_t, taper=(taper.end, taper.exponent), centre=centre, pixel_mm=pixel_mm)
 
     far = far_field_value(mask.shape, pixel_mm)
     threaded = mask.size >= THREADED_FIELD_VOXELS
@@ -502,7 +689,7 @@ def slice_distance_volume(
 
     if threaded:
         _threaded_slice_fields(
-            field, mask, outlined, box, distance, taper_at, pixel_mm=pixel_mm, blur_px=blur_px, far=float(far)
+            field, mask, outlined, box, distance, end_of, pixel_mm=pixel_mm, blur_px=blur_px, far=float(far)
         )
         return field
     # Smaller volumes keep this order (every transform, then every blur): it
@@ -522,7 +709,7 @@ def slice_distance_volume(
             boxes[s] = rs, cs = box(s)
             # the unblurred fields of the neighbours (the blur comes below)
             field[s, rs, cs] = np.maximum.reduce(
-                [cap_field(field[t, rs, cs], taper=taper_at(s, t)) for t in near]
+                [end_of(s, t, field[t, rs, cs], rs, cs) for t in near]
             )
     if blur_px > 0:
         for s, (rs, cs) in boxes.items():
@@ -547,7 +734,7 @@ def _threaded_slice_fields(
     outlined: np.ndarray,
     box: Callable[[int], tuple[slice, slice]],
     distance: Callable[[np.ndarray], np.ndarray],
-    taper_at: Callable[[int, int], tuple[float, float] | None],
+    end_of: Callable[[int, int, np.ndarray, slice, slice], np.ndarray],
     *,
     pixel_mm: float,
     blur_px: float,
@@ -560,8 +747,9 @@ def _threaded_slice_fields(
     its box: ``field`` arrives uninitialised) and OpenCV and numpy's fill
     release the GIL, so on 2 cores a whole muscle's field takes half the
     time. An end cap recomputes its neighbour's unblurred field (two
-    transforms on each of the two end slices). ``taper_at(cap, last)`` is
-    the end taper of the cap slice beyond the outlined slice ``last``.
+    transforms on each of the two end slices). ``end_of(cap, last, signed,
+    rows, cols)`` is the cap slice's field in the box beyond the outlined
+    slice ``last``, whose signed distance there is ``signed``.
     """
     import cv2
 
@@ -589,7 +777,7 @@ def _threaded_slice_fields(
         near = [t for t in (s - 1, s + 1) if 0 <= t < k and outlined[t]]
         if near:
             rs, cs = box(s)
-            cap = np.maximum.reduce([cap_field(signed_in(t, rs, cs), taper=taper_at(s, t)) for t in near])
+            cap = np.maximum.reduce([end_of(s, t, signed_in(t, rs, cs), rs, cs) for t in near])
             field[s, rs, cs] = blurred(cap)
 
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
@@ -640,7 +828,13 @@ def sub_slices(*, spacing_mm: float, pixel_mm: float, min_px: float = 3.0) -> in
 
 
 def refine_slice_fields(
-    field: np.ndarray, *, factor: int, outlined: np.ndarray, valid_above: float, method: str = "cubic"
+    field: np.ndarray,
+    *,
+    factor: int,
+    outlined: np.ndarray,
+    valid_above: float,
+    method: str = "cubic",
+    end_slopes: dict[int, np.ndarray] | None = None,
 ) -> np.ndarray:
     """The slice fields of :func:`slice_distance_volume` at ``factor`` sub-slices per gap.
 
@@ -652,8 +846,10 @@ def refine_slice_fields(
     distance along z by the Catmull-Rom spline through the four nearest
     outlined slices (C1 across the slices, exact on the slices themselves),
     which follows the belly's curvature; at the first and last gap of a
-    muscle the missing slice is extrapolated linearly from its two
-    neighbours, so the spline there is the parabola through three slices.
+    muscle the tangent at the end slice is the end taper's
+    (:func:`taper_slope`, given in ``end_slopes``) or, for an end without
+    one, the parabola's through the last three slices (the secant's where
+    there are only two).
     ``"linear"`` reproduces the slices' own interpolation on the finer grid.
     Gaps to an end cap's slice (:func:`cap_field`) and pixels where a value
     is not a distance (beyond the boxes around the outlines, ``<=
@@ -672,6 +868,9 @@ def refine_slice_fields(
         Values at or below it are "far" fillers, not distances.
     method : str
         ``"cubic"`` or ``"linear"``.
+    end_slopes : dict or None
+        Per outlined end slice, the field's growth per spacing towards its
+        outlined neighbour (NaN where unknown: that pixel stays linear).
 
     Returns
     -------
@@ -687,6 +886,7 @@ def refine_slice_fields(
         raise MuscleBenchError(f"outlined flags must be one per slice ({field.shape[0]}), got shape {outlined.shape}")
     if factor == 1:
         return field
+    end_slopes = {} if end_slopes is None else end_slopes
     k = field.shape[0]
     fine = np.empty(((k - 1) * factor + 1, *field.shape[1:]), dtype=np.float32)
     fine[::factor] = field
@@ -699,8 +899,20 @@ def refine_slice_fields(
         p1, p2 = field[s], field[s + 1]
         linear = (1 - t)[:, None, None] * p1 + t[:, None, None] * p2
         if method == "cubic" and outlined[s] and outlined[s + 1]:
-            p0 = field[s - 1] if s >= 1 and outlined[s - 1] else 2 * p1 - p2
-            p3 = field[s + 2] if s + 2 < k and outlined[s + 2] else 2 * p2 - p1
+            before = field[s - 1] if s >= 1 and outlined[s - 1] else None
+            after = field[s + 2] if s + 2 < k and outlined[s + 2] else None
+            if before is not None:
+                p0 = before
+            elif s in end_slopes:
+                p0 = p2 - 2 * end_slopes[s]
+            else:  # the parabola through three slices, or the secant of two
+                p0 = 3 * p1 - 3 * p2 + after if after is not None else 2 * p1 - p2
+            if after is not None:
+                p3 = after
+            elif s + 1 in end_slopes:
+                p3 = p1 - 2 * end_slopes[s + 1]
+            else:
+                p3 = 3 * p2 - 3 * p1 + before if before is not None else 2 * p2 - p1
             usable = (p0 > valid_above) & (p1 > valid_above) & (p2 > valid_above) & (p3 > valid_above)
             cubic = weights[0] * p0 + weights[1] * p1 + weights[2] * p2 + weights[3] * p3
             linear = np.where(usable, cubic, linear)
