@@ -73,8 +73,8 @@ class ReconstructParams:
     volume: VolumeParams = VolumeParams()
     surface: SurfaceParams = SurfaceParams()
     smoothing: SmoothingParams = SmoothingParams(method="sinc")
-    high: DecimationParams = DecimationParams(method="quadric", tolerance_mm=0.1, coverage=0.99, settle=0.8)
-    low: DecimationParams = DecimationParams(method="quadric", tolerance_mm=0.25, coverage=0.99, settle=0.8)
+    high: DecimationParams = DecimationParams(method="quadric", tolerance_mm=0.1, coverage=0.99, settle=0.75)
+    low: DecimationParams = DecimationParams(method="quadric", tolerance_mm=0.25, coverage=0.99, settle=0.75)
 
     def __post_init__(self) -> None:
         for name, kind in (
