@@ -16,7 +16,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from shots import ROOT, save, wait  # first: puts the repository on sys.path
+from shots import ROOT, open_window, save, wait  # first: puts the repository on sys.path
 
 REAL_SLICE = ROOT.parent / "shared" / "data" / "visible-female-avf1432a.png"
 #: An arm muscle on the real slice (x = col, y = row), found by looking at it.
@@ -24,15 +24,12 @@ REAL_SEED = (1720, 285)
 
 
 def phantom_shot(app) -> None:
-    from app.main_window import MainWindow
     from pipeline.phantom import load_truth, make_phantom_study
 
     with tempfile.TemporaryDirectory() as tmp:
         study = make_phantom_study(Path(tmp) / "phantom", seed=0)
         truth = load_truth(study)
-        window = MainWindow(study)
-        window.resize(1500, 950)
-        window.show()
+        window = open_window(study)
         import numpy as np
         from scipy import ndimage
 
@@ -63,7 +60,6 @@ def phantom_shot(app) -> None:
 
 
 def real_shot(app) -> None:
-    from app.main_window import MainWindow
     from pipeline.imaging import load_image
     from pipeline.study import Study
 
@@ -73,9 +69,7 @@ def real_shot(app) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         study = Study.create(Path(tmp) / "real", "Visible Human Female 1432a", [load_image(REAL_SLICE)],
                              pixel_mm=0.33, slice_spacing_mm=0.33)
-        window = MainWindow(study)
-        window.resize(1500, 950)
-        window.show()
+        window = open_window(study)
         ws = window.workspace("SliceEditorWorkspace")
         window.document.set_muscle("Biceps brachii")
         ws.set_step(1)

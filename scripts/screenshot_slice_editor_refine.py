@@ -20,22 +20,19 @@ import sys
 import tempfile
 from pathlib import Path
 
-from shots import save, wait  # first: puts the repository on sys.path
+from shots import open_window, save, wait  # first: puts the repository on sys.path
 
 
 def main() -> None:
     from PySide6.QtWidgets import QApplication
 
-    from app.main_window import MainWindow
     from pipeline.phantom import load_truth, make_phantom_study
 
     app = QApplication.instance() or QApplication(sys.argv)
     with tempfile.TemporaryDirectory() as tmp:
         study = make_phantom_study(Path(tmp) / "phantom", seed=0)
         truth = load_truth(study)
-        window = MainWindow(study)
-        window.resize(1500, 950)
-        window.show()
+        window = open_window(study)
         ws = window.workspace("SliceEditorWorkspace")
         m = truth.muscle("biceps")
         k = int(m.seed["slice"])

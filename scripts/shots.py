@@ -1,6 +1,7 @@
-"""What the screenshot scripts share: the repository on ``sys.path``, running
-the event loop until something is ready, and saving a widget as a small PNG
-in ``docs/screenshots``. Run the scripts under Xvfb (``make screenshots``)."""
+"""What the screenshot scripts share: the repository on ``sys.path``, the main
+window opened on a study at the screenshots' size, running the event loop
+until something is ready, and saving a widget as a small PNG in
+``docs/screenshots``. Run the scripts under Xvfb (``make screenshots``)."""
 
 from __future__ import annotations
 
@@ -20,6 +21,16 @@ def wait(app, condition=None, timeout: float = 20.0) -> bool:
         app.processEvents()
         time.sleep(0.01)
     return condition is None or bool(condition())
+
+
+def open_window(study):
+    """The workbench's main window on ``study``, shown at 1500 x 950."""
+    from app.main_window import MainWindow
+
+    window = MainWindow(study)
+    window.resize(1500, 950)
+    window.show()
+    return window
 
 
 def save(widget, name: str) -> Path:
