@@ -4,6 +4,8 @@
     The default phantom (seed 0, 40 slices, 400 px), made once per session.
 ``small_phantom``
     A small phantom (seed 0, 16 slices, 200 px), made once per session.
+``small_phantom_copy``
+    A writable copy of ``small_phantom`` in the test's own folder.
 ``real_slice_path``
     The real Visible Human Female slice in ``../shared/data``; the test is
     skipped where it is absent (a user's clone).
@@ -13,6 +15,7 @@ Tests must not write into these studies' folders; copy them first.
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pytest
@@ -31,6 +34,13 @@ def phantom_study(tmp_path_factory) -> Study:
 @pytest.fixture(scope="session")
 def small_phantom(tmp_path_factory) -> Study:
     return make_phantom_study(tmp_path_factory.mktemp("small_phantom") / "study", seed=0, slices=16, size=200)
+
+
+@pytest.fixture
+def small_phantom_copy(small_phantom, tmp_path) -> Study:
+    root = tmp_path / "small_phantom"
+    shutil.copytree(small_phantom.root, root)
+    return Study.load(root)
 
 
 @pytest.fixture(scope="session")

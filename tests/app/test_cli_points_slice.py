@@ -93,13 +93,12 @@ def biceps_mesh(small_phantom, tmp_path_factory):
     return path
 
 
-def test_slice_command_tendon_from_phantom_truth_and_outlines(small_phantom, biceps_mesh, tmp_path, capsys):
-    import shutil
-
+def test_slice_command_tendon_from_phantom_truth_and_outlines(
+    small_phantom, small_phantom_copy, biceps_mesh, tmp_path, capsys
+):
     from pipeline.outline import MuscleOutlines, outline_from_mask, save_outlines
     from pipeline.phantom import load_truth
     from pipeline.points_format import read_points
-    from pipeline.study import Study
 
     out = tmp_path / "biceps.points"
     args = ["slice", str(biceps_mesh), str(out), "--planes", "9", "--study", str(small_phantom.root), "--json"]
@@ -112,9 +111,7 @@ def test_slice_command_tendon_from_phantom_truth_and_outlines(small_phantom, bic
     np.testing.assert_allclose([p.tendon for p in read_points(out).planes], tendon, atol=5e-7)
 
     # the same masks drawn as outlines give the same values
-    root = tmp_path / "study"
-    shutil.copytree(small_phantom.root, root)
-    study = Study.load(root)
+    study = small_phantom_copy
     truth = load_truth(study)
     whole = truth.labels == truth.muscle("biceps").label
     slices = {
@@ -123,7 +120,7 @@ def test_slice_command_tendon_from_phantom_truth_and_outlines(small_phantom, bic
         if whole[k].any()
     }
     save_outlines(study, MuscleOutlines("biceps", slices))
-    assert main(["slice", str(biceps_mesh), str(out), "--planes", "9", "--study", str(root), "--muscle", "biceps", "--json"]) == 0
+    assert main(["slice", str(biceps_mesh), str(out), "--planes", "9", "--study", str(study.root), "--muscle", "biceps", "--json"]) == 0
     outline_run = json.loads(capsys.readouterr().out)
     assert outline_run["tendon_source"] == "outlines"
     np.testing.assert_allclose(outline_run["tendon"], tendon, atol=1e-12)

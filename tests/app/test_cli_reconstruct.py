@@ -1,7 +1,6 @@
 """``musclebench reconstruct``: JSON output, files, exit 2 on bad input."""
 
 import json
-import shutil
 
 import pytest
 
@@ -9,10 +8,8 @@ from app.cli import main
 
 
 @pytest.fixture
-def study_copy(small_phantom, tmp_path):
-    root = tmp_path / "study"
-    shutil.copytree(small_phantom.root, root)
-    return root
+def study_copy(small_phantom_copy):
+    return small_phantom_copy.root
 
 
 def test_reconstruct_from_truth_prints_stages_and_writes_meshes(study_copy, capsys):

@@ -59,16 +59,8 @@ def editor(qtbot, phantom):
 
 
 @pytest.fixture
-def small_copy(small_phantom, tmp_path):
-    """A writable copy of the session's small phantom (16 slices, 200 px)."""
-    root = tmp_path / "small"
-    shutil.copytree(small_phantom.root, root)
-    return Study.load(root)
-
-
-@pytest.fixture
-def small_editor(qtbot, small_copy):
-    ws = open_editor(qtbot, small_copy)
+def small_editor(qtbot, small_phantom_copy):
+    ws = open_editor(qtbot, small_phantom_copy)
     yield ws, ws
     ws.close_workspace()
 
@@ -492,7 +484,7 @@ def tendon_cover(ws, study, own_tendon, k):
     return (rasterize(outline, study.shape) & own_tendon[k]).sum() / own_tendon[k].sum()
 
 
-def test_tendon_colour_click_carries_the_outline_into_the_tendon(small_editor, qtbot, small_copy):
+def test_tendon_colour_click_carries_the_outline_into_the_tendon(small_editor, qtbot, small_phantom_copy):
     from scipy import ndimage
 
     from app.workspaces.slice_editor import load_tendon_colour
@@ -500,7 +492,7 @@ def test_tendon_colour_click_carries_the_outline_into_the_tendon(small_editor, q
     from pipeline.phantom import load_truth
 
     window, ws = small_editor
-    study = small_copy
+    study = small_phantom_copy
     truth = load_truth(study)
     m = truth.muscle("biceps")
     own_tendon = (truth.labels == m.label) & truth.tendon
@@ -561,11 +553,11 @@ def test_tendon_colour_click_carries_the_outline_into_the_tendon(small_editor, q
     assert "tendon" not in json.loads((study.root / "study.json").read_text())["thresholds"]
 
 
-def test_tendon_colour_click_on_dark_muscle_changes_nothing(small_editor, qtbot, small_copy):
+def test_tendon_colour_click_on_dark_muscle_changes_nothing(small_editor, qtbot, small_phantom_copy):
     from pipeline.phantom import load_truth
 
     window, ws = small_editor
-    study = small_copy
+    study = small_phantom_copy
     m = load_truth(study).muscle("biceps")
     k0, x, y = int(m.seed["slice"]), m.seed["x"], m.seed["y"]
     window.document.set_muscle(m.name)

@@ -23,6 +23,17 @@ def small_scene(**kw):
     return Scene(LIB, params=params, **kw)
 
 
+def meet_at(scene, path, zero_length, keyframes=3) -> str:
+    """Give the scene's first muscle keyframes 0, 1, ... whose insertion sits on
+    its origin at the ``zero_length`` ones, and its rest insertion at the others."""
+    name = scene.chosen[0]
+    wf = scene.wireframe(name)
+    o, i = tuple(wf.origin), tuple(wf.insertion)
+    keys = [Keyframe(k, o, o if k in zero_length else i) for k in range(keyframes)]
+    scene.set_trajectory(str(write_keyframes_csv(path, keys)), name)
+    return name
+
+
 def test_stretch_positions_match_hand_computation():
     scene = small_scene(trajectory="stretch:1:0.5")
     for name in scene.chosen:
@@ -66,11 +77,7 @@ def test_bad_trajectory_is_reported_and_nothing_changes():
 
 def test_zero_length_frame_is_skipped_with_a_warning(tmp_path):
     scene = small_scene(frames=3)
-    name = scene.chosen[0]
-    wf = scene.wireframe(name)
-    o, i = tuple(wf.origin), tuple(wf.insertion)
-    path = write_keyframes_csv(tmp_path / "k.csv", [Keyframe(0, o, i), Keyframe(1, o, o), Keyframe(2, o, i)])
-    scene.set_trajectory(str(path), name)
+    name = meet_at(scene, tmp_path / "k.csv", {1})
     assert scene.skipped_frames().tolist() == [False, True, False]
     frame = scene.frame(1)
     assert frame.skipped and frame.poses is None
@@ -152,16 +159,11 @@ def test_prepare_scene_mesh_builds_in_a_snapshot_the_live_scene_adopts():
 
 def test_prepare_scene_mesh_uses_a_frame_that_can_be_posed(tmp_path):
     scene = small_scene(frames=3)
-    name = scene.chosen[0]
-    wf = scene.wireframe(name)
-    o, i = tuple(wf.origin), tuple(wf.insertion)
-    path = write_keyframes_csv(tmp_path / "k.csv", [Keyframe(0, o, o), Keyframe(1, o, i), Keyframe(2, o, i)])
-    scene.set_trajectory(str(path), name)
+    meet_at(scene, tmp_path / "k.csv", {0})
     assert scene.frame(0).skipped
     mesh = prepare_scene_mesh(scene.snapshot(), 0)
     np.testing.assert_allclose(mesh.surface.points[:56], scene.frame(1).poses.vertices[0].reshape(-1, 3))
-    never = write_keyframes_csv(tmp_path / "never.csv", [Keyframe(0, o, o), Keyframe(2, o, o)])
-    scene.set_trajectory(str(never), name)
+    meet_at(scene, tmp_path / "never.csv", {0, 1, 2})
     assert scene.skipped_frames().all()
     assert prepare_scene_mesh(scene.snapshot(), 0) is None
 
