@@ -1,6 +1,7 @@
 # MuscleBench: two commands do everything.
 #   make run    set up .venv and open the workbench (the phantom study when there is none)
 #   make test   set up .venv and run the whole suite (GUI tests under Xvfb when there is no display)
+#   make test-fast  the unit tests alone (no GUI, nothing slow), in under 30 seconds
 #   make bench  run the benchmarks and print their figures
 
 PYTHON ?= python3
@@ -15,7 +16,7 @@ else
 XRUN :=
 endif
 
-.PHONY: run test bench screenshots lint sysdeps clean
+.PHONY: run test test-fast bench screenshots lint sysdeps clean
 
 sysdeps:
 	@bash scripts/sysdeps.sh
@@ -31,9 +32,14 @@ run: sysdeps $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/lint-imports
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 
 test: sysdeps $(STAMP) lint
 	QT_API=pyside6 $(XRUN) $(BIN)/python -m pytest -q -p no:cacheprovider $(PYTEST_ARGS)
+
+test-fast: $(STAMP)
+	QT_API=pyside6 QT_QPA_PLATFORM=offscreen $(BIN)/python -m pytest -q -p no:cacheprovider -m "not gui and not slow" $(PYTEST_ARGS)
 
 bench: sysdeps $(STAMP)
 	QT_API=pyside6 $(XRUN) $(BIN)/musclebench bench all

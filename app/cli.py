@@ -3,8 +3,9 @@
 Every sub-command lives in its own module of :mod:`app.commands` with a
 ``register(subparsers)`` function that adds its parser and sets ``func``.
 With ``--json`` a command prints exactly one JSON object on stdout. Bad input
-(any :class:`pipeline.errors.MuscleBenchError`, or ``ValueError``/``OSError``)
-prints the message on stderr and exits 2.
+(a :class:`pipeline.errors.MuscleBenchError`) prints the message on stderr and
+exits 2; anything else is a bug and leaves its traceback (exit 1). A
+cancelled run (Ctrl+C) exits 130.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import json
 import sys
 from typing import Any, Callable, Sequence
 
-from pipeline.errors import MuscleBenchError
+from pipeline.errors import CancelledError, MuscleBenchError
 
 #: The modules of :mod:`app.commands`, in the order ``--help`` lists them.
 COMMAND_MODULES = [
@@ -100,10 +101,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     try:
         result = args.func(args)
-    except (MuscleBenchError, ValueError, OSError) as exc:
+    except MuscleBenchError as exc:
         print(f"musclebench {args.command}: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, CancelledError):
         return 130
     return int(result or 0)
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 from PySide6.QtCore import QObject, Signal
 from PySide6.QtGui import QUndoStack
 
-from pipeline.study import Study
+from pipeline.io.study import Study
 
 
 class StudyDocument(QObject):

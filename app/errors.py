@@ -20,8 +20,10 @@ last_error: str | None = None
 def show_error(parent: QWidget | None, title: str, exc: BaseException | str) -> QMessageBox:
     """Show ``exc`` in a window-modal message box that does not block the event loop."""
     global last_error
-    if isinstance(exc, BaseException) and not isinstance(exc, (MuscleBenchError, ValueError, OSError)):
-        text = f"{type(exc).__name__}: {exc}"
+    if isinstance(exc, BaseException) and not isinstance(exc, (MuscleBenchError, OSError)):
+        text = (
+            f"This is a bug in MuscleBench, not in your input ({type(exc).__name__}: {exc}). The log has the details."
+        )
         log.error("%s\n%s", title, "".join(traceback.format_exception(exc)))
     else:
         text = str(exc)

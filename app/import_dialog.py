@@ -1,15 +1,25 @@
-"""File > New study from import: the form for :func:`pipeline.importing.import_study`."""
+"""File > New study from import: the form for :func:`pipeline.io.importing.import_study`."""
 
 from __future__ import annotations
 
 from PySide6.QtWidgets import (
-    QCheckBox, QComboBox, QDialog, QDialogButtonBox, QDoubleSpinBox, QFileDialog, QFormLayout,
-    QHBoxLayout, QLineEdit, QPushButton, QSpinBox, QWidget,
+    QCheckBox,
+    QComboBox,
+    QDialog,
+    QDialogButtonBox,
+    QDoubleSpinBox,
+    QFileDialog,
+    QFormLayout,
+    QHBoxLayout,
+    QLineEdit,
+    QPushButton,
+    QSpinBox,
+    QWidget,
 )
 
-from pipeline.imaging import RawLayout
-from pipeline.importing import ImportParams, import_study
-from pipeline.study import Study
+from pipeline.io.images import RawLayout
+from pipeline.io.importing import ImportParams, import_study
+from pipeline.io.study import Study
 
 
 class ImportDialog(QDialog):
@@ -68,8 +78,13 @@ class ImportDialog(QDialog):
         raw = None
         if self.raw.currentIndex() > 0:
             raw = RawLayout(self.raw_width.value(), self.raw_height.value(), planar=self.raw.currentIndex() == 1)
-        return ImportParams(pixel_mm=self.pixel.value(), spacing_mm=self.spacing.value(),
-                            shrink=self.shrink.isChecked(), every=self.every.value(), raw=raw)
+        return ImportParams(
+            pixel_mm=self.pixel.value(),
+            spacing_mm=self.spacing.value(),
+            shrink=self.shrink.isChecked(),
+            every=self.every.value(),
+            raw=raw,
+        )
 
     def run_import(self) -> Study:
         return import_study(self.source.text(), self.out.text(), self.params())

@@ -8,16 +8,22 @@ import os
 import sys
 from pathlib import Path
 
-from PySide6.QtCore import QByteArray, QSettings, Qt
+from PySide6.QtCore import QByteArray, QSettings
 from PySide6.QtGui import QAction, QKeySequence
 from PySide6.QtWidgets import (
-    QApplication, QFileDialog, QLabel, QMainWindow, QMessageBox, QTabWidget, QWidget,
+    QApplication,
+    QFileDialog,
+    QLabel,
+    QMainWindow,
+    QMessageBox,
+    QTabWidget,
+    QWidget,
 )
 
 from app.document import StudyDocument
 from app.errors import error_dialog
 from app.workspaces import WORKSPACES
-from pipeline.study import Study, is_study
+from pipeline.io.study import Study, is_study
 
 ORGANISATION = "MuscleBench"
 APPLICATION = "MuscleBench"
@@ -37,7 +43,7 @@ def data_dir() -> Path:
 
 def default_phantom(seed: int = 0) -> Study:
     """The built-in synthetic phantom study, generated on first use."""
-    from pipeline.phantom import make_phantom_study
+    from pipeline.phantom.generate import make_phantom_study
 
     root = data_dir() / f"phantom-seed{seed}"
     if is_study(root):
@@ -128,7 +134,9 @@ class MainWindow(QMainWindow):
         self.setWindowTitle(f"{study.name}{synthetic} - MuscleBench")
         self.statusBar().showMessage(
             f"{study.root}: {study.n_slices} slices of {study.shape[1]}x{study.shape[0]} px, "
-            f"{study.pixel_mm:g} mm pixels, {study.slice_spacing_mm:g} mm apart", 10000)
+            f"{study.pixel_mm:g} mm pixels, {study.slice_spacing_mm:g} mm apart",
+            10000,
+        )
         self._remember(study.root)
 
     def _on_workspace_status(self, ws: QWidget, text: str) -> None:
@@ -181,9 +189,12 @@ class MainWindow(QMainWindow):
             self.set_study(default_phantom())
 
     def _on_about_triggered(self) -> None:
-        QMessageBox.about(self, "About MuscleBench",
-                          "MuscleBench turns colour cryosection photographs into measured, "
-                          "dynamic muscle models (after Levine 1997).")
+        QMessageBox.about(
+            self,
+            "About MuscleBench",
+            "MuscleBench turns colour cryosection photographs into measured, "
+            "dynamic muscle models (after Levine 1997).",
+        )
 
     # -- settings ---------------------------------------------------------
     def _restore_geometry(self) -> None:

@@ -1,9 +1,9 @@
-"""Undoable outline edits: the pipeline's :class:`~pipeline.outline.OutlineEdit`
+"""Undoable outline edits: the pipeline's :class:`~pipeline.io.outlines.OutlineEdit`
 wrapped in a ``QUndoCommand`` on the document's one undo stack.
 
 The workspace computes the edit first (the outline before and after, by a
 pipeline function), then pushes an :class:`OutlineEditCommand`; its
-``redo()`` applies the edit with :func:`~pipeline.outline.commit_edit`, which
+``redo()`` applies the edit with :func:`~pipeline.io.outlines.commit_edit`, which
 saves ``outlines/<muscle>.json`` at once, and ``undo()`` reverts it the same
 way, so the file on disk always matches what the user sees. One command may
 hold several slices' edits (propagation, interpolation): one step to undo.
@@ -19,7 +19,14 @@ from PySide6.QtCore import QObject
 from PySide6.QtGui import QUndoCommand
 
 from pipeline.errors import MuscleBenchError
-from pipeline.outline import MuscleOutlines, OutlineEdit, apply_edit, load_outlines, outlines_path, save_outlines
+from pipeline.io.outlines import (
+    MuscleOutlines,
+    OutlineEdit,
+    apply_edit,
+    load_outlines,
+    outlines_path,
+    save_outlines,
+)
 
 #: Command ids for ``mergeWith`` (Qt requires a non-negative int).
 ROUGH_OUTLINE_ID = 4101
@@ -94,8 +101,7 @@ class OutlineEditCommand(QUndoCommand):
         never merges.
     """
 
-    def __init__(self, store: OutlineStore, edits: list[OutlineEdit], *, label: str | None = None,
-                 merge_key=None):
+    def __init__(self, store: OutlineStore, edits: list[OutlineEdit], *, label: str | None = None, merge_key=None):
         if not edits:
             raise MuscleBenchError("an outline command needs at least one edit")
         if len({e.muscle for e in edits}) != 1:
@@ -140,8 +146,9 @@ class OutlineEditCommand(QUndoCommand):
         return True
 
 
-def push_edits(document, store: OutlineStore, edits: list[OutlineEdit], *, label: str | None = None,
-               merge_key=None) -> None:
+def push_edits(
+    document, store: OutlineStore, edits: list[OutlineEdit], *, label: str | None = None, merge_key=None
+) -> None:
     """Check ``edits`` against the current outlines, then push them as one
     command on the document's undo stack (which applies and saves them).
 

@@ -10,15 +10,25 @@ from __future__ import annotations
 from PySide6.QtCore import Qt
 from PySide6.QtGui import QKeySequence
 from PySide6.QtWidgets import (
-    QAbstractItemView, QDialog, QDialogButtonBox, QHeaderView, QTableWidget, QTableWidgetItem, QVBoxLayout,
+    QAbstractItemView,
+    QDialog,
+    QDialogButtonBox,
+    QHeaderView,
+    QTableWidget,
+    QTableWidgetItem,
+    QVBoxLayout,
     QWidget,
 )
 
 #: (action name, key sequence, group, what it does)
 SHORTCUTS: list[tuple[str, str, str, str]] = [
     ("seed", "S", "Tools", "Seed: click inside a muscle for its rough outline"),
-    ("tendon_colour", "K", "Tools",
-     "Tendon colour: click the light tendon; outlines and propagation take that colour in too (Step 2)"),
+    (
+        "tendon_colour",
+        "K",
+        "Tools",
+        "Tendon colour: click the light tendon; outlines and propagation take that colour in too (Step 2)",
+    ),
     ("vertex", "V", "Tools", "Edit vertices: drag a handle; double-click an edge to insert; Ctrl+click to delete"),
     ("lasso_add", "L", "Tools", "Lasso add: draw around an area to add (lighter tendon)"),
     ("lasso_subtract", "Shift+L", "Tools", "Lasso subtract: draw around an area to remove (a vessel)"),

@@ -2,7 +2,7 @@
 edit them (SPEC section 5).
 
 :class:`SliceSet` holds the slices of the muscle in the slice-plane
-workspace, origin to insertion, each a :class:`pipeline.slicing.MeshSlice`
+workspace, origin to insertion, each a :class:`pipeline.slicing.planes.MeshSlice`
 with a tendon value. The workspace computes an edit (the new cut, its place
 in the list) first, checks it, and pushes one of the ``QUndoCommand``\\ s
 below onto the document's undo stack; ``redo`` and ``undo`` only swap the
@@ -18,8 +18,8 @@ from PySide6.QtCore import QObject, Signal
 from PySide6.QtGui import QUndoCommand
 
 from pipeline.errors import MuscleBenchError
-from pipeline.points_format import PointsMuscle
-from pipeline.slicing import MeshSlice, check_slice_order
+from pipeline.io.points import PointsMuscle
+from pipeline.slicing.planes import MeshSlice, check_slice_order
 
 
 @dataclass(frozen=True)
@@ -208,7 +208,7 @@ class ReplaceSlicesCommand(QUndoCommand):
 
 
 class AutoSliceCommand(ReplaceSlicesCommand):
-    """The slices of :func:`pipeline.slicing.auto_slice` replace the list."""
+    """The slices of :func:`pipeline.slicing.planes.auto_slice` replace the list."""
 
     def __init__(self, slice_set: SliceSet, slices: list[SlicerSlice]):
         super().__init__(slice_set, slices, f"Auto-slice {len(slices)} planes")

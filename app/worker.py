@@ -56,8 +56,12 @@ class _Runnable(QRunnable):
     def run(self) -> None:
         task = self.task
         try:
-            result = self.fn(*self.args, progress=lambda s, f: task.progress.emit(str(s), float(f)),
-                             cancelled=task.is_cancelled, **self.kwargs)
+            result = self.fn(
+                *self.args,
+                progress=lambda s, f: task.progress.emit(str(s), float(f)),
+                cancelled=task.is_cancelled,
+                **self.kwargs,
+            )
         except CancelledError:
             task.cancelledDone.emit()
         except Exception as exc:  # noqa: BLE001 - reported to the GUI

@@ -1,8 +1,11 @@
 """One family of errors for everything MuscleBench rejects.
 
-Every error derives from :class:`ValueError`, so callers that only know the
-standard library still catch it; the GUI shows its message in a dialog and the
-CLI prints it on stderr and exits 2.
+A :class:`MuscleBenchError` means bad input and nothing else: the GUI shows
+its message in a dialog and the CLI prints it on stderr and exits 2. It
+derives from :class:`ValueError`, so callers that only know the standard
+library still catch it. Any other exception is a bug (a traceback, exit 1).
+Cancellation is not an error of the input: :class:`CancelledError` stands
+apart from both.
 """
 
 from __future__ import annotations
@@ -29,5 +32,5 @@ class FormatError(MuscleBenchError):
         super().__init__(f"{where}: {message}")
 
 
-class CancelledError(MuscleBenchError):
+class CancelledError(Exception):
     """Long work stopped by the user; nothing was written."""

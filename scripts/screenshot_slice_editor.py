@@ -16,7 +16,12 @@ import sys
 import tempfile
 from pathlib import Path
 
-from shots import ROOT, open_window, save, wait  # first: puts the repository on sys.path
+from shots import (  # first: puts the repository on sys.path
+    ROOT,
+    open_window,
+    save,
+    wait,
+)
 
 REAL_SLICE = ROOT.parent / "shared" / "data" / "visible-female-avf1432a.png"
 #: An arm muscle on the real slice (x = col, y = row), found by looking at it.
@@ -24,7 +29,7 @@ REAL_SEED = (1720, 285)
 
 
 def phantom_shot(app) -> None:
-    from pipeline.phantom import load_truth, make_phantom_study
+    from pipeline.phantom.generate import load_truth, make_phantom_study
 
     with tempfile.TemporaryDirectory() as tmp:
         study = make_phantom_study(Path(tmp) / "phantom", seed=0)
@@ -60,15 +65,20 @@ def phantom_shot(app) -> None:
 
 
 def real_shot(app) -> None:
-    from pipeline.imaging import load_image
-    from pipeline.study import Study
+    from pipeline.io.images import load_image
+    from pipeline.io.study import Study
 
     if not REAL_SLICE.is_file():
         print(f"skipped: {REAL_SLICE} is absent")
         return
     with tempfile.TemporaryDirectory() as tmp:
-        study = Study.create(Path(tmp) / "real", "Visible Human Female 1432a", [load_image(REAL_SLICE)],
-                             pixel_mm=0.33, slice_spacing_mm=0.33)
+        study = Study.create(
+            Path(tmp) / "real",
+            "Visible Human Female 1432a",
+            [load_image(REAL_SLICE)],
+            pixel_mm=0.33,
+            slice_spacing_mm=0.33,
+        )
         window = open_window(study)
         ws = window.workspace("SliceEditorWorkspace")
         window.document.set_muscle("Biceps brachii")

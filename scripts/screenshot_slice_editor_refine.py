@@ -26,7 +26,7 @@ from shots import open_window, save, wait  # first: puts the repository on sys.p
 def main() -> None:
     from PySide6.QtWidgets import QApplication
 
-    from pipeline.phantom import load_truth, make_phantom_study
+    from pipeline.phantom.generate import load_truth, make_phantom_study
 
     app = QApplication.instance() or QApplication(sys.argv)
     with tempfile.TemporaryDirectory() as tmp:
@@ -66,7 +66,7 @@ def tendon_screenshot(app, window, ws, truth) -> None:
     k0 = int(m.seed["slice"])
     # the inferior slice where the tendon is about half the cross-section: dark muscle and light tendon side by side
     fraction = own_tendon.sum(axis=(1, 2)) / np.maximum((truth.labels == m.label).sum(axis=(1, 2)), 1)
-    end = k0 + 1 + int(np.argmin(np.abs(fraction[k0 + 1:] - 0.5)))
+    end = k0 + 1 + int(np.argmin(np.abs(fraction[k0 + 1 :] - 0.5)))
     for k in list(ws.store.get(m.name).slices):
         ws.commit(k, None, "clear for the screenshot")
     window.document.set_slice(end)

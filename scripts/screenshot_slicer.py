@@ -2,21 +2,23 @@
 synthetic phantom's biceps (low mesh), auto-sliced into 12 planes with tendon
 values from the phantom's labels, one slice selected (run under xvfb-run)."""
 
-import sys
 import tempfile
 from pathlib import Path
 
-from shots import save, wait  # first: puts the repository on sys.path
-
 from PySide6.QtWidgets import QApplication
+from shots import save, wait  # first: puts the repository on sys.path
 
 
 def main() -> int:
     app = QApplication.instance() or QApplication([])
     from app.document import StudyDocument
     from app.workspaces.slicer import SlicerWorkspace
-    from pipeline.phantom import load_truth, make_phantom_study
-    from pipeline.reconstruct import ReconstructParams, reconstruct, write_reconstruction
+    from pipeline.phantom.generate import load_truth, make_phantom_study
+    from pipeline.surface.reconstruct import (
+        ReconstructParams,
+        reconstruct,
+        write_reconstruction,
+    )
 
     with tempfile.TemporaryDirectory() as tmp:
         study = make_phantom_study(Path(tmp) / "phantom", seed=0, slices=24, size=240)

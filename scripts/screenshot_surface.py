@@ -2,20 +2,18 @@
 reconstructing the synthetic phantom's biceps from its true labels, the low
 mesh shown with the outline rings (run under xvfb-run)."""
 
-import sys
 import tempfile
 from pathlib import Path
 
-from shots import save, wait  # first: puts the repository on sys.path
-
 from PySide6.QtWidgets import QApplication
+from shots import save, wait  # first: puts the repository on sys.path
 
 
 def main() -> int:
     app = QApplication.instance() or QApplication([])
     from app.document import StudyDocument
     from app.workspaces.reconstruct import SOURCE_TRUTH, ReconstructWorkspace
-    from pipeline.phantom import make_phantom_study
+    from pipeline.phantom.generate import make_phantom_study
 
     with tempfile.TemporaryDirectory() as tmp:
         study = make_phantom_study(Path(tmp) / "phantom", seed=0, slices=24, size=240)

@@ -5,22 +5,23 @@ import sys
 import tempfile
 from pathlib import Path
 
-from shots import save, wait  # first: puts the repository on sys.path
-
 import numpy as np
 from PySide6.QtWidgets import QApplication
+from shots import save, wait  # first: puts the repository on sys.path
 
 
 def main() -> int:
     app = QApplication.instance() or QApplication([])
     from app.document import StudyDocument
     from app.workspaces.timeline import TimelineWorkspace
-    from pipeline.study import Study
-    from pipeline.synthetic_library import write_synthetic_library
+    from pipeline.io.study import Study
+    from pipeline.model.synthetic_library import write_synthetic_library
 
     with tempfile.TemporaryDirectory() as tmp:
         images = [np.full((32, 32, 3), 40 * k, np.uint8) for k in range(2)]
-        study = Study.create(Path(tmp) / "study", "synthetic library demo", images, pixel_mm=1.0, slice_spacing_mm=1.0, synthetic=True)
+        study = Study.create(
+            Path(tmp) / "study", "synthetic library demo", images, pixel_mm=1.0, slice_spacing_mm=1.0, synthetic=True
+        )
         write_synthetic_library(study.points_dir, 31)
         ws = TimelineWorkspace(StudyDocument(study))
         ws.resize(1500, 850)

@@ -54,7 +54,7 @@ def save(widget, name: str) -> Path:
             corner = view.mapTo(widget, QPoint(0, 0))
             shot = np.asarray(view.screenshot(return_img=True))[..., :3]
             h, w = min(shot.shape[0], rgb.shape[0] - corner.y()), min(shot.shape[1], rgb.shape[1] - corner.x())
-            rgb[corner.y():corner.y() + h, corner.x():corner.x() + w] = shot[:h, :w]
+            rgb[corner.y() : corner.y() + h, corner.x() : corner.x() + w] = shot[:h, :w]
     Image.fromarray(rgb).quantize(colors=192, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
     print(f"{path}: {path.stat().st_size // 1024} kB")
     return path

@@ -11,6 +11,10 @@
     skipped where it is absent (a user's clone).
 
 Tests must not write into these studies' folders; copy them first.
+
+Markers: a test that uses ``qtbot`` is marked ``gui`` (it needs a display),
+and one that uses the full ``phantom_study`` is marked ``slow`` (making it
+takes seconds); ``make test-fast`` leaves both out.
 """
 
 from __future__ import annotations
@@ -20,8 +24,8 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.phantom import make_phantom_study
-from pipeline.study import Study
+from pipeline.io.study import Study
+from pipeline.phantom.generate import make_phantom_study
 
 REAL_SLICE = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "visible-female-avf1432a.png"
 
@@ -49,3 +53,12 @@ def real_slice_path() -> Path:
     if not path.is_file():
         pytest.skip("the real Visible Human slice is not in ../shared/data (a user's clone)")
     return path
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        names = getattr(item, "fixturenames", ())
+        if "qtbot" in names:
+            item.add_marker(pytest.mark.gui)
+        if "phantom_study" in names:
+            item.add_marker(pytest.mark.slow)

@@ -50,8 +50,15 @@ class AreaPlot(QWidget):
         if x.size:
             ax.plot(x, y, "-o", color="#b3261e", markersize=4, linewidth=1.5)
             if selected is not None and 0 <= selected < x.size:
-                ax.plot([x[selected]], [y[selected]], "o", markersize=10, markerfacecolor="none",
-                        markeredgecolor="#1f6feb", markeredgewidth=2)
+                ax.plot(
+                    [x[selected]],
+                    [y[selected]],
+                    "o",
+                    markersize=10,
+                    markerfacecolor="none",
+                    markeredgecolor="#1f6feb",
+                    markeredgewidth=2,
+                )
             ax.set_ylim(0, max(1.0, float(y.max())) * 1.1)
             if tendon is not None:
                 t = np.asarray(tendon, float).reshape(-1)

@@ -21,12 +21,25 @@ from pathlib import Path
 
 from PySide6.QtCore import Signal
 from PySide6.QtWidgets import (
-    QAbstractItemView, QHBoxLayout, QHeaderView, QLabel, QPushButton, QTableWidget, QTableWidgetItem,
-    QVBoxLayout, QWidget,
+    QAbstractItemView,
+    QHBoxLayout,
+    QHeaderView,
+    QLabel,
+    QPushButton,
+    QTableWidget,
+    QTableWidgetItem,
+    QVBoxLayout,
+    QWidget,
 )
 
 from pipeline.errors import MuscleBenchError
-from pipeline.trajectory import POSITION_COLUMNS, ROTATION_COLUMNS, Keyframe, read_keyframes_csv, write_keyframes_csv
+from pipeline.model.trajectory import (
+    POSITION_COLUMNS,
+    ROTATION_COLUMNS,
+    Keyframe,
+    read_keyframes_csv,
+    write_keyframes_csv,
+)
 
 
 def _cells(k: Keyframe, rotations: bool) -> list[float]:
@@ -42,7 +55,7 @@ class KeyframeEditor(QWidget):
     Signals
     -------
     keyframesChanged(list)
-        A valid list of :class:`pipeline.trajectory.Keyframe` after an edit.
+        A valid list of :class:`pipeline.model.trajectory.Keyframe` after an edit.
     currentKeyframeChanged(int)
         The selected row (-1: none), for a view to highlight.
     loadRequested(), saveRequested()
@@ -127,9 +140,13 @@ class KeyframeEditor(QWidget):
                 try:
                     value = float(text)
                 except ValueError:
-                    raise MuscleBenchError(f"keyframe {row + 1}: expected a number in column {name!r}, got {text!r}") from None
+                    raise MuscleBenchError(
+                        f"keyframe {row + 1}: expected a number in column {name!r}, got {text!r}"
+                    ) from None
                 if not math.isfinite(value):
-                    raise MuscleBenchError(f"keyframe {row + 1}: expected a finite number in column {name!r}, got {text!r}")
+                    raise MuscleBenchError(
+                        f"keyframe {row + 1}: expected a finite number in column {name!r}, got {text!r}"
+                    )
                 values.append(value)
             rows.append(values)
         if len(rows) < 2:
@@ -137,11 +154,14 @@ class KeyframeEditor(QWidget):
         for row in range(1, len(rows)):
             if rows[row][0] <= rows[row - 1][0]:
                 raise MuscleBenchError(
-                    f"keyframe {row + 1}: expected a time after {rows[row - 1][0]:g} (keyframe {row}), got {rows[row][0]:g}"
+                    f"keyframe {row + 1}: expected a time after {rows[row - 1][0]:g} (keyframe {row}), got "
+                    f"{rows[row][0]:g}"
                 )
         return [
             Keyframe(
-                time=v[0], origin=tuple(v[1:4]), insertion=tuple(v[4:7]),
+                time=v[0],
+                origin=tuple(v[1:4]),
+                insertion=tuple(v[4:7]),
                 origin_euler_deg=tuple(v[7:10]) if self._rotations else None,
                 insertion_euler_deg=tuple(v[10:13]) if self._rotations else None,
             )

@@ -89,8 +89,10 @@ class StrokeItem(QGraphicsObject):
         poly = QPolygonF([QPointF(x + PIXEL_CENTRE, y + PIXEL_CENTRE) for x, y in self._points])
         if self._mode == "brush":
             scale = painter.worldTransform().m11()
-            pen = QPen(QColor(self._colour.red(), self._colour.green(), self._colour.blue(), 110),
-                       2 * self.brush_radius * scale)
+            pen = QPen(
+                QColor(self._colour.red(), self._colour.green(), self._colour.blue(), 110),
+                2 * self.brush_radius * scale,
+            )
             pen.setCosmetic(True)
             pen.setCapStyle(Qt.PenCapStyle.RoundCap)
             pen.setJoinStyle(Qt.PenJoinStyle.RoundJoin)
@@ -147,4 +149,3 @@ class StrokeItem(QGraphicsObject):
         self.update()
         event.accept()
         self.strokeFinished.emit(mode, points)
-

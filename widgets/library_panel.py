@@ -11,13 +11,21 @@ import numpy as np
 from PySide6.QtCore import Qt, Signal
 from PySide6.QtGui import QColor
 from PySide6.QtWidgets import (
-    QAbstractItemView, QHBoxLayout, QHeaderView, QLabel, QPushButton, QSplitter, QTableWidget,
-    QTableWidgetItem, QVBoxLayout, QWidget,
+    QAbstractItemView,
+    QHBoxLayout,
+    QHeaderView,
+    QLabel,
+    QPushButton,
+    QSplitter,
+    QTableWidget,
+    QTableWidgetItem,
+    QVBoxLayout,
+    QWidget,
 )
 
 from pipeline.errors import FormatError, MuscleBenchError
-from pipeline.points_format import PointsMuscle, polygon_area_mm2, read_library
-from pipeline.wireframe import slice_depths
+from pipeline.io.points import PointsMuscle, polygon_area_mm2, read_library
+from pipeline.model.wireframe import slice_depths
 
 #: Resolution of the rest model used for the volume and the preview.
 PREVIEW_LAT = 24
@@ -73,8 +81,8 @@ def plane_volume_mm3(muscle: PointsMuscle) -> float:
 
 def rest_pose(muscle: PointsMuscle, *, lat: int = PREVIEW_LAT, long: int = PREVIEW_LONG):
     """The muscle model posed at rest (its own origin and insertion)."""
-    from pipeline.muscle_model import pose
-    from pipeline.wireframe import build_wireframe
+    from pipeline.model.pose import pose
+    from pipeline.model.wireframe import build_wireframe
 
     wireframe = build_wireframe(muscle, lat=lat, long=long)
     return pose(wireframe, wireframe.origin, wireframe.insertion)
@@ -93,12 +101,11 @@ def library_entries(folder: str | Path) -> list[LibraryEntry]:
     for muscle in muscles:
         path = folder / f"{muscle.name}.points"
         try:
-            from pipeline.measures import measure
+            from pipeline.model.measures import measure
 
             entries.append(LibraryEntry(muscle.name, path, muscle, measure(rest_pose(muscle)).volume_mm3, "model"))
         except (MuscleBenchError, ImportError) as exc:
-            entries.append(LibraryEntry(muscle.name, path, muscle, plane_volume_mm3(muscle), "planes",
-                                        f"model: {exc}"))
+            entries.append(LibraryEntry(muscle.name, path, muscle, plane_volume_mm3(muscle), "planes", f"model: {exc}"))
     for exc in errors:
         path = Path(exc.path) if isinstance(exc, FormatError) else folder
         entries.append(LibraryEntry(path.stem, path, None, error=str(exc)))
@@ -218,12 +225,13 @@ class LibraryPanel(QWidget):
             raise MuscleBenchError(f"library: no muscle named {name!r} in {self.folder}")
         if e.muscle is None:
             raise MuscleBenchError(e.error)
-        from pipeline.measures import pose_mesh
+        from pipeline.model.measures import pose_mesh
 
         mesh = pose_mesh(rest_pose(e.muscle))
         self.preview_label.setText(
             f"{e.name}: model at rest, {PREVIEW_LONG} x {PREVIEW_LAT} vertices, length {e.length_mm:.1f} mm, "
-            f"volume {e.volume_mm3:.0f} mm³ (muscle red, tendon grey-blue)")
+            f"volume {e.volume_mm3:.0f} mm³ (muscle red, tendon grey-blue)"
+        )
         if self.preview is not None:
             self.preview.set_mesh("model", mesh, rgb_array="RGB")
             self.preview.set_polyline("line of action", e.muscle.centroids, color=(1.0, 0.85, 0.1), width=3)

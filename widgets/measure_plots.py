@@ -102,11 +102,17 @@ def render_measure_plots(
 
     width, height = (max(int(v), low) for v, low in zip(size_px, (120, 200)))
     times = np.asarray(times, float)
-    series = {"times": times, "length_mm": np.asarray(length_mm, float), "volume_mm3": np.asarray(volume_mm3, float),
-              "muscle_volume_mm3": np.asarray(muscle_volume_mm3, float),
-              **{f"area {k}": np.asarray(v, float) for k, v in areas_mm2.items()}}
+    series = {
+        "times": times,
+        "length_mm": np.asarray(length_mm, float),
+        "volume_mm3": np.asarray(volume_mm3, float),
+        "muscle_volume_mm3": np.asarray(muscle_volume_mm3, float),
+        **{f"area {k}": np.asarray(v, float) for k, v in areas_mm2.items()},
+    }
     if any(len(v) != len(times) for v in series.values()):
-        raise ValueError(f"plots: expected every series of {len(times)} values, got lengths {[len(v) for v in series.values()]}")
+        raise ValueError(
+            f"plots: expected every series of {len(times)} values, got lengths {[len(v) for v in series.values()]}"
+        )
     figure = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
     canvas = FigureCanvasAgg(figure)
     figure.subplots_adjust(left=70 / width, right=1 - 12 / width, top=1 - 22 / height, bottom=40 / height, hspace=0.28)
@@ -133,8 +139,14 @@ def render_measure_plots(
     if skipped is not None and np.any(skipped):
         skipped_times = times[np.asarray(skipped, bool)]
         for ax in axes:
-            ax.scatter(skipped_times, np.full(len(skipped_times), ax.get_ylim()[0]), marker="x", color="#d08000", s=14,
-                       clip_on=False)
+            ax.scatter(
+                skipped_times,
+                np.full(len(skipped_times), ax.get_ylim()[0]),
+                marker="x",
+                color="#d08000",
+                s=14,
+                clip_on=False,
+            )
     if len(times):
         length_axes.set_xlim(times[0], times[-1] if times[-1] > times[0] else times[0] + 1.0)
     length_axes.set_ylabel("length (mm)")

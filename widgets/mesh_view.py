@@ -109,8 +109,15 @@ class MeshView(QWidget):
 
     layersChanged = Signal()
 
-    def __init__(self, parent: QWidget | None = None, *, lighting: str = "light kit", native_window: bool | None = None,
-                 gradient_background: bool = True, multi_samples: int | None = None):
+    def __init__(
+        self,
+        parent: QWidget | None = None,
+        *,
+        lighting: str = "light kit",
+        native_window: bool | None = None,
+        gradient_background: bool = True,
+        multi_samples: int | None = None,
+    ):
         super().__init__(parent)
         if lighting not in LIGHTINGS:
             raise MuscleBenchError(f"mesh view: expected lighting one of {LIGHTINGS}, got {lighting!r}")
@@ -172,8 +179,14 @@ class MeshView(QWidget):
         if mesh is None or mesh.n_points == 0:
             raise MuscleBenchError(f"mesh view: layer {name!r} has no points to show")
         kwargs = dict(
-            name=name, opacity=float(opacity), show_edges=show_edges, pickable=pickable,
-            smooth_shading=smooth_shading, specular=0.35, specular_power=30.0, reset_camera=False,
+            name=name,
+            opacity=float(opacity),
+            show_edges=show_edges,
+            pickable=pickable,
+            smooth_shading=smooth_shading,
+            specular=0.35,
+            specular_power=30.0,
+            reset_camera=False,
             edge_color=(0.35, 0.1, 0.1),
         )
         if rgb_array is not None:
@@ -182,8 +195,17 @@ class MeshView(QWidget):
             kwargs.update(color=color)
         self._add(name, mesh, visible, **kwargs)
 
-    def set_loops(self, name: str, loops: Sequence[np.ndarray], *, color=(0.2, 0.9, 0.3), width: float = 3.0,
-                  closed: bool = True, colors: Sequence | None = None, visible: bool = True) -> None:
+    def set_loops(
+        self,
+        name: str,
+        loops: Sequence[np.ndarray],
+        *,
+        color=(0.2, 0.9, 0.3),
+        width: float = 3.0,
+        closed: bool = True,
+        colors: Sequence | None = None,
+        visible: bool = True,
+    ) -> None:
         """Show ``loops`` (each an ordered (N, 3) array, mm) as the line layer ``name``.
 
         ``colors`` gives one colour per loop (RGB 0 to 1), else all are ``color``.
@@ -193,8 +215,9 @@ class MeshView(QWidget):
         if poly.n_points == 0:
             self.remove_layer(name)
             return
-        kwargs = dict(name=name, line_width=width, render_lines_as_tubes=True, pickable=False, reset_camera=False,
-                      lighting=False)
+        kwargs = dict(
+            name=name, line_width=width, render_lines_as_tubes=True, pickable=False, reset_camera=False, lighting=False
+        )
         if colors is not None:
             rgb = np.asarray(colors, float).reshape(-1, 3)
             if len(rgb) != poly.n_cells:
@@ -205,8 +228,9 @@ class MeshView(QWidget):
             kwargs.update(color=color)
         self._add(name, poly, visible, **kwargs)
 
-    def set_polyline(self, name: str, points: np.ndarray, *, color=(1.0, 0.85, 0.1), width: float = 4.0,
-                     visible: bool = True) -> None:
+    def set_polyline(
+        self, name: str, points: np.ndarray, *, color=(1.0, 0.85, 0.1), width: float = 4.0, visible: bool = True
+    ) -> None:
         """Show an open polyline through ``points`` ((N, 3), mm); fewer than 2 removes it."""
         pts = np.asarray(points, float).reshape(-1, 3)
         if len(pts) < 2:
@@ -214,15 +238,26 @@ class MeshView(QWidget):
             return
         self.set_loops(name, [pts], color=color, width=width, closed=False, visible=visible)
 
-    def set_points(self, name: str, points: np.ndarray, *, color=(1.0, 1.0, 1.0), size: float = 10.0,
-                   visible: bool = True) -> None:
+    def set_points(
+        self, name: str, points: np.ndarray, *, color=(1.0, 1.0, 1.0), size: float = 10.0, visible: bool = True
+    ) -> None:
         """Show ``points`` ((N, 3), mm) as spheres; none removes the layer."""
         pts = np.asarray(points, float).reshape(-1, 3)
         if len(pts) == 0:
             self.remove_layer(name)
             return
-        self._add(name, pv.PolyData(pts), visible, name=name, color=color, point_size=size,
-                  render_points_as_spheres=True, pickable=False, reset_camera=False, lighting=False)
+        self._add(
+            name,
+            pv.PolyData(pts),
+            visible,
+            name=name,
+            color=color,
+            point_size=size,
+            render_points_as_spheres=True,
+            pickable=False,
+            reset_camera=False,
+            lighting=False,
+        )
 
     def _add(self, layer: str, data: pv.DataSet, visible: bool, **kwargs) -> None:
         actor = self.plotter.add_mesh(data, render=False, **kwargs)

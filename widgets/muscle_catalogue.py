@@ -17,9 +17,22 @@ from pathlib import Path
 from PySide6.QtCore import QSize, Qt, QTimer, Signal
 from PySide6.QtGui import QIcon, QPixmap
 from PySide6.QtWidgets import (
-    QAbstractItemView, QDialog, QFileDialog, QHBoxLayout, QHeaderView, QLabel, QListWidget,
-    QListWidgetItem, QPlainTextEdit, QPushButton, QScrollArea, QSplitter, QTableWidget,
-    QTableWidgetItem, QVBoxLayout, QWidget,
+    QAbstractItemView,
+    QDialog,
+    QFileDialog,
+    QHBoxLayout,
+    QHeaderView,
+    QLabel,
+    QListWidget,
+    QListWidgetItem,
+    QPlainTextEdit,
+    QPushButton,
+    QScrollArea,
+    QSplitter,
+    QTableWidget,
+    QTableWidgetItem,
+    QVBoxLayout,
+    QWidget,
 )
 
 COLUMNS = ("Muscle", "Origin", "Insertion", "Modelled")
@@ -73,8 +86,9 @@ class MuscleCatalogueWidget(QWidget):
         self.title = QLabel(self)
         self.title.setStyleSheet("font-weight: bold")
         self.notes = QPlainTextEdit(self)
-        self.notes.setPlaceholderText("Your notes on this muscle: where it starts, what it touches, "
-                                      "what to watch for (saved in the study)")
+        self.notes.setPlaceholderText(
+            "Your notes on this muscle: where it starts, what it touches, what to watch for (saved in the study)"
+        )
         self.images = QListWidget(self)
         self.images.setViewMode(QListWidget.ViewMode.IconMode)
         self.images.setIconSize(QSize(96, 96))
@@ -134,15 +148,24 @@ class MuscleCatalogueWidget(QWidget):
 
     def _fill(self) -> None:
         self.table.blockSignals(True)
-        rows = [(self._aliases.get(e["name"].lower(), e["name"]), e.get("origin", ""), e.get("insertion", ""),
-                 "yes" if e.get("modelled") else "no", e.get("table", "")) for e in self.entries]
+        rows = [
+            (
+                self._aliases.get(e["name"].lower(), e["name"]),
+                e.get("origin", ""),
+                e.get("insertion", ""),
+                "yes" if e.get("modelled") else "no",
+                e.get("table", ""),
+            )
+            for e in self.entries
+        ]
         rows += [(n, "(in this study)", "", "", "") for n in self._study_muscles]
         self.table.setRowCount(len(rows))
         for r, (name, origin, insertion, modelled, table) in enumerate(rows):
             for c, text in enumerate((name, origin, insertion, modelled)):
                 item = QTableWidgetItem(str(text))
-                item.setToolTip(f"{name}: origin {origin}; insertion {insertion}"
-                                + (f" (thesis Table {table})" if table else ""))
+                item.setToolTip(
+                    f"{name}: origin {origin}; insertion {insertion}" + (f" (thesis Table {table})" if table else "")
+                )
                 self.table.setItem(r, c, item)
         self.table.blockSignals(False)
         self._select_row(self._muscle)
@@ -198,8 +221,15 @@ class MuscleCatalogueWidget(QWidget):
         self.images.clear()
         for path in paths:
             pixmap = QPixmap(str(path))
-            icon = QIcon(pixmap.scaled(96, 96, Qt.AspectRatioMode.KeepAspectRatio,
-                                       Qt.TransformationMode.SmoothTransformation)) if not pixmap.isNull() else QIcon()
+            icon = (
+                QIcon(
+                    pixmap.scaled(
+                        96, 96, Qt.AspectRatioMode.KeepAspectRatio, Qt.TransformationMode.SmoothTransformation
+                    )
+                )
+                if not pixmap.isNull()
+                else QIcon()
+            )
             item = QListWidgetItem(icon, Path(path).name)
             item.setData(Qt.ItemDataRole.UserRole, str(path))
             item.setToolTip(str(path))

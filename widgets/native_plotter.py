@@ -27,10 +27,10 @@ from __future__ import annotations
 import contextlib
 
 import vtkmodules.vtkRenderingOpenGL2  # noqa: F401  (registers the OpenGL render window the factory makes)
+from PySide6.QtWidgets import QWidget
 from pyvista import global_theme
 from pyvista.plotting import BasePlotter
 from pyvista.plotting.render_window_interactor import RenderWindowInteractor
-from PySide6.QtWidgets import QWidget
 from vtkmodules.qt.QVTKRenderWindowInteractor import QVTKRenderWindowInteractor
 
 #: pyvista 0.50 made ``render_window`` settable (``ren_win`` before).

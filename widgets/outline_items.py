@@ -1,6 +1,6 @@
 """Graphics items that draw muscle outlines over a :class:`~widgets.slice_view.SliceView`.
 
-An :class:`OutlineItem` draws one :class:`~pipeline.outline.SliceOutline`
+An :class:`OutlineItem` draws one :class:`~pipeline.io.outlines.SliceOutline`
 in image pixel coordinates: every region's outer ring with its holes
 (even-odd fill), the tendon part hatched, and, when editable, a handle on
 every vertex. Dragging a handle moves the vertex on screen only and reports
@@ -23,7 +23,7 @@ from PySide6.QtCore import QObject, QPointF, QRectF, Qt, Signal
 from PySide6.QtGui import QBrush, QColor, QPainter, QPainterPath, QPen, QPolygonF
 from PySide6.QtWidgets import QGraphicsItem, QGraphicsPathItem, QStyleOptionGraphicsItem
 
-from pipeline.outline import SliceOutline
+from pipeline.io.outlines import SliceOutline
 
 #: Offset from outline coordinates (pixel centres on integers) to scene coordinates.
 PIXEL_CENTRE = 0.5
@@ -43,9 +43,16 @@ STATUS_COLOURS = {
 
 #: Distinct colours for showing every muscle's outline at once.
 MUSCLE_PALETTE = [
-    QColor(255, 215, 0), QColor(0, 220, 255), QColor(255, 90, 200), QColor(120, 255, 120),
-    QColor(255, 140, 40), QColor(160, 130, 255), QColor(255, 255, 255), QColor(60, 255, 200),
-    QColor(255, 80, 80), QColor(200, 255, 60),
+    QColor(255, 215, 0),
+    QColor(0, 220, 255),
+    QColor(255, 90, 200),
+    QColor(120, 255, 120),
+    QColor(255, 140, 40),
+    QColor(160, 130, 255),
+    QColor(255, 255, 255),
+    QColor(60, 255, 200),
+    QColor(255, 80, 80),
+    QColor(200, 255, 60),
 ]
 
 
@@ -111,8 +118,15 @@ class OutlineItem(QGraphicsPathItem):
     vertexDeleteRequested(region, ring, index)
     """
 
-    def __init__(self, outline: SliceOutline | None = None, *, colour: QColor = QColor(60, 220, 90),
-                 editable: bool = False, faint: bool = False, parent: QGraphicsItem | None = None):
+    def __init__(
+        self,
+        outline: SliceOutline | None = None,
+        *,
+        colour: QColor = QColor(60, 220, 90),
+        editable: bool = False,
+        faint: bool = False,
+        parent: QGraphicsItem | None = None,
+    ):
         super().__init__(parent)
         self.signals = OutlineSignals()
         self.vertexMoved = self.signals.vertexMoved
@@ -183,10 +197,12 @@ class OutlineItem(QGraphicsPathItem):
     def _rebuild_vertices(self) -> None:
         if self._rings:
             self._vertices = np.concatenate([pts for _, _, pts in self._rings])
-            self._vertex_keys = np.concatenate([
-                np.column_stack([np.full(len(pts), ri), np.full(len(pts), gi), np.arange(len(pts))])
-                for ri, gi, pts in self._rings
-            ]).astype(int)
+            self._vertex_keys = np.concatenate(
+                [
+                    np.column_stack([np.full(len(pts), ri), np.full(len(pts), gi), np.arange(len(pts))])
+                    for ri, gi, pts in self._rings
+                ]
+            ).astype(int)
         else:
             self._vertices = np.zeros((0, 2))
             self._vertex_keys = np.zeros((0, 3), int)
@@ -246,8 +262,12 @@ class OutlineItem(QGraphicsPathItem):
         size = HANDLE_PX / scale
         pts = self._vertices + PIXEL_CENTRE
         exposed = option.exposedRect
-        inside = ((pts[:, 0] >= exposed.left() - size) & (pts[:, 0] <= exposed.right() + size)
-                  & (pts[:, 1] >= exposed.top() - size) & (pts[:, 1] <= exposed.bottom() + size))
+        inside = (
+            (pts[:, 0] >= exposed.left() - size)
+            & (pts[:, 0] <= exposed.right() + size)
+            & (pts[:, 1] >= exposed.top() - size)
+            & (pts[:, 1] <= exposed.bottom() + size)
+        )
         pts = pts[inside]
         if len(pts) > 4000 and scale < 2:
             pts = pts[:: int(np.ceil(len(pts) / 4000))]

@@ -21,7 +21,9 @@ PLANE_RGB = (0.25, 0.55, 1.0)
 def _vector(values, what: str) -> np.ndarray:
     v = np.asarray(values, float).reshape(-1)
     if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise MuscleBenchError(f"plane widget: expected a finite 3-vector for the {what}, got {np.asarray(values).tolist()}")
+        raise MuscleBenchError(
+            f"plane widget: expected a finite 3-vector for the {what}, got {np.asarray(values).tolist()}"
+        )
     return v
 
 
@@ -43,13 +45,16 @@ class PlaneWidget(QObject):
 
     planeMoved = Signal(object, object)
 
-    def __init__(self, view, bounds, *, origin=None, normal=(0.0, 0.0, 1.0), factor: float = 1.15,
-                 parent: QObject | None = None):
+    def __init__(
+        self, view, bounds, *, origin=None, normal=(0.0, 0.0, 1.0), factor: float = 1.15, parent: QObject | None = None
+    ):
         super().__init__(parent)
         self.view = view
         b = np.asarray(bounds, float).reshape(-1)
         if b.shape != (6,) or not np.all(np.isfinite(b)) or np.any(b[1::2] < b[0::2]):
-            raise MuscleBenchError(f"plane widget: expected bounds (xmin, xmax, ymin, ymax, zmin, zmax), got {b.tolist()}")
+            raise MuscleBenchError(
+                f"plane widget: expected bounds (xmin, xmax, ymin, ymax, zmin, zmax), got {b.tolist()}"
+            )
         self.bounds = tuple(float(v) for v in b)
         centre = 0.5 * (b[0::2] + b[1::2])
         self._origin = centre if origin is None else _vector(origin, "origin")

@@ -48,8 +48,7 @@ class StackStatusBar(QWidget):
         self.setMinimumHeight(14)
         self.setMaximumHeight(14)
         self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Fixed)
-        self.setToolTip("Outline status of every slice: green edited, blue propagated, "
-                        "yellow interpolated, grey empty")
+        self.setToolTip("Outline status of every slice: green edited, blue propagated, yellow interpolated, grey empty")
 
     def set_statuses(self, statuses: list[str], current: int) -> None:
         self.statuses, self.current = list(statuses), int(current)
@@ -66,8 +65,10 @@ class StackStatusBar(QWidget):
             return
         w = self.width() / n
         for k, status in enumerate(self.statuses):
-            painter.fillRect(QRectF(k * w, 0, max(w - (1 if w > 4 else 0), 1), self.height()),
-                             STATUS_COLOURS.get(status, STATUS_COLOURS["empty"]))
+            painter.fillRect(
+                QRectF(k * w, 0, max(w - (1 if w > 4 else 0), 1), self.height()),
+                STATUS_COLOURS.get(status, STATUS_COLOURS["empty"]),
+            )
         painter.setPen(QPen(QColor(255, 255, 255), 2))
         painter.drawRect(QRectF(self.current * w, 1, max(w, 2), self.height() - 2))
 
@@ -121,8 +122,11 @@ class SliceThumbnail(QWidget):
         painter.setPen(QPen(QColor(255, 255, 255) if self.current else colour, 3 if self.current else 2))
         painter.drawRect(target.adjusted(-1, -1, 1, 1))
         painter.setPen(QColor(230, 230, 230))
-        painter.drawText(QRectF(0, self.height() - 20, self.width(), 18), Qt.AlignmentFlag.AlignCenter,
-                         f"{self.k + 1}  {self.status}")
+        painter.drawText(
+            QRectF(0, self.height() - 20, self.width(), 18),
+            Qt.AlignmentFlag.AlignCenter,
+            f"{self.k + 1}  {self.status}",
+        )
 
     def mousePressEvent(self, event) -> None:
         if self.k >= 0 and event.button() == Qt.MouseButton.LeftButton:
@@ -143,8 +147,14 @@ class SliceStripWidget(QWidget):
 
     sliceClicked = Signal(int)
 
-    def __init__(self, image_source: Callable[[int], np.ndarray], n_slices: int, *, radius: int = 3,
-                 parent: QWidget | None = None):
+    def __init__(
+        self,
+        image_source: Callable[[int], np.ndarray],
+        n_slices: int,
+        *,
+        radius: int = 3,
+        parent: QWidget | None = None,
+    ):
         super().__init__(parent)
         self._source = image_source
         self.n_slices = int(n_slices)
@@ -173,8 +183,12 @@ class SliceStripWidget(QWidget):
     def set_outlines(self, outlines: dict[int, object]) -> None:
         """The current muscle's ``{k: SliceOutline}``; slices not in it are empty."""
         self._outlines = dict(outlines)
-        self._statuses = [getattr(self._outlines.get(k), "status", "empty") if k in self._outlines
-                          and self._outlines[k].regions else "empty" for k in range(self.n_slices)]
+        self._statuses = [
+            getattr(self._outlines.get(k), "status", "empty")
+            if k in self._outlines and self._outlines[k].regions
+            else "empty"
+            for k in range(self.n_slices)
+        ]
         self._refresh()
 
     def set_current(self, k: int) -> None:

@@ -66,7 +66,9 @@ class SliceView(QGraphicsView):
         same_size = self._image is not None and self._image.shape == image.shape
         self._image = image
         self._pixmap_item.setPixmap(rgb_to_qpixmap(image))
-        self.scene().setSceneRect(QRectF(-0.5 * image.shape[1], -0.5 * image.shape[0], 2 * image.shape[1], 2 * image.shape[0]))
+        self.scene().setSceneRect(
+            QRectF(-0.5 * image.shape[1], -0.5 * image.shape[0], 2 * image.shape[1], 2 * image.shape[0])
+        )
         if not same_size:
             self._fit_pending = True
             self.fit()

@@ -1,6 +1,6 @@
 """The rough outline's colour threshold as a form: kind, sliders, pre-filter.
 
-Three kinds, as :mod:`pipeline.threshold` defines them: the CIE Lab distance
+Three kinds, as :mod:`pipeline.outline.threshold` defines them: the CIE Lab distance
 from the seed's colour (the default), a box fitted to the seed's
 neighbourhood, and the thesis' fixed RGB box (0 to 50 on each channel).
 Moving a slider emits ``thresholdChanged(threshold)`` after a short pause
@@ -10,7 +10,7 @@ its validation and every default (a kind's sliders start at its dataclass'
 defaults) are the pipeline's.
 
 Below the sliders, the muscle's tendon colour sample (a
-:class:`~pipeline.threshold.TendonColour` the user clicked on the light
+:class:`~pipeline.outline.threshold.TendonColour` the user clicked on the light
 tendon) is shown as a swatch with its CIE Lab values and a Clear button;
 the panel only shows it and emits ``tendonClearRequested`` (the workspace
 owns the sample and its file).
@@ -22,13 +22,26 @@ import cv2
 import numpy as np
 from PySide6.QtCore import Qt, QTimer, Signal
 from PySide6.QtWidgets import (
-    QComboBox, QFormLayout, QGroupBox, QHBoxLayout, QLabel, QPushButton, QSlider, QStackedWidget, QVBoxLayout,
+    QComboBox,
+    QFormLayout,
+    QGroupBox,
+    QHBoxLayout,
+    QLabel,
+    QPushButton,
+    QSlider,
+    QStackedWidget,
+    QVBoxLayout,
     QWidget,
 )
 
 from pipeline.errors import MuscleBenchError
-from pipeline.threshold import (
-    DEFAULT_THRESHOLD, PREFILTERS, LabThreshold, NeighbourhoodBoxThreshold, RGBBoxThreshold, TendonColour,
+from pipeline.outline.threshold import (
+    DEFAULT_THRESHOLD,
+    PREFILTERS,
+    LabThreshold,
+    NeighbourhoodBoxThreshold,
+    RGBBoxThreshold,
+    TendonColour,
     Threshold,
 )
 
@@ -51,8 +64,16 @@ def lab_to_rgb8(lab) -> tuple[int, int, int]:
 class _LabelledSlider(QWidget):
     """A slider with its value shown; ``scale`` turns slider steps into values."""
 
-    def __init__(self, lo: float, hi: float, value: float, *, scale: float = 1.0, fmt: str = "{:g}",
-                 parent: QWidget | None = None):
+    def __init__(
+        self,
+        lo: float,
+        hi: float,
+        value: float,
+        *,
+        scale: float = 1.0,
+        fmt: str = "{:g}",
+        parent: QWidget | None = None,
+    ):
         super().__init__(parent)
         self.scale, self.fmt = scale, fmt
         self.slider = QSlider(Qt.Orientation.Horizontal, self)
@@ -84,7 +105,7 @@ class ThresholdPanel(QWidget):
     Signals
     -------
     thresholdChanged(threshold)
-        The new :data:`~pipeline.threshold.Threshold`, debounced by
+        The new :data:`~pipeline.outline.threshold.Threshold`, debounced by
         :data:`DEBOUNCE_MS`.
     tendonClearRequested()
         The user pressed the tendon colour's Clear button.
@@ -177,14 +198,16 @@ class ThresholdPanel(QWidget):
         self.tendon_clear_button.setEnabled(tendon is not None)
         if tendon is None:
             self.tendon_swatch.setStyleSheet("")
-            self.tendon_label.setText("none: with the Tendon colour tool (K), click the light tendon so the "
-                                      "outline takes it in")
+            self.tendon_label.setText(
+                "none: with the Tendon colour tool (K), click the light tendon so the outline takes it in"
+            )
             return
         r, g, b = lab_to_rgb8(tendon.mean_lab)
         self.tendon_swatch.setStyleSheet(f"background-color: rgb({r}, {g}, {b}); border: 1px solid #808080")
         L, a, bb = tendon.mean_lab
-        self.tendon_label.setText(f"L* {L:.0f}, a* {a:.0f}, b* {bb:.0f}, within {tendon.distance:g} ΔE"
-                                  + (f"<br>{where}" if where else ""))
+        self.tendon_label.setText(
+            f"L* {L:.0f}, a* {a:.0f}, b* {bb:.0f}, within {tendon.distance:g} ΔE" + (f"<br>{where}" if where else "")
+        )
 
     # -- values -----------------------------------------------------------
     def threshold(self) -> Threshold:
@@ -192,18 +215,30 @@ class ThresholdPanel(QWidget):
         kind = self.kind_box.currentData()
         prefilter = self.prefilter_box.currentData()
         if kind == LabThreshold.kind:
-            return LabThreshold(distance=self.lab_distance.value(), radius=int(self.lab_radius.value()),
-                                prefilter=prefilter)
+            return LabThreshold(
+                distance=self.lab_distance.value(), radius=int(self.lab_radius.value()), prefilter=prefilter
+            )
         if kind == NeighbourhoodBoxThreshold.kind:
-            return NeighbourhoodBoxThreshold(k=round(self.box_k.value(), 3), radius=int(self.box_radius.value()),
-                                             prefilter=prefilter)
-        return RGBBoxThreshold(lo=tuple(int(s.value()) for s in self.rgb_lo),
-                               hi=tuple(int(s.value()) for s in self.rgb_hi), prefilter=prefilter)
+            return NeighbourhoodBoxThreshold(
+                k=round(self.box_k.value(), 3), radius=int(self.box_radius.value()), prefilter=prefilter
+            )
+        return RGBBoxThreshold(
+            lo=tuple(int(s.value()) for s in self.rgb_lo),
+            hi=tuple(int(s.value()) for s in self.rgb_hi),
+            prefilter=prefilter,
+        )
 
     def set_threshold(self, threshold: Threshold) -> None:
         """Show ``threshold`` in the form (emits nothing)."""
-        widgets = [self.kind_box, self.prefilter_box, self.lab_distance.slider, self.lab_radius.slider,
-                   self.box_k.slider, self.box_radius.slider, *(s.slider for s in self.rgb_lo + self.rgb_hi)]
+        widgets = [
+            self.kind_box,
+            self.prefilter_box,
+            self.lab_distance.slider,
+            self.lab_radius.slider,
+            self.box_k.slider,
+            self.box_radius.slider,
+            *(s.slider for s in self.rgb_lo + self.rgb_hi),
+        ]
         for w in widgets:
             w.blockSignals(True)
         try:

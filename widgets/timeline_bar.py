@@ -27,7 +27,14 @@ from collections import deque
 
 from PySide6.QtCore import Qt, QTimer, Signal
 from PySide6.QtWidgets import (
-    QCheckBox, QComboBox, QHBoxLayout, QLabel, QSlider, QStyle, QToolButton, QWidget,
+    QCheckBox,
+    QComboBox,
+    QHBoxLayout,
+    QLabel,
+    QSlider,
+    QStyle,
+    QToolButton,
+    QWidget,
 )
 
 #: Speeds offered, as multiples of the nominal frame rate.
@@ -65,10 +72,16 @@ class TimelineBar(QWidget):
         self._measured_fps = 0.0
 
         style = self.style()
-        self.play_button = self._tool_button(style.standardIcon(QStyle.StandardPixmap.SP_MediaPlay), "Play / pause (Space)")
+        self.play_button = self._tool_button(
+            style.standardIcon(QStyle.StandardPixmap.SP_MediaPlay), "Play / pause (Space)"
+        )
         self.play_button.setCheckable(True)
-        self.back_button = self._tool_button(style.standardIcon(QStyle.StandardPixmap.SP_MediaSeekBackward), "Step back one frame")
-        self.forward_button = self._tool_button(style.standardIcon(QStyle.StandardPixmap.SP_MediaSeekForward), "Step forward one frame")
+        self.back_button = self._tool_button(
+            style.standardIcon(QStyle.StandardPixmap.SP_MediaSeekBackward), "Step back one frame"
+        )
+        self.forward_button = self._tool_button(
+            style.standardIcon(QStyle.StandardPixmap.SP_MediaSeekForward), "Step forward one frame"
+        )
         self.slider = QSlider(Qt.Orientation.Horizontal, self)
         self.slider.setToolTip("Scrub")
         self.loop_box = QCheckBox("Loop", self)

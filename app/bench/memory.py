@@ -17,12 +17,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from pipeline.imaging import RawLayout
-from pipeline.study import Study
+from pipeline.io.images import RawLayout
+from pipeline.io.study import Study
 
 _PROBE = r"""
 import json, sys, time
-from pipeline.study import Study
+from pipeline.io.study import Study
 def status_mb(key):
     with open("/proc/self/status") as fh:
         for line in fh:
@@ -60,8 +60,16 @@ def make_sparse_raw_study(root: Path, n_slices: int = 1000) -> Study:
         with open(path, "wb") as fh:
             fh.truncate(layout.nbytes)
         files.append(f"images/{path.name}")
-    study = Study(root=root, name="sparse raw benchmark", pixel_mm=0.33, slice_spacing_mm=1.0,
-                  image_files=files, shape=(1216, 2048), raw=layout, synthetic=True)
+    study = Study(
+        root=root,
+        name="sparse raw benchmark",
+        pixel_mm=0.33,
+        slice_spacing_mm=1.0,
+        image_files=files,
+        shape=(1216, 2048),
+        raw=layout,
+        synthetic=True,
+    )
     study.save()
     return study
 
@@ -74,9 +82,17 @@ def run(quick: bool = False) -> dict:
         make_sparse_raw_study(Path(tmp), n)
         made = time.perf_counter() - t0
         env = dict(os.environ)
-        out = subprocess.run([sys.executable, "-c", _PROBE, tmp, str(browse)], capture_output=True, text=True,
-                             env=env, check=True)
+        out = subprocess.run(
+            [sys.executable, "-c", _PROBE, tmp, str(browse)], capture_output=True, text=True, env=env, check=True
+        )
         figures = json.loads(out.stdout)
-    figures.update({"slices": n, "browsed_slices": browse, "frame_mb": 7_471_104 / 2**20,
-                    "all_frames_mb": n * 7_471_104 / 2**20, "make_seconds": made})
+    figures.update(
+        {
+            "slices": n,
+            "browsed_slices": browse,
+            "frame_mb": 7_471_104 / 2**20,
+            "all_frames_mb": n * 7_471_104 / 2**20,
+            "make_seconds": made,
+        }
+    )
     return figures

@@ -12,18 +12,18 @@ import tracemalloc
 
 import numpy as np
 
-from pipeline.measures import measure_stack
-from pipeline.muscle_model import pose_stack, stack_wireframes
-from pipeline.synthetic_library import make_synthetic_library
-from pipeline.trajectory import stretch_trajectory
-from pipeline.wireframe import TENDON_TOL, build_wireframe
+from pipeline.model.measures import measure_stack
+from pipeline.model.pose import pose_stack, stack_wireframes
+from pipeline.model.synthetic_library import make_synthetic_library
+from pipeline.model.trajectory import stretch_trajectory
+from pipeline.model.wireframe import TENDON_TOL, build_wireframe
 
 RESOLUTIONS = (15, 40, 100)
 
 
 def _reference_positions(rest: list[float], tendon: list[float], length: float) -> list[float]:
     """SPEC 6 contraction slice by slice (rest-gap weights, see
-    :func:`pipeline.wireframe.placement_coefficients`)."""
+    :func:`pipeline.model.wireframe.placement_coefficients`)."""
     n = len(rest)
     total = rest[-1]
     pos = [0.0] * n
@@ -143,7 +143,8 @@ def run(quick: bool = False) -> dict:
     ref_states = _frame_states(stack40.wireframes, 3 if quick else 5)
     start = time.perf_counter()
     reference = [
-        [_reference_pose(w, o, i) for w, o, i in zip(stack40.wireframes, origins, insertions)] for origins, insertions in ref_states
+        [_reference_pose(w, o, i) for w, o, i in zip(stack40.wireframes, origins, insertions)]
+        for origins, insertions in ref_states
     ]
     reference_ms = 1e3 * (time.perf_counter() - start) / len(ref_states)
     diff = 0.0

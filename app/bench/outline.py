@@ -7,7 +7,7 @@ run in the same process: scikit-image's equivalent of the rough outline
 (inRange, floodFill, findContours).
 
 Unless ``quick``, it also outlines every muscle of the default phantom the
-way a user would (:func:`pipeline.evaluate.outline_phantom_muscle`: a seed
+way a user would (:func:`pipeline.phantom.evaluate.outline_phantom_muscle`: a seed
 click, a tendon colour click, propagation both ways, one cut where two
 muscles join) and prints the Dice table and the user's actions per muscle.
 
@@ -31,7 +31,7 @@ REAL_SLICE = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "v
 
 
 def _slice() -> tuple[np.ndarray, tuple[int, int], str]:
-    from pipeline.imaging import load_image
+    from pipeline.io.images import load_image
 
     if REAL_SLICE.is_file():
         return load_image(REAL_SLICE), (390, 275), "visible-female-avf1432a (arm)"
@@ -59,8 +59,8 @@ def phantom_table() -> dict:
     """Per-muscle Dice (per-slice mean and 3D) and user actions on the default phantom, with a printed table."""
     import tempfile
 
-    from pipeline.evaluate import outline_phantom_muscle
-    from pipeline.phantom import load_truth, make_phantom_study
+    from pipeline.phantom.evaluate import outline_phantom_muscle
+    from pipeline.phantom.generate import load_truth, make_phantom_study
 
     with tempfile.TemporaryDirectory() as tmp:
         study = make_phantom_study(Path(tmp) / "phantom", seed=0)
@@ -69,15 +69,25 @@ def phantom_table() -> dict:
         for m in truth.muscles:
             t = time.perf_counter()
             r = outline_phantom_muscle(study, m.name, truth=truth)
-            rows.append({
-                "name": m.name, "dice_mean": round(r["dice_mean"], 4), "dice_min": round(r["dice_min"], 4),
-                "dice_3d": round(r["dice_3d"], 4), "slices": f"{r['slices_outlined']}/{r['slices_in_truth']}",
-                "actions": r["actions"], "cut_slice": r["cut_slice"], "touches": list(m.touches),
-                "seconds": round(time.perf_counter() - t, 2),
-            })
+            rows.append(
+                {
+                    "name": m.name,
+                    "dice_mean": round(r["dice_mean"], 4),
+                    "dice_min": round(r["dice_min"], 4),
+                    "dice_3d": round(r["dice_3d"], 4),
+                    "slices": f"{r['slices_outlined']}/{r['slices_in_truth']}",
+                    "actions": r["actions"],
+                    "cut_slice": r["cut_slice"],
+                    "touches": list(m.touches),
+                    "seconds": round(time.perf_counter() - t, 2),
+                }
+            )
     lines = [f"{'muscle':<18} {'Dice mean':>9} {'min':>6} {'3D':>6} {'slices':>7} {'actions':>7}  cut"]
-    lines += [f"{r['name']:<18} {r['dice_mean']:>9.3f} {r['dice_min']:>6.2f} {r['dice_3d']:>6.3f} {r['slices']:>7} "
-              f"{r['actions']:>7}  {'' if r['cut_slice'] is None else r['cut_slice']}" for r in rows]
+    lines += [
+        f"{r['name']:<18} {r['dice_mean']:>9.3f} {r['dice_min']:>6.2f} {r['dice_3d']:>6.3f} {r['slices']:>7} "
+        f"{r['actions']:>7}  {'' if r['cut_slice'] is None else r['cut_slice']}"
+        for r in rows
+    ]
     print("\n".join(lines), file=sys.stderr)
     return {"phantom_dice": rows, "phantom_targets": {"dice_mean_alone": 0.97, "dice_mean_touching_pair": 0.93}}
 
@@ -91,8 +101,10 @@ def has_display() -> bool:
 def drag_figures(quick: bool) -> dict:
     """The slice editor's drag benchmark, or a note saying why it did not run."""
     if not has_display():
-        return {"drag_note": "no display (DISPLAY is unset): the drag benchmark needs one; "
-                             "run under xvfb-run, as make bench does"}
+        return {
+            "drag_note": "no display (DISPLAY is unset): the drag benchmark needs one; "
+            "run under xvfb-run, as make bench does"
+        }
     from app.bench.outline_gui import measure_drag
 
     try:
@@ -107,9 +119,13 @@ def run(quick: bool = False) -> dict:
     from skimage.measure import find_contours
     from skimage.segmentation import flood
 
-    from pipeline.propagate import propagate_outline
-    from pipeline.rough_outline import RoughOutlineParams, rough_outline
-    from pipeline.threshold import DEFAULT_THRESHOLD, THESIS_THRESHOLD, rgb_to_lab
+    from pipeline.outline.propagate import propagate_outline
+    from pipeline.outline.rough import RoughOutlineParams, rough_outline
+    from pipeline.outline.threshold import (
+        DEFAULT_THRESHOLD,
+        THESIS_THRESHOLD,
+        rgb_to_lab,
+    )
 
     image, seed, name = _slice()
     repeats = 3 if quick else 15
@@ -119,7 +135,7 @@ def run(quick: bool = False) -> dict:
 
     def skimage_lab():
         lab = rgb_to_lab(image)
-        accepted = ((lab - reference) ** 2).sum(axis=-1) <= DEFAULT_THRESHOLD.distance ** 2
+        accepted = ((lab - reference) ** 2).sum(axis=-1) <= DEFAULT_THRESHOLD.distance**2
         region = flood(accepted, (y, x))
         find_contours(region.astype(np.float32), 0.5)
 
@@ -139,10 +155,16 @@ def run(quick: bool = False) -> dict:
     phantom = {} if quick else phantom_table()
     drag = drag_figures(quick)
     load = os.getloadavg()
-    summary = (f"rough_outline_ms {rough_ms:.2f} (target 15), propagate_ms {propagate_ms:.2f} (target 150), "
-               + (f"drag_max_frame_ms {drag['drag_max_frame_ms']:.2f}, drag_mean_frame_ms {drag['drag_mean_frame_ms']:.2f} "
-                  "(target: no frame over 50)" if "drag_max_frame_ms" in drag else drag["drag_note"])
-               + f"; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
+    summary = (
+        f"rough_outline_ms {rough_ms:.2f} (target 15), propagate_ms {propagate_ms:.2f} (target 150), "
+        + (
+            f"drag_max_frame_ms {drag['drag_max_frame_ms']:.2f}, drag_mean_frame_ms {drag['drag_mean_frame_ms']:.2f} "
+            "(target: no frame over 50)"
+            if "drag_max_frame_ms" in drag
+            else drag["drag_note"]
+        )
+        + f"; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores"
+    )
     print(summary, file=sys.stderr)
     return {
         **drag,

@@ -60,14 +60,20 @@ def measure_drag(*, frames: int = 120, shape=SHAPE) -> dict:
 
     from app.document import StudyDocument
     from app.workspaces.slice_editor import SliceEditorWorkspace
-    from pipeline.outline import outline_from_mask
-    from pipeline.study import Study
+    from pipeline.io.study import Study
+    from pipeline.outline.raster import outline_from_mask
 
     app = QApplication.instance() or QApplication([])
     image, muscle = _slice_image(shape)
     with tempfile.TemporaryDirectory(prefix="musclebench-bench-") as tmp:
-        study = Study.create(Path(tmp) / "study", "drag benchmark (synthetic)", [image], pixel_mm=0.33,
-                             slice_spacing_mm=1.0, synthetic=True)
+        study = Study.create(
+            Path(tmp) / "study",
+            "drag benchmark (synthetic)",
+            [image],
+            pixel_mm=0.33,
+            slice_spacing_mm=1.0,
+            synthetic=True,
+        )
         document = StudyDocument(study)
         ws = SliceEditorWorkspace(document)
         try:

@@ -26,13 +26,12 @@ def _slicer_chain(mask, affine, target_triangles: int):
 
     Returns the mesh and the seconds of each stage.
     """
+    import pyvista as pv
     from vtkmodules.vtkFiltersCore import vtkDecimatePro
 
-    import pyvista as pv
-
-    from pipeline.smoothing import windowed_sinc_smooth
-    from pipeline.surface import SurfaceParams, extract_surface
-    from pipeline.volume import crop_mask_stack
+    from pipeline.surface.extract import SurfaceParams, extract_surface
+    from pipeline.surface.smoothing import windowed_sinc_smooth
+    from pipeline.surface.volume import crop_mask_stack
 
     stages = {}
     t = time.perf_counter()
@@ -75,7 +74,7 @@ def large_volume_case() -> dict:
     Run in a fresh process (see :func:`run`) so that the peak resident size
     is this case's alone.
     """
-    from pipeline.reconstruct import reconstruct
+    from pipeline.surface.reconstruct import reconstruct
 
     mask, affine = _big_volume()
     rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
@@ -120,9 +119,13 @@ def run(quick: bool = False) -> dict:
     import subprocess
     import sys
 
-    from pipeline.phantom import load_truth, make_phantom_study
-    from pipeline.reconstruct import ReconstructParams, evaluate_mesh, reconstruct
-    from pipeline.surface import mesh_topology
+    from pipeline.phantom.generate import load_truth, make_phantom_study
+    from pipeline.surface.extract import mesh_topology
+    from pipeline.surface.reconstruct import (
+        ReconstructParams,
+        evaluate_mesh,
+        reconstruct,
+    )
 
     repeats = 1 if quick else 3
     with tempfile.TemporaryDirectory() as tmp:
@@ -167,14 +170,19 @@ def run(quick: bool = False) -> dict:
             **evaluate_mesh(runs[0][0], true_surface, true_volume_mm3=m.volume_mm3, samples=20_000),
         }
         row["time_ratio_default_to_slicer"] = row["default"]["seconds"] / row["slicer"]["seconds"]
-        row["distance_ratio_default_to_slicer"] = (
-            row["default"]["mean_distance_mm"] / row["slicer"]["mean_distance_mm"]
-        )
+        row["distance_ratio_default_to_slicer"] = row["default"]["mean_distance_mm"] / row["slicer"]["mean_distance_mm"]
         results["muscles"][m.name] = row
     results["table"] = [_comparison_row(name, row) for name, row in results["muscles"].items()]
     if not quick:
-        code = "import json; from app.bench.reconstruct import large_volume_case; print(json.dumps(large_volume_case()))"
-        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                              cwd=Path(__file__).resolve().parents[2])
+        code = (
+            "import json; from app.bench.reconstruct import large_volume_case; print(json.dumps(large_volume_case()))"
+        )
+        done = subprocess.run(
+            [sys.executable, "-c", code],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=Path(__file__).resolve().parents[2],
+        )
         results["large_volume"] = json.loads(done.stdout.strip().splitlines()[-1])
     return results

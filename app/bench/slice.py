@@ -4,7 +4,7 @@ its accuracy on the phantom's muscles.
 
 The baseline only cuts (VTK's cutter, one call per plane, no loop ordering,
 centroids or refinement), so the ratio says how many of those plain cut
-sweeps one complete :func:`pipeline.slicing.auto_slice` costs.
+sweeps one complete :func:`pipeline.slicing.planes.auto_slice` costs.
 
 ``python -m app.bench.slice phantom [--planes N] [--resolution MM] [--study DIR]
 [--principal] [--json]`` prints the accuracy table of :func:`phantom_table`:
@@ -29,11 +29,17 @@ import pyvista as pv
 from scipy.interpolate import CubicSpline
 from scipy.spatial import ConvexHull
 
-from pipeline.slicing import auto_slice, plane_frame, slice_mesh
+from pipeline.slicing.planes import auto_slice, plane_frame, slice_mesh
 
 
 def bent_capsule(
-    *, radius: float = 5.0, bend_radius: float = 40.0, angle_deg: float = 90.0, around: int = 100, along: int = 76, cap_rings: int = 12
+    *,
+    radius: float = 5.0,
+    bend_radius: float = 40.0,
+    angle_deg: float = 90.0,
+    around: int = 100,
+    along: int = 76,
+    cap_rings: int = 12,
 ) -> tuple[pv.PolyData, np.ndarray]:
     """A closed tube of ``radius`` around a circular arc, with hemispherical ends.
 
@@ -61,8 +67,12 @@ def bent_capsule(
     ring = np.cos(phi)[None, :, None] * radial[:, None, :] + np.sin(phi)[None, :, None] * binormal[:, None, :]
 
     polar = np.linspace(0.0, np.pi / 2, cap_rings + 1)[1:-1]  # angle from the pole: near the pole to near the equator
-    start_rings = centre[0] + radius * (np.sin(polar)[:, None, None] * ring[0][None] - np.cos(polar)[:, None, None] * tangent[0])
-    end_rings = centre[-1] + radius * (np.sin(polar[::-1])[:, None, None] * ring[-1][None] + np.cos(polar[::-1])[:, None, None] * tangent[-1])
+    start_rings = centre[0] + radius * (
+        np.sin(polar)[:, None, None] * ring[0][None] - np.cos(polar)[:, None, None] * tangent[0]
+    )
+    end_rings = centre[-1] + radius * (
+        np.sin(polar[::-1])[:, None, None] * ring[-1][None] + np.cos(polar[::-1])[:, None, None] * tangent[-1]
+    )
     body = centre[:, None, :] + radius * ring
     rings = np.concatenate([start_rings, body, end_rings])  # (R, around, 3), first tip to last tip
     poles = np.stack([centre[0] - radius * tangent[0], centre[-1] + radius * tangent[-1]])
@@ -131,9 +141,7 @@ def true_cross_sections(surface: pv.PolyData, centreline: np.ndarray, centroids:
     dense = np.linspace(0.0, arc[-1], 4000)
     points, tangents = spline(dense), spline(dense, 1)
     nearest = np.argmin(np.linalg.norm(points[None, :, :] - centroids[:, None, :], axis=2), axis=1)
-    return np.array(
-        [slice_mesh(surface, c, tangents[i], line_point=c).area_mm2 for c, i in zip(centroids, nearest)]
-    )
+    return np.array([slice_mesh(surface, c, tangents[i], line_point=c).area_mm2 for c, i in zip(centroids, nearest)])
 
 
 def is_convex(points: np.ndarray, normal: np.ndarray, area_mm2: float, *, tol: float = 0.01) -> bool:
@@ -167,7 +175,7 @@ def slicing_accuracy(
 ) -> dict:
     """Auto-slice one true muscle surface and measure the result against its truth.
 
-    ``axis`` is passed to :func:`pipeline.slicing.auto_slice` (default z: the
+    ``axis`` is passed to :func:`pipeline.slicing.planes.auto_slice` (default z: the
     phantom's muscles run along the arm; ``None``: the principal axis).
 
     Returns
@@ -181,9 +189,9 @@ def slicing_accuracy(
         centroid-to-offset distances (mm) of the convex slices and of all,
         ``iterations``, ``converged``, ``seconds`` (auto-slicing only).
     """
-    from pipeline.measures import measure
-    from pipeline.muscle_model import pose
-    from pipeline.wireframe import build_wireframe
+    from pipeline.model.measures import measure
+    from pipeline.model.pose import pose
+    from pipeline.model.wireframe import build_wireframe
 
     t0 = time.perf_counter()
     result = auto_slice(surface, n_planes, axis=axis)
@@ -204,7 +212,9 @@ def slicing_accuracy(
         "area_errors_pct": [round(float(e), 2) for e in errors],
         "max_area_error_pct": round(float(np.abs(errors).max()), 2),
         "volume_error_pct": round(100.0 * (model_volume / volume_mm3 - 1.0), 2),
-        "mesh_volume_error_pct": round(100.0 * (float(pv.PolyData(surface.points, faces=surface.faces).volume) / volume_mm3 - 1.0), 2),
+        "mesh_volume_error_pct": round(
+            100.0 * (float(pv.PolyData(surface.points, faces=surface.faces).volume) / volume_mm3 - 1.0), 2
+        ),
         "convex_slices": int(convex.sum()),
         "max_offset_convex_mm": round(float(offsets[convex].max()), 3) if convex.any() else None,
         "max_offset_mm": round(float(offsets.max()), 3),
@@ -221,15 +231,19 @@ def phantom_table(
     """:func:`slicing_accuracy` for every muscle of the phantom (generated in
     a temporary folder unless ``study_root`` holds one), on its exact surface
     sampled at ``resolution_mm``."""
-    from pipeline.phantom import load_truth, make_phantom_study
-    from pipeline.study import Study
+    from pipeline.io.study import Study
+    from pipeline.phantom.generate import load_truth, make_phantom_study
 
     with tempfile.TemporaryDirectory() as tmp:
         study = Study.load(study_root) if study_root else make_phantom_study(Path(tmp) / "phantom", seed=seed)
         truth = load_truth(study)
         return [
             slicing_accuracy(
-                m.surface(resolution_mm=resolution_mm), m.centreline, m.volume_mm3, name=m.name, n_planes=n_planes,
+                m.surface(resolution_mm=resolution_mm),
+                m.centreline,
+                m.volume_mm3,
+                name=m.name,
+                n_planes=n_planes,
                 axis=axis,
             )
             for m in truth.muscles
@@ -237,15 +251,19 @@ def phantom_table(
 
 
 def _print_table(rows: list[dict]) -> None:
-    print(f"{'muscle':18s} {'tris':>7s} {'area err max %':>14s} {'volume err %':>12s} "
-          f"{'convex':>6s} {'offset convex mm':>16s} {'boundary convex mm':>18s} {'offset all mm':>13s} "
-          f"{'iter':>4s} {'conv':>5s} {'s':>6s}")
+    print(
+        f"{'muscle':18s} {'tris':>7s} {'area err max %':>14s} {'volume err %':>12s} "
+        f"{'convex':>6s} {'offset convex mm':>16s} {'boundary convex mm':>18s} {'offset all mm':>13s} "
+        f"{'iter':>4s} {'conv':>5s} {'s':>6s}"
+    )
     for r in rows:
         convex = "-" if r["max_offset_convex_mm"] is None else f"{r['max_offset_convex_mm']:.3f}"
         boundary = "-" if r["max_boundary_offset_convex_mm"] is None else f"{r['max_boundary_offset_convex_mm']:.3f}"
-        print(f"{r['muscle']:18s} {r['triangles']:7d} {r['max_area_error_pct']:14.2f} {r['volume_error_pct']:12.2f} "
-              f"{r['convex_slices']:6d} {convex:>16s} {boundary:>18s} {r['max_offset_mm']:13.3f} {r['iterations']:4d} "
-              f"{str(r['converged']):>5s} {r['seconds']:6.2f}")
+        print(
+            f"{r['muscle']:18s} {r['triangles']:7d} {r['max_area_error_pct']:14.2f} {r['volume_error_pct']:12.2f} "
+            f"{r['convex_slices']:6d} {convex:>16s} {boundary:>18s} {r['max_offset_mm']:13.3f} {r['iterations']:4d} "
+            f"{str(r['converged']):>5s} {r['seconds']:6.2f}"
+        )
         print(f"{'':18s} area errors %: {' '.join(f'{e:+.1f}' for e in r['area_errors_pct'])}")
 
 
@@ -265,7 +283,10 @@ def main(argv=None) -> int:
         print(json.dumps(run(), indent=2))
         return 0
     rows = phantom_table(
-        seed=args.seed, n_planes=args.planes, resolution_mm=args.resolution, study_root=args.study,
+        seed=args.seed,
+        n_planes=args.planes,
+        resolution_mm=args.resolution,
+        study_root=args.study,
         axis=None if args.principal else (0.0, 0.0, 1.0),
     )
     if args.json:

@@ -72,8 +72,11 @@ class _GapProbe:
         """Stop; the longest gap, its 99th percentile and the stalls, ms."""
         self.timer.stop()
         g = np.array(self.gaps or [0.0]) * 1000.0
-        return {"max_event_gap_ms": float(g.max()), "p99_event_gap_ms": float(np.percentile(g, 99)),
-                "gaps_over_100ms": int((g > STALL_MS).sum())}
+        return {
+            "max_event_gap_ms": float(g.max()),
+            "p99_event_gap_ms": float(np.percentile(g, 99)),
+            "gaps_over_100ms": int((g > STALL_MS).sum()),
+        }
 
 
 def _spin(app, seconds: float, until=None) -> None:
@@ -161,7 +164,7 @@ def _previous_path_fps(app, scene, res: int, seconds: float) -> dict:
     from PySide6.QtWidgets import QHBoxLayout, QLabel, QWidget
     from pyvistaqt import QtInteractor
 
-    from pipeline.playback import PlaybackParams, SceneMesh, actor_material
+    from pipeline.playback.scene import PlaybackParams, SceneMesh, actor_material
 
     scene.set_params(PlaybackParams(lat=res, long=res, frames=scene.params.frames))
     mesh = SceneMesh(scene.frame(0).poses)
@@ -179,7 +182,9 @@ def _previous_path_fps(app, scene, res: int, seconds: float) -> dict:
     try:
         plotter.set_background((0.07, 0.07, 0.09), top=(0.20, 0.21, 0.24))
         plotter.enable_lightkit()
-        plotter.add_mesh(mesh.surface, scalars="RGB", rgb=True, smooth_shading=True, reset_camera=False, **actor_material())
+        plotter.add_mesh(
+            mesh.surface, scalars="RGB", rgb=True, smooth_shading=True, reset_camera=False, **actor_material()
+        )
         plotter.add_mesh(mesh.lines, color=(1.0, 0.85, 0.1), line_width=3, reset_camera=False, lighting=False)
         plotter.add_mesh(mesh.ends, color="white", point_size=9, render_points_as_spheres=True, reset_camera=False)
         plotter.add_axes(interactive=False, line_width=2, color="white")
@@ -212,8 +217,8 @@ def run(quick: bool = False) -> dict:
     from app.document import StudyDocument
     from app.main_window import freeze_startup_objects
     from app.workspaces.timeline import TimelineWorkspace
-    from pipeline.study import Study
-    from pipeline.synthetic_library import write_synthetic_library
+    from pipeline.io.study import Study
+    from pipeline.model.synthetic_library import write_synthetic_library
 
     app = QApplication.instance() or QApplication([])
     seconds = 1.5 if quick else 4.0
@@ -221,7 +226,9 @@ def run(quick: bool = False) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         images = [np.full((32, 32, 3), 40 * k, np.uint8) for k in range(2)]
-        study = Study.create(tmp / "study", "timeline bench (synthetic)", images, pixel_mm=1.0, slice_spacing_mm=1.0, synthetic=True)
+        study = Study.create(
+            tmp / "study", "timeline bench (synthetic)", images, pixel_mm=1.0, slice_spacing_mm=1.0, synthetic=True
+        )
         write_synthetic_library(study.points_dir, 31)
         ws = TimelineWorkspace(StudyDocument(study))
         ws.resize(1500, 760)
@@ -240,8 +247,12 @@ def run(quick: bool = False) -> dict:
         _spin(app, 0.3)
 
         probe = _GapProbe()
-        results = {"view_size": list(size), "muscles": len(ws.scene.chosen), "cores": os.cpu_count(),
-                   "empty_render_ms_median": empty_ms}
+        results = {
+            "view_size": list(size),
+            "muscles": len(ws.scene.chosen),
+            "cores": os.cpu_count(),
+            "empty_render_ms_median": empty_ms,
+        }
         for res, target in ((40, 30.0), (15, 60.0)):
             r = _play(app, ws, res, seconds, probe)
             r["fps_ratio_to_empty_render"] = r["fps"] * empty_ms / 1000.0
@@ -270,8 +281,9 @@ def run(quick: bool = False) -> dict:
             base = _previous_path_fps(app, ws.scene.snapshot(), res, seconds)
             base["speedup_of_workspace"] = results[f"playback_{res}x{res}"]["fps"] / base["fps"]
             results[f"baseline_previous_path_{res}x{res}"] = base
-        worst = max(r["max_event_gap_ms"] for k, r in results.items()
-                    if isinstance(r, dict) and "max_event_gap_ms" in r)
+        worst = max(
+            r["max_event_gap_ms"] for k, r in results.items() if isinstance(r, dict) and "max_event_gap_ms" in r
+        )
         results["targets"] = {
             "fps_40x40_at_least_30": results["playback_40x40"]["fps"] >= 30,
             "fps_15x15_at_least_60": results["playback_15x15"]["fps"] >= 60,

@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 
 from app.cli import UsageError, add_json_flag, emit
-from pipeline.evaluate import evaluate_muscle
-from pipeline.outline import list_outlined_muscles
-from pipeline.study import Study
+from pipeline.io.outlines import list_outlined_muscles
+from pipeline.io.study import Study
+from pipeline.phantom.evaluate import evaluate_muscle
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,7 +23,7 @@ def _mesh_entry(study: Study, muscle) -> dict | None:
     if not path.is_file():
         return None
     try:
-        from pipeline.reconstruct import evaluate_mesh
+        from pipeline.surface.reconstruct import evaluate_mesh
     except ImportError:
         return None
     import pyvista as pv
@@ -32,7 +32,7 @@ def _mesh_entry(study: Study, muscle) -> dict | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pipeline.phantom import load_truth
+    from pipeline.phantom.generate import load_truth
 
     study = Study.load(args.study)
     if not study.synthetic:
@@ -48,7 +48,17 @@ def run(args: argparse.Namespace) -> int:
         if mesh is not None:
             entry["mesh"] = mesh
         entries.append(entry)
-    emit(args, {"muscles": entries}, lambda: "\n".join(
-        f"{e['name']}: Dice mean {e['dice_mean']:.3f} min {e['dice_min']:.3f}, contour {e['mean_contour_distance_mm']:.2f} mm, "
-        f"{e['slices_outlined']}/{e['slices_in_truth']} slices" for e in entries) or "no outlined muscles")
+    emit(
+        args,
+        {"muscles": entries},
+        lambda: (
+            "\n".join(
+                f"{e['name']}: Dice mean {e['dice_mean']:.3f} min {e['dice_min']:.3f}, contour "
+                f"{e['mean_contour_distance_mm']:.2f} mm, "
+                f"{e['slices_outlined']}/{e['slices_in_truth']} slices"
+                for e in entries
+            )
+            or "no outlined muscles"
+        ),
+    )
     return 0

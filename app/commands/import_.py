@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 
 from app.cli import add_json_flag, emit
-from pipeline.imaging import RawLayout
-from pipeline.importing import ImportParams, import_study
+from pipeline.io.images import RawLayout
+from pipeline.io.importing import ImportParams, import_study
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -36,6 +36,10 @@ def run(args: argparse.Namespace) -> int:
         "slice_spacing_mm": study.slice_spacing_mm,
         "raw": study.raw.to_json() if study.raw else None,
     }
-    emit(args, result, f"imported {study.n_slices} slices of {study.shape[1]}x{study.shape[0]} px "
-                       f"({study.pixel_mm} mm pixels, {study.slice_spacing_mm} mm apart) into {study.root}")
+    emit(
+        args,
+        result,
+        f"imported {study.n_slices} slices of {study.shape[1]}x{study.shape[0]} px "
+        f"({study.pixel_mm} mm pixels, {study.slice_spacing_mm} mm apart) into {study.root}",
+    )
     return 0

@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 
 from app.cli import add_json_flag, emit
-from pipeline.outline import load_outlines, save_outlines
-from pipeline.propagate import interpolate_outlines
-from pipeline.study import Study
+from pipeline.io.outlines import load_outlines, save_outlines
+from pipeline.io.study import Study
+from pipeline.outline.propagate import interpolate_outlines
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -22,5 +22,9 @@ def run(args: argparse.Namespace) -> int:
     study = Study.load(args.study)
     outlines, reports = interpolate_outlines(load_outlines(study, args.muscle), study.shape, pixel_mm=study.pixel_mm)
     save_outlines(study, outlines)
-    emit(args, {"muscle": args.muscle, "slices": reports}, lambda: "\n".join(r["message"] for r in reports) or "nothing to fill")
+    emit(
+        args,
+        {"muscle": args.muscle, "slices": reports},
+        lambda: "\n".join(r["message"] for r in reports) or "nothing to fill",
+    )
     return 0

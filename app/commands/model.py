@@ -16,18 +16,20 @@ import numpy as np
 
 from app.cli import UsageError, add_json_flag, emit
 from pipeline.errors import MuscleBenchError
-from pipeline.measures import measure_stack, pose_mesh
-from pipeline.muscle_model import MODES, pose_stack, stack_wireframes
-from pipeline.points_format import read_library
-from pipeline.series_io import write_series
-from pipeline.trajectory import parse_trajectory
-from pipeline.wireframe import build_wireframe
+from pipeline.io.points import read_library
+from pipeline.io.series import write_series
+from pipeline.model.measures import measure_stack, pose_mesh
+from pipeline.model.pose import MODES, pose_stack, stack_wireframes
+from pipeline.model.trajectory import parse_trajectory
+from pipeline.model.wireframe import build_wireframe
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("model", help="pose a .points library over a trajectory and measure it")
     p.add_argument("library", metavar="LIBRARY", help="a .points file or a folder of them")
-    p.add_argument("--trajectory", required=True, metavar="SPEC", help="stretch:A:B, flex:PX,PY,PZ:AX,AY,AZ:DEG or a keyframe CSV")
+    p.add_argument(
+        "--trajectory", required=True, metavar="SPEC", help="stretch:A:B, flex:PX,PY,PZ:AX,AY,AZ:DEG or a keyframe CSV"
+    )
     p.add_argument("--frames", type=int, required=True, metavar="N", help="frames from t=0 to t=1")
     p.add_argument("--lat", type=int, default=20, metavar="N", help="points per slice (default 20)")
     p.add_argument("--long", type=int, default=20, metavar="N", help="slices per muscle (default 20)")
@@ -51,7 +53,9 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--frames: expected at least 1, got {args.frames}")
     muscles = _load(args.library)
     wireframes = [build_wireframe(m, lat=args.lat, long=args.long) for m in muscles]
-    trajectories = [parse_trajectory(args.trajectory, rest_origin=w.origin, rest_insertion=w.insertion) for w in wireframes]
+    trajectories = [
+        parse_trajectory(args.trajectory, rest_origin=w.origin, rest_insertion=w.insertion) for w in wireframes
+    ]
     stack = stack_wireframes(wireframes)
     frames = [tr.frames(args.frames) for tr in trajectories]
     times = [t for t, _ in frames[0]]
@@ -84,7 +88,8 @@ def run(args: argparse.Namespace) -> int:
         for r in results:
             vols = [f["volume_mm3"] for f in r["frames"]]
             lines.append(
-                f"{r['name']}: rest {r['rest_length_mm']:.1f} mm, volume {min(vols):.1f} to {max(vols):.1f} mm^3 over {len(vols)} frames"
+                f"{r['name']}: rest {r['rest_length_mm']:.1f} mm, volume {min(vols):.1f} to {max(vols):.1f} "
+                f"mm^3 over {len(vols)} frames"
             )
         lines.append(f"{out['ms_per_frame']:.3f} ms per frame for {len(results)} muscles")
         if args.out:

@@ -14,18 +14,17 @@ import argparse
 import numpy as np
 
 from app.cli import UsageError, add_json_flag, emit
-from pipeline.imaging import save_png
-from pipeline.outline import (
+from pipeline.io.images import save_png
+from pipeline.io.outlines import (
     MuscleOutlines,
     OutlineEdit,
     commit_edit,
     load_outlines,
-    outline_from_mask,
-    rasterize,
     save_outlines,
 )
-from pipeline.study import Study
-from pipeline.threshold import LabThreshold, RGBBoxThreshold, study_threshold
+from pipeline.io.study import Study
+from pipeline.outline.raster import outline_from_mask, rasterize
+from pipeline.outline.threshold import LabThreshold, RGBBoxThreshold, study_threshold
 
 
 def _triple(text: str, flag: str) -> tuple[int, int, int]:
@@ -65,15 +64,19 @@ def _report(study: Study, outlines: MuscleOutlines, slices) -> dict:
     return {
         "muscle": outlines.muscle,
         "slices": [
-            {"slice": k, "area_mm2": round(outlines.slices[k].area_px * study.pixel_mm ** 2, 3),
-             "points": outlines.slices[k].n_points, "status": outlines.slices[k].status}
+            {
+                "slice": k,
+                "area_mm2": round(outlines.slices[k].area_px * study.pixel_mm**2, 3),
+                "points": outlines.slices[k].n_points,
+                "status": outlines.slices[k].status,
+            }
             for k in slices
         ],
     }
 
 
 def _from_truth(args, study: Study) -> dict:
-    from pipeline.phantom import load_truth
+    from pipeline.phantom.generate import load_truth
 
     if not study.synthetic:
         raise UsageError(f"{study.root}: --from-truth needs a phantom study (this one is not synthetic)")
@@ -93,7 +96,7 @@ def _from_truth(args, study: Study) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pipeline.rough_outline import RoughOutlineParams, rough_outline
+    from pipeline.outline.rough import RoughOutlineParams, rough_outline
 
     study = Study.load(args.study)
     if args.from_truth:

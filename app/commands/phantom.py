@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from app.cli import add_json_flag, emit
-from pipeline.phantom import load_truth, make_phantom_study, phantom_summary
+from pipeline.phantom.generate import load_truth, make_phantom_study, phantom_summary
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,8 +23,10 @@ def _text(summary: dict) -> str:
     for m in summary["muscles"]:
         seed = m["seed"]
         touches = f", touches {', '.join(m['touches'])}" if m["touches"] else ""
-        lines.append(f"  {m['name']}: slices {m['first_slice']}..{m['last_slice']}, "
-                     f"seed slice {seed['slice']} at ({seed['x']}, {seed['y']}){touches}")
+        lines.append(
+            f"  {m['name']}: slices {m['first_slice']}..{m['last_slice']}, "
+            f"seed slice {seed['slice']} at ({seed['x']}, {seed['y']}){touches}"
+        )
     return "\n".join(lines)
 
 

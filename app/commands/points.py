@@ -6,7 +6,7 @@ import argparse
 
 from app.cli import add_json_flag, emit
 from pipeline.errors import FormatError, MuscleBenchError
-from pipeline.points_format import PointsMuscle, polygon_area_mm2, read_points
+from pipeline.io.points import PointsMuscle, polygon_area_mm2, read_points
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 
 from app.cli import UsageError, add_json_flag, emit
-from pipeline.outline import list_outlined_muscles, load_outlines, save_outlines
-from pipeline.propagate import propagate_muscle
-from pipeline.study import Study
-from pipeline.threshold import study_threshold
+from pipeline.io.outlines import list_outlined_muscles, load_outlines, save_outlines
+from pipeline.io.study import Study
+from pipeline.outline.propagate import propagate_muscle
+from pipeline.outline.threshold import study_threshold
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,8 +27,9 @@ def run(args: argparse.Namespace) -> int:
     if args.start not in outlines.slices:
         raise UsageError(f"{args.muscle} has no outline on slice {args.start}; outline it first")
     others = [load_outlines(study, m) for m in list_outlined_muscles(study) if m != args.muscle]
-    outlines, reports = propagate_muscle(study, outlines, start=args.start, stop=args.stop,
-                                         threshold=study_threshold(study), others=others)
+    outlines, reports = propagate_muscle(
+        study, outlines, start=args.start, stop=args.stop, threshold=study_threshold(study), others=others
+    )
     save_outlines(study, outlines)
     result = {"muscle": args.muscle, "slices": reports}
     emit(args, result, lambda: "\n".join(r["message"] for r in reports))

@@ -12,9 +12,9 @@ import argparse
 import sys
 
 from app.cli import UsageError, add_json_flag, emit
-from pipeline.decimation import DECIMATION_METHODS
-from pipeline.smoothing import SMOOTHING_METHODS
-from pipeline.surface import SURFACE_METHODS
+from pipeline.surface.decimation import DECIMATION_METHODS
+from pipeline.surface.extract import SURFACE_METHODS
+from pipeline.surface.smoothing import SMOOTHING_METHODS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -25,8 +25,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--smooth", choices=SMOOTHING_METHODS, help="smoothing (default: thesis patch fit)")
     p.add_argument("--tolerance", type=float, metavar="MM", help="low-resolution decimation tolerance (default 0.25)")
     p.add_argument("--decimate", choices=DECIMATION_METHODS, help="decimation (default: quadric)")
-    p.add_argument("--interpolate", type=int, metavar="N", help="odd slices per slice spacing by shape-based interpolation")
-    p.add_argument("--thesis", action="store_true", help="every stage exactly as the thesis (mc, exact patch fit, Schroeder)")
+    p.add_argument(
+        "--interpolate", type=int, metavar="N", help="odd slices per slice spacing by shape-based interpolation"
+    )
+    p.add_argument(
+        "--thesis", action="store_true", help="every stage exactly as the thesis (mc, exact patch fit, Schroeder)"
+    )
     p.add_argument("--export", default="", metavar="FMTS", help="also export the low mesh: comma list of stl,ply,obj")
     p.add_argument("--from-truth", action="store_true", help="use the phantom's truth labels instead of the outlines")
     add_json_flag(p)
@@ -35,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _mask_stack(args: argparse.Namespace, study):
     if args.from_truth:
-        from pipeline.phantom import load_truth
+        from pipeline.phantom.generate import load_truth
 
         if not study.synthetic:
             raise UsageError(f"{study.root}: --from-truth needs a phantom study (this one is not synthetic)")
@@ -44,19 +48,25 @@ def _mask_stack(args: argparse.Namespace, study):
         if args.muscle not in by_name:
             raise UsageError(f"no muscle {args.muscle!r} in the phantom's truth; it has {', '.join(by_name)}")
         return truth.labels == by_name[args.muscle].label
-    from pipeline.outline import outline_mask_stack
+    from pipeline.outline.masks import outline_mask_stack
 
     return outline_mask_stack(study, args.muscle)
 
 
 def run(args: argparse.Namespace) -> int:
-    from pipeline.reconstruct import ReconstructParams, reconstruct, write_reconstruction
-    from pipeline.study import Study
+    from pipeline.io.study import Study
+    from pipeline.surface.reconstruct import (
+        ReconstructParams,
+        reconstruct,
+        write_reconstruction,
+    )
 
     study = Study.load(args.study)
     if args.thesis:
         if any(v is not None for v in (args.surface, args.smooth, args.decimate, args.tolerance, args.interpolate)):
-            raise UsageError("--thesis fixes every stage: leave out --surface, --smooth, --decimate, --tolerance, --interpolate")
+            raise UsageError(
+                "--thesis fixes every stage: leave out --surface, --smooth, --decimate, --tolerance, --interpolate"
+            )
         params = ReconstructParams.thesis()
     else:
         params = ReconstructParams.from_options(

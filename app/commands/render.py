@@ -1,7 +1,7 @@
 """``musclebench render LIBRARY --trajectory SPEC --frames N --out DIR [--size WxH]``:
 render a library's playback offscreen, one PNG per frame.
 
-The frames are the timeline's (:class:`pipeline.playback.Scene`), drawn with
+The frames are the timeline's (:class:`pipeline.playback.scene.Scene`), drawn with
 the same actors as the timeline workspace (:func:`add_scene_actors`). With
 no ``DISPLAY`` the command re-runs itself under ``xvfb-run`` when it is
 installed; otherwise VTK's own offscreen (EGL) window is tried, and a clear
@@ -22,8 +22,15 @@ import numpy as np
 
 from app.cli import UsageError, add_json_flag, emit
 from pipeline.errors import MuscleBenchError
-from pipeline.playback import FrameWriter, PlaybackParams, Scene, SceneMesh, actor_material, play_frames
-from pipeline.points_format import read_library
+from pipeline.io.points import read_library
+from pipeline.playback.scene import (
+    FrameWriter,
+    PlaybackParams,
+    Scene,
+    SceneMesh,
+    actor_material,
+    play_frames,
+)
 
 #: Set in the environment of the re-run under xvfb-run, so it happens once.
 XVFB_MARK = "MUSCLEBENCH_UNDER_XVFB"
@@ -34,7 +41,9 @@ BACKGROUND = ((0.07, 0.07, 0.09), (0.20, 0.21, 0.24))
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("render", help="render a library's playback offscreen as PNG frames")
     p.add_argument("library", metavar="LIBRARY", help="a .points file or a folder of them")
-    p.add_argument("--trajectory", required=True, metavar="SPEC", help="stretch:A:B, flex:PX,PY,PZ:AX,AY,AZ:DEG or a keyframe CSV")
+    p.add_argument(
+        "--trajectory", required=True, metavar="SPEC", help="stretch:A:B, flex:PX,PY,PZ:AX,AY,AZ:DEG or a keyframe CSV"
+    )
     p.add_argument("--frames", type=int, required=True, metavar="N", help="frames to render (>= 2)")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for frame_0000.png ...")
     p.add_argument("--size", default="800x600", metavar="WxH", help="image size in pixels (default 800x600)")
@@ -58,8 +67,15 @@ def parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
-def _scene_actor(poly, *, color=None, rgb_array: str | None = None, line_width: float | None = None,
-                 point_size: float | None = None, lit: bool = False):
+def _scene_actor(
+    poly,
+    *,
+    color=None,
+    rgb_array: str | None = None,
+    line_width: float | None = None,
+    point_size: float | None = None,
+    lit: bool = False,
+):
     """A VTK actor drawing ``poly`` as it is: no filter between the data and
     the mapper, so overwriting the points in place is all a frame needs."""
     from vtkmodules.vtkRenderingCore import vtkActor, vtkPolyDataMapper
@@ -217,8 +233,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"musclebench render: skipping {error}", file=sys.stderr)
     if not muscles:
         raise MuscleBenchError(f"{args.library}: expected at least one readable .points file, got none")
-    scene = Scene(muscles, params=PlaybackParams(lat=args.lat, long=args.long, mode=args.mode, frames=args.frames, fps=args.fps),
-                  trajectory=args.trajectory)
+    scene = Scene(
+        muscles,
+        params=PlaybackParams(lat=args.lat, long=args.long, mode=args.mode, frames=args.frames, fps=args.fps),
+        trajectory=args.trajectory,
+    )
     scene.skipped_frames()
     if Path(sys.argv[0]).name in ("musclebench", "__main__.py") and "render" in sys.argv[1:]:
         code = _rerun_under_xvfb(size)
@@ -229,6 +248,12 @@ def run(args: argparse.Namespace) -> int:
     except RuntimeError as exc:
         raise MuscleBenchError(f"render: cannot open an offscreen window (no DISPLAY and no xvfb-run?): {exc}") from exc
     result["broken"] = [str(e) for e in broken]
-    emit(args, result, lambda: (f"{result['frames']} frames in {result['seconds']:.2f} s ({result['fps']:.1f} fps) "
-                                f"into {args.out}" + "".join(f"\nwarning: {w}" for w in result["warnings"])))
+    emit(
+        args,
+        result,
+        lambda: (
+            f"{result['frames']} frames in {result['seconds']:.2f} s ({result['fps']:.1f} fps) "
+            f"into {args.out}" + "".join(f"\nwarning: {w}" for w in result["warnings"])
+        ),
+    )
     return 0

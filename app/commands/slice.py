@@ -2,7 +2,7 @@
 automatic slicing of a muscle surface into a ``.points`` file (SPEC section 5).
 
 With a study and a muscle, each plane's tendon value is the fraction of its
-cross-section that is tendon (:func:`pipeline.slicing.tendon_fractions`), from
+cross-section that is tendon (:func:`pipeline.slicing.planes.tendon_fractions`), from
 the muscle's tendon outlines in the study, or, when it has no outlines, from
 the phantom's ground truth.
 """
@@ -16,8 +16,8 @@ import numpy as np
 
 from app.cli import UsageError, add_json_flag, emit
 from pipeline.errors import MuscleBenchError
-from pipeline.points_format import write_points
-from pipeline.slicing import auto_slice, tendon_fractions
+from pipeline.io.points import write_points
+from pipeline.slicing.planes import auto_slice, tendon_fractions
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -29,11 +29,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--size", type=float, default=1.0, help="scale of the plane matrices (default 1)")
     p.add_argument("--tol", type=float, default=0.1, metavar="MM", help="refinement tolerance (default 0.1 mm)")
     p.add_argument(
-        "--axis", metavar="AXIS", type=parse_axis,
+        "--axis",
+        metavar="AXIS",
+        type=parse_axis,
         help="direction the muscle runs in: x, y, z or X,Y,Z (default: its longest direction); "
         "z for a muscle along a limb, which keeps wide muscles' planes near transverse",
     )
-    p.add_argument("--study", metavar="STUDY", help="study folder whose outlines (or phantom truth) give the tendon values")
+    p.add_argument(
+        "--study", metavar="STUDY", help="study folder whose outlines (or phantom truth) give the tendon values"
+    )
     p.add_argument("--muscle", metavar="NAME", help="the muscle in --study (default: the output file's name)")
     add_json_flag(p)
     p.set_defaults(func=run)
@@ -77,13 +81,14 @@ def study_masks(root: str | Path, muscle: str) -> tuple[np.ndarray, np.ndarray, 
         When the muscle has no outlines and the study is no phantom with a
         muscle of that name.
     """
-    from pipeline.outline import load_outlines, outline_mask_stack, tendon_mask_stack
-    from pipeline.study import Study
+    from pipeline.io.outlines import load_outlines
+    from pipeline.io.study import Study
+    from pipeline.outline.masks import outline_mask_stack, tendon_mask_stack
 
     study = Study.load(root)
     if load_outlines(study, muscle).slices:
         return tendon_mask_stack(study, muscle), outline_mask_stack(study, muscle), study.affine, "outlines"
-    from pipeline.phantom import load_truth
+    from pipeline.phantom.generate import load_truth
 
     if not (Path(study.root) / "truth").is_dir():
         raise MuscleBenchError(f"{root}: expected outlines of {muscle!r} or a phantom's truth, got neither")
@@ -105,7 +110,9 @@ def run(args: argparse.Namespace) -> int:
     if args.study:
         tendon_mask, muscle_mask, affine, source = study_masks(args.study, args.muscle or out.stem)
         if not muscle_mask.any():
-            raise MuscleBenchError(f"{args.study}: expected pixels of {args.muscle or out.stem!r} in its {source}, got none")
+            raise MuscleBenchError(
+                f"{args.study}: expected pixels of {args.muscle or out.stem!r} in its {source}, got none"
+            )
         tendon = tendon_fractions(result.slices, tendon_mask, muscle_mask, affine)
     muscle = result.to_muscle(out.stem, tendon)
     write_points(out, muscle)

@@ -3,8 +3,8 @@ raw, smoothed, high- and low-resolution meshes from its outlines (or, in a
 phantom study, from the phantom's true labels) in a worker thread, and show
 them in 3D with the outlines as rings at their slice heights.
 
-Every computation is :func:`pipeline.reconstruct.reconstruct` and
-:func:`pipeline.reconstruct.write_reconstruction`; this module binds their
+Every computation is :func:`pipeline.surface.reconstruct.reconstruct` and
+:func:`pipeline.surface.reconstruct.write_reconstruction`; this module binds their
 parameters to a form, runs them with progress and Cancel, and draws the result.
 """
 
@@ -15,19 +15,39 @@ import dataclasses
 import numpy as np
 from PySide6.QtCore import Qt, Signal
 from PySide6.QtWidgets import (
-    QCheckBox, QComboBox, QDoubleSpinBox, QFormLayout, QGroupBox, QHBoxLayout, QHeaderView, QLabel, QProgressBar,
-    QPushButton, QSpinBox, QSplitter, QTableWidget, QTableWidgetItem, QVBoxLayout, QWidget,
+    QCheckBox,
+    QComboBox,
+    QDoubleSpinBox,
+    QFormLayout,
+    QGroupBox,
+    QHBoxLayout,
+    QHeaderView,
+    QLabel,
+    QProgressBar,
+    QPushButton,
+    QSpinBox,
+    QSplitter,
+    QTableWidget,
+    QTableWidgetItem,
+    QVBoxLayout,
+    QWidget,
 )
 
 from app.document import StudyDocument
 from app.errors import error_dialog, show_error
 from app.worker import run_task
-from pipeline.decimation import DECIMATION_METHODS, DecimationParams
 from pipeline.errors import CancelledError, MuscleBenchError
-from pipeline.reconstruct import MESH_NAMES, ReconstructParams, mesh_paths, reconstruct, write_reconstruction
-from pipeline.smoothing import SMOOTHING_METHODS
-from pipeline.surface import SURFACE_METHODS
-from pipeline.volume import VolumeParams
+from pipeline.surface.decimation import DECIMATION_METHODS, DecimationParams
+from pipeline.surface.extract import SURFACE_METHODS
+from pipeline.surface.reconstruct import (
+    MESH_NAMES,
+    ReconstructParams,
+    mesh_paths,
+    reconstruct,
+    write_reconstruction,
+)
+from pipeline.surface.smoothing import SMOOTHING_METHODS
+from pipeline.surface.volume import VolumeParams
 from widgets.mesh_view import MeshView
 
 SOURCE_OUTLINES = "outlines"
@@ -50,7 +70,8 @@ def muscle_mask_stack(study, muscle: str, source: str, truth=None) -> np.ndarray
         if truth is None:
             raise MuscleBenchError(f"{study.root}: not a phantom study, so there is no true label of {muscle!r}")
         return truth.labels == truth.muscle(muscle).label
-    from pipeline.outline import list_outlined_muscles, outline_mask_stack
+    from pipeline.io.outlines import list_outlined_muscles
+    from pipeline.outline.masks import outline_mask_stack
 
     if muscle not in list_outlined_muscles(study):
         raise MuscleBenchError(f"muscle {muscle!r} has no outlines in {study.outlines_dir}: outline it first")
@@ -65,7 +86,8 @@ def outline_rings_world(study, muscle: str, source: str, truth=None) -> list[np.
     ``c``), the indices the study's affine maps, so the rings lie exactly on
     the marching-cubes surface of the same outlines.
     """
-    from pipeline.outline import load_outlines, outline_from_mask
+    from pipeline.io.outlines import load_outlines
+    from pipeline.outline.raster import outline_from_mask
 
     if source == SOURCE_TRUTH:
         mask = muscle_mask_stack(study, muscle, source, truth)
@@ -81,8 +103,9 @@ def outline_rings_world(study, muscle: str, source: str, truth=None) -> list[np.
     return rings
 
 
-def reconstruct_muscles(study, muscles: list[str], source: str, params: ReconstructParams, truth=None, *,
-                        progress, cancelled) -> list[tuple[str, object, dict]]:
+def reconstruct_muscles(
+    study, muscles: list[str], source: str, params: ReconstructParams, truth=None, *, progress, cancelled
+) -> list[tuple[str, object, dict]]:
     """Reconstruct and store each muscle in turn (the worker's job).
 
     Each muscle's files appear only once all of them are written
@@ -97,8 +120,9 @@ def reconstruct_muscles(study, muscles: list[str], source: str, params: Reconstr
     for i, muscle in enumerate(muscles):
         prefix = f"{muscle} ({i + 1}/{len(muscles)}): " if len(muscles) > 1 else ""
         mask = muscle_mask_stack(study, muscle, source, truth)
-        rec = reconstruct(mask, study.affine, params, progress=lambda s, f, p=prefix: progress(p + s, f),
-                          cancelled=cancelled)
+        rec = reconstruct(
+            mask, study.affine, params, progress=lambda s, f, p=prefix: progress(p + s, f), cancelled=cancelled
+        )
         if cancelled():
             raise CancelledError("reconstruction cancelled before writing")
         progress(prefix + "writing", 1.0)
@@ -250,7 +274,7 @@ class ReconstructWorkspace(QWidget):
             self._truth_loaded = True
             if self.document.study.synthetic:
                 try:
-                    from pipeline.phantom import load_truth
+                    from pipeline.phantom.generate import load_truth
 
                     self._truth = load_truth(self.document.study)
                 except (ImportError, MuscleBenchError, OSError):
@@ -260,7 +284,7 @@ class ReconstructWorkspace(QWidget):
     def refresh_muscles(self) -> None:
         """Fill the muscle and source choosers from the study's outlines and,
         for a phantom, its true muscles."""
-        from pipeline.outline import list_outlined_muscles
+        from pipeline.io.outlines import list_outlined_muscles
 
         current, source = self.muscle_combo.currentText(), self.source_combo.currentText()
         names = list_outlined_muscles(self.document.study)
@@ -272,7 +296,9 @@ class ReconstructWorkspace(QWidget):
         self.source_combo.addItem(SOURCE_OUTLINES)
         if self.truth is not None:
             self.source_combo.addItem(SOURCE_TRUTH)
-            self.source_combo.setItemData(1, "the phantom's true labels (synthetic ground truth)", Qt.ItemDataRole.ToolTipRole)
+            self.source_combo.setItemData(
+                1, "the phantom's true labels (synthetic ground truth)", Qt.ItemDataRole.ToolTipRole
+            )
         for combo, text in ((self.muscle_combo, current), (self.source_combo, source)):
             if combo.findText(text) >= 0:
                 combo.setCurrentIndex(combo.findText(text))
@@ -306,10 +332,12 @@ class ReconstructWorkspace(QWidget):
             volume=VolumeParams(margin=base.volume.margin, interpolation=self.interpolation_spin.value()),
             surface=dataclasses.replace(base.surface, method=self.surface_combo.currentText()),
             smoothing=dataclasses.replace(self._smoothing_base, method=self.smoothing_combo.currentText()),
-            high=DecimationParams(method=self.decimation_combo.currentText(), tolerance_mm=self.high_spin.value(),
-                                  passes=self._passes),
-            low=DecimationParams(method=self.decimation_combo.currentText(), tolerance_mm=self.low_spin.value(),
-                                 passes=self._passes),
+            high=DecimationParams(
+                method=self.decimation_combo.currentText(), tolerance_mm=self.high_spin.value(), passes=self._passes
+            ),
+            low=DecimationParams(
+                method=self.decimation_combo.currentText(), tolerance_mm=self.low_spin.value(), passes=self._passes
+            ),
         )
 
     def set_params(self, params: ReconstructParams) -> None:
@@ -439,7 +467,7 @@ class ReconstructWorkspace(QWidget):
     def load_saved_meshes(self, muscle: str) -> None:
         """Show the meshes of ``muscle`` already in the study, with their stage
         reports, and its outline rings."""
-        from pipeline.mesh_io import read_vtp
+        from pipeline.io.meshes import read_vtp
 
         paths = mesh_paths(self.document.study.meshes_dir, muscle)
         meshes, stages = {}, []
@@ -451,10 +479,11 @@ class ReconstructWorkspace(QWidget):
             for col in range(2, 6):
                 self.stage_table.setItem(row, col, QTableWidgetItem(""))
         if stages:
-            from pipeline.reconstruct import Stage
+            from pipeline.surface.reconstruct import Stage
 
-            self._fill_stage_table([Stage(**{k: s[k] for k in ("name", "seconds", "vertices", "triangles", "volume_mm3")})
-                                    for s in stages])
+            self._fill_stage_table(
+                [Stage(**{k: s[k] for k in ("name", "seconds", "vertices", "triangles", "volume_mm3")}) for s in stages]
+            )
         self.show_meshes(muscle, meshes)
 
     def show_meshes(self, muscle: str, meshes: dict) -> None:
@@ -474,8 +503,13 @@ class ReconstructWorkspace(QWidget):
         self.view.set_loops("rings", rings, color=RING_RGB, width=2)
         self.view.remove_layer("truth")
         if self.truth is not None and muscle in {m.name for m in self.truth.muscles} and meshes:
-            self.view.set_mesh("truth", self.truth.muscle(muscle).surface(resolution_mm=1.0), color=TRUTH_RGB,
-                               opacity=0.25, visible=False)
+            self.view.set_mesh(
+                "truth",
+                self.truth.muscle(muscle).surface(resolution_mm=1.0),
+                color=TRUTH_RGB,
+                opacity=0.25,
+                visible=False,
+            )
         for name, box in self.layer_boxes.items():
             box.blockSignals(True)
             box.setEnabled(name in self.view.layers())

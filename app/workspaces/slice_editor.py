@@ -7,7 +7,7 @@
 2. **Rough outline.** Click a seed: the rough outline appears at once; the
    threshold sliders re-run it live (debounced, off the GUI thread). A
    click with the Tendon colour tool (K) on the light tendon samples its
-   colour (:func:`pipeline.threshold.sample_tendon_colour`); the sample is
+   colour (:func:`pipeline.outline.threshold.sample_tendon_colour`); the sample is
    kept per muscle in ``study.json`` (``thresholds["tendon"][muscle]``) and
    passed to every later rough outline and propagation of that muscle, so
    the outline carries on into the tendinous ends instead of stopping where
@@ -44,31 +44,59 @@ import numpy as np
 from PySide6.QtCore import QRectF, Qt, Signal
 from PySide6.QtGui import QAction, QActionGroup, QBrush, QColor, QKeySequence, QPen
 from PySide6.QtWidgets import (
-    QAbstractItemView, QButtonGroup, QCheckBox, QComboBox, QDoubleSpinBox, QFormLayout, QGraphicsEllipseItem,
-    QGroupBox, QHBoxLayout, QHeaderView, QLabel, QMenu, QProgressBar, QPushButton, QSlider, QSplitter,
-    QStackedWidget, QTableWidget, QTableWidgetItem, QToolBar, QToolButton, QVBoxLayout, QWidget,
+    QAbstractItemView,
+    QButtonGroup,
+    QCheckBox,
+    QComboBox,
+    QDoubleSpinBox,
+    QFormLayout,
+    QGraphicsEllipseItem,
+    QGroupBox,
+    QHBoxLayout,
+    QHeaderView,
+    QLabel,
+    QMenu,
+    QProgressBar,
+    QPushButton,
+    QSlider,
+    QSplitter,
+    QStackedWidget,
+    QTableWidget,
+    QTableWidgetItem,
+    QToolBar,
+    QToolButton,
+    QVBoxLayout,
+    QWidget,
 )
 
 from app.document import StudyDocument
 from app.outline_commands import OutlineStore, push_edits
-from app.shortcuts import SHORTCUTS, show_shortcuts, shortcut
+from app.shortcuts import SHORTCUTS, shortcut, show_shortcuts
 from app.worker import run_task
 from app.workspaces.slices import SlicesWorkspace
-from pipeline import refine
-from pipeline.annotations import (
-    add_reference_images, load_notes, load_tendon_colour, muscle_lightness, reference_images, save_notes,
+from pipeline.errors import MuscleBenchError
+from pipeline.io.outlines import OutlineEdit, SliceOutline, list_outlined_muscles
+from pipeline.outline import refine
+from pipeline.outline.annotations import (
+    add_reference_images,
+    load_notes,
+    load_tendon_colour,
+    muscle_lightness,
+    reference_images,
+    save_notes,
     save_tendon_colour,
 )
-from pipeline.errors import MuscleBenchError
-from pipeline.outline import OutlineEdit, SliceOutline, list_outlined_muscles
-from pipeline.propagate import interpolate_outlines, propagate_muscle
-from pipeline.rough_outline import RoughOutlineParams, rough_outline
-from pipeline.threshold import (
-    TendonColour, sample_tendon_colour, study_threshold, threshold_to_dict,
+from pipeline.outline.propagate import interpolate_outlines, propagate_muscle
+from pipeline.outline.rough import RoughOutlineParams, rough_outline
+from pipeline.outline.threshold import (
+    TendonColour,
+    sample_tendon_colour,
+    study_threshold,
+    threshold_to_dict,
 )
 from widgets.lasso_tool import StrokeItem
 from widgets.muscle_catalogue import MuscleCatalogueWidget
-from widgets.outline_items import OutlineItem, STATUS_COLOURS, muscle_colour
+from widgets.outline_items import STATUS_COLOURS, OutlineItem, muscle_colour
 from widgets.slice_strip import SliceStripWidget
 from widgets.threshold_panel import ThresholdPanel
 
@@ -86,7 +114,7 @@ TOOLS = {
 }
 
 STEPS = ("1  Reference", "2  Rough outline", "3  Refine")
-#: The tendon lightness slider's start (CIE L*): :func:`pipeline.refine.mark_tendon_lightness`'s default.
+#: The tendon lightness slider's start (CIE L*): :func:`pipeline.outline.refine.mark_tendon_lightness`'s default.
 TENDON_LIGHTNESS = inspect.signature(refine.mark_tendon_lightness).parameters["min_lightness"].default
 #: How much lighter (CIE L*) than the muscle a tendon colour sample must be.
 TENDON_CONTRAST = 10.0
@@ -104,6 +132,7 @@ def one_based_message(message: str) -> str:
     ("slice 3: interpolated between 2 and 5" -> "slice 4: interpolated
     between 3 and 6").
     """
+
     def shift(m: re.Match) -> str:
         second = f"{m.group(3)}{int(m.group(4)) + 1}" if m.group(4) else ""
         return f"{m.group(1)} {int(m.group(2)) + 1}{second}"
@@ -124,8 +153,15 @@ def load_catalogue() -> list[dict]:
         if isinstance(e, dict) and e.get("name"):
             table = str(e.get("table", ""))
             modelled = e.get("modelled", table == "1.1")
-            out.append({"name": e["name"], "origin": _text(e.get("origin", "")),
-                        "insertion": _text(e.get("insertion", "")), "modelled": bool(modelled), "table": table})
+            out.append(
+                {
+                    "name": e["name"],
+                    "origin": _text(e.get("origin", "")),
+                    "insertion": _text(e.get("insertion", "")),
+                    "modelled": bool(modelled),
+                    "table": table,
+                }
+            )
     return out
 
 
@@ -137,7 +173,7 @@ def study_muscles(study) -> list[str]:
     """Muscles the study knows: its outline files and, for a phantom, its truth."""
     names = set(list_outlined_muscles(study))
     if study.synthetic and (study.root / "truth").is_dir():
-        from pipeline.phantom import load_truth
+        from pipeline.phantom.generate import load_truth
 
         try:
             names |= {m.name for m in load_truth(study).muscles}
@@ -153,8 +189,9 @@ def _rough_task(image, seed, params, tendon, *, progress, cancelled):
 
 def _propagate_task(study, outlines, start, stop, threshold, others, tendon, reference, *, progress, cancelled):
     progress("propagate", 0.0)
-    return propagate_muscle(study, outlines, start=start, stop=stop, threshold=threshold, others=others,
-                            tendon=tendon, reference=reference)
+    return propagate_muscle(
+        study, outlines, start=start, stop=stop, threshold=threshold, others=others, tendon=tendon, reference=reference
+    )
 
 
 def _interpolate_task(outlines, shape, pixel_mm, *, progress, cancelled):
@@ -333,10 +370,13 @@ class SliceEditorWorkspace(SlicesWorkspace):
         page = QWidget(self)
         box = QVBoxLayout(page)
         box.setContentsMargins(4, 4, 4, 4)
-        hint = QLabel("Click inside the muscle (seed tool, S). The ray runs anterior (up) to the first "
-                      "pixel outside the threshold and follows the border from there. Moving a slider "
-                      "re-runs the outline from the same seed. Where the muscle has a light tendon, click "
-                      "it once with the Tendon colour tool (K): outlines then take it in.", page)
+        hint = QLabel(
+            "Click inside the muscle (seed tool, S). The ray runs anterior (up) to the first "
+            "pixel outside the threshold and follows the border from there. Moving a slider "
+            "re-runs the outline from the same seed. Where the muscle has a light tendon, click "
+            "it once with the Tendon colour tool (K): outlines then take it in.",
+            page,
+        )
         hint.setWordWrap(True)
         box.addWidget(hint)
         box.addWidget(self.threshold_panel, 1)
@@ -362,13 +402,18 @@ class SliceEditorWorkspace(SlicesWorkspace):
         self.brush_radius.valueChanged.connect(self._on_brush_radius_changed)
         self.outline_info = QLabel(page)
         self.outline_info.setWordWrap(True)
-        legend = QLabel(" ".join(f"<span style='color:{c.name()}'>■</span> {s}" for s, c in STATUS_COLOURS.items()
-                                 if s != "truth"), page)
-        hint = QLabel("Vertices (V): drag a handle, double-click an edge to insert, Ctrl+click to delete. "
-                      "Lasso (L, Shift+L): draw around an area. Brush (B, Shift+B): paint or erase along "
-                      "the stroke. Cut (C): draw across the join; the seed's side is kept (without a seed "
-                      "on this slice, click the side to keep). Tendon (T): draw around the tendon part. "
-                      "] and [ propagate, I interpolates.", page)
+        legend = QLabel(
+            " ".join(f"<span style='color:{c.name()}'>■</span> {s}" for s, c in STATUS_COLOURS.items() if s != "truth"),
+            page,
+        )
+        hint = QLabel(
+            "Vertices (V): drag a handle, double-click an edge to insert, Ctrl+click to delete. "
+            "Lasso (L, Shift+L): draw around an area. Brush (B, Shift+B): paint or erase along "
+            "the stroke. Cut (C): draw across the join; the seed's side is kept (without a seed "
+            "on this slice, click the side to keep). Tendon (T): draw around the tendon part. "
+            "] and [ propagate, I interpolates.",
+            page,
+        )
         hint.setWordWrap(True)
         form.addRow(hint)
         form.addRow("Brush radius", self.brush_radius)
@@ -388,15 +433,16 @@ class SliceEditorWorkspace(SlicesWorkspace):
         self.tendon_lightness.setValue(round(TENDON_LIGHTNESS))
         self.tendon_lightness_label = QLabel(box)
         self.tendon_lightness_label.setMinimumWidth(48)
-        self.tendon_lightness.valueChanged.connect(
-            lambda v: self.tendon_lightness_label.setText(f"L* ≥ {v}"))
+        self.tendon_lightness.valueChanged.connect(lambda v: self.tendon_lightness_label.setText(f"L* ≥ {v}"))
         self.tendon_lightness_label.setText(f"L* ≥ {self.tendon_lightness.value()}")
         slider_row = QHBoxLayout()
         slider_row.addWidget(self.tendon_lightness, 1)
         slider_row.addWidget(self.tendon_lightness_label)
         self.tendon_lightness_button = QPushButton("Mark tendon by lightness", box)
-        self.tendon_lightness_button.setToolTip("Mark as tendon the pixels inside this slice's outline at least "
-                                                "as light as the slider (CIE L*); lasso with T to adjust")
+        self.tendon_lightness_button.setToolTip(
+            "Mark as tendon the pixels inside this slice's outline at least "
+            "as light as the slider (CIE L*); lasso with T to adjust"
+        )
         self.tendon_lightness_button.clicked.connect(lambda: self.mark_tendon_by_lightness())
         rows.addRow("Lightness", slider_row)
         rows.addRow(self.tendon_lightness_button)
@@ -429,7 +475,7 @@ class SliceEditorWorkspace(SlicesWorkspace):
             message = report["message"]
             prefix = f"slice {report['slice']}: "
             if message.startswith(prefix):  # the slice column says it already
-                message = message[len(prefix):]
+                message = message[len(prefix) :]
             message = one_based_message(message)
             values = (str(report["slice"] + 1), report["status"], f"{report['area_mm2']:.1f}", message)
             for col, value in enumerate(values):
@@ -511,8 +557,12 @@ class SliceEditorWorkspace(SlicesWorkspace):
         self.tool_actions[name].setChecked(True)
         self._pending_cut = None
         self.outline_item.set_editable(name == "vertex")
-        colours = {"lasso_subtract": QColor(255, 90, 90), "brush_erase": QColor(255, 90, 90),
-                   "tendon": QColor(200, 200, 255), "cut": QColor(255, 255, 0)}
+        colours = {
+            "lasso_subtract": QColor(255, 90, 90),
+            "brush_erase": QColor(255, 90, 90),
+            "tendon": QColor(200, 200, 255),
+            "cut": QColor(255, 255, 0),
+        }
         self.stroke.set_mode(TOOLS[name][1], colours.get(name, QColor(120, 255, 120)))
         self.view.viewport().setCursor(Qt.CursorShape.CrossCursor if name != "vertex" else Qt.CursorShape.ArrowCursor)
 
@@ -575,10 +625,12 @@ class SliceEditorWorkspace(SlicesWorkspace):
         if current is None:
             self.outline_info.setText("no outline")
         else:
-            mm2 = current.area_px * self.document.study.pixel_mm ** 2
-            self.outline_info.setText(f"{current.status}, {len(current.regions)} part(s), {current.n_points} vertices, "
-                                      f"{mm2:.1f} mm² ({current.tendon_area_px / max(current.area_px, 1e-9):.0%} tendon)"
-                                      f"{', by ' + current.author if current.author else ''}")
+            mm2 = current.area_px * self.document.study.pixel_mm**2
+            self.outline_info.setText(
+                f"{current.status}, {len(current.regions)} part(s), {current.n_points} vertices, "
+                f"{mm2:.1f} mm² ({current.tendon_area_px / max(current.area_px, 1e-9):.0%} tendon)"
+                f"{', by ' + current.author if current.author else ''}"
+            )
 
     def _refresh_other_muscles(self, k: int) -> None:
         for item in self.other_items:
@@ -610,8 +662,9 @@ class SliceEditorWorkspace(SlicesWorkspace):
             return False
         try:
             before = self.current_outline(k)
-            push_edits(self.document, self.store, [OutlineEdit(self.muscle, int(k), before, after, label)],
-                       merge_key=merge_key)
+            push_edits(
+                self.document, self.store, [OutlineEdit(self.muscle, int(k), before, after, label)], merge_key=merge_key
+            )
         except MuscleBenchError as exc:
             self._say(str(exc))
             self._refresh_overlays()
@@ -651,8 +704,12 @@ class SliceEditorWorkspace(SlicesWorkspace):
         if self.current_outline(k) is None:
             self._say(f"Slice {k + 1} has no outline of {self.muscle} to mark the tendon in.")
             return False
-        return self._refine("mark tendon (lightness)", refine.mark_tendon_lightness, self.document.study.image(k),
-                            min_lightness=min_lightness)
+        return self._refine(
+            "mark tendon (lightness)",
+            refine.mark_tendon_lightness,
+            self.document.study.image(k),
+            min_lightness=min_lightness,
+        )
 
     def delete_outline(self) -> bool:
         k = self.document.current_slice
@@ -704,13 +761,17 @@ class SliceEditorWorkspace(SlicesWorkspace):
             return False
         light = tendon.mean_lab[0]
         if muscle_l is not None and light < muscle_l + TENDON_CONTRAST:
-            self._say(f"Tendon colour: the click at ({x:.0f}, {y:.0f}) on slice {k + 1} has L* {light:.0f}, not "
-                      f"lighter than {muscle} (L* {muscle_l:.0f} {where}) by {TENDON_CONTRAST:g}; click the light "
-                      f"tendon. Nothing changed.")
+            self._say(
+                f"Tendon colour: the click at ({x:.0f}, {y:.0f}) on slice {k + 1} has L* {light:.0f}, not "
+                f"lighter than {muscle} (L* {muscle_l:.0f} {where}) by {TENDON_CONTRAST:g}; click the light "
+                f"tendon. Nothing changed."
+            )
             return False
         if muscle_l is None and light < TENDON_LIGHTNESS:
-            self._say(f"Tendon colour: the click at ({x:.0f}, {y:.0f}) on slice {k + 1} has L* {light:.0f}, darker "
-                      f"than tendon (L* {TENDON_LIGHTNESS:g} or more); click the light tendon. Nothing changed.")
+            self._say(
+                f"Tendon colour: the click at ({x:.0f}, {y:.0f}) on slice {k + 1} has L* {light:.0f}, darker "
+                f"than tendon (L* {TENDON_LIGHTNESS:g} or more); click the light tendon. Nothing changed."
+            )
             return False
         place = {"slice": k, "x": int(round(x)), "y": int(round(y))}
         try:
@@ -719,9 +780,11 @@ class SliceEditorWorkspace(SlicesWorkspace):
             self._say(f"Cannot save the tendon colour in study.json: {exc}")
             return False
         self._show_tendon_colour()
-        self._say(f"Tendon colour of {muscle} sampled on slice {k + 1} at ({place['x']}, {place['y']}): L* {light:.0f}"
-                  + (f" (the muscle {muscle_l:.0f})" if muscle_l is not None else "")
-                  + "; rough outlines and propagation now take it in.")
+        self._say(
+            f"Tendon colour of {muscle} sampled on slice {k + 1} at ({place['x']}, {place['y']}): L* {light:.0f}"
+            + (f" (the muscle {muscle_l:.0f})" if muscle_l is not None else "")
+            + "; rough outlines and propagation now take it in."
+        )
         seed = self.seeds.get((muscle, k))
         if seed is not None and self.side.currentIndex() == 1:
             self.place_seed(*seed)
@@ -746,8 +809,11 @@ class SliceEditorWorkspace(SlicesWorkspace):
         except MuscleBenchError as exc:
             self._say(str(exc))
             tendon, place = None, {}
-        where = (f"clicked on slice {place['slice'] + 1} at ({place.get('x', '?')}, {place.get('y', '?')})"
-                 if "slice" in place else "")
+        where = (
+            f"clicked on slice {place['slice'] + 1} at ({place.get('x', '?')}, {place.get('y', '?')})"
+            if "slice" in place
+            else ""
+        )
         self.threshold_panel.set_tendon_colour(tendon, where)
 
     # -- seed and rough outline ------------------------------------------
@@ -790,9 +856,11 @@ class SliceEditorWorkspace(SlicesWorkspace):
         if result.reference is not None:
             self.seed_references[muscle] = result.reference
         if self.commit(k, result.outline, "rough outline", merge_key=(muscle, k, seed)):
-            tendon = (f", {result.outline.tendon_area_px:.0f} px of it tendon" if result.outline.tendon else "")
-            self._say(f"Rough outline of {muscle} on slice {k + 1}: {result.outline.area_px:.0f} px{tendon}, "
-                      f"{result.outline.n_points} vertices")
+            tendon = f", {result.outline.tendon_area_px:.0f} px of it tendon" if result.outline.tendon else ""
+            self._say(
+                f"Rough outline of {muscle} on slice {k + 1}: {result.outline.area_px:.0f} px{tendon}, "
+                f"{result.outline.n_points} vertices"
+            )
         self._refresh_overlays()
 
     def _on_rough_failed(self, generation, muscle, k, exc) -> None:
@@ -850,8 +918,14 @@ class SliceEditorWorkspace(SlicesWorkspace):
         k = self.document.current_slice
         if tool in ("brush", "brush_erase"):
             erase = tool == "brush_erase"
-            return self._refine("brush erase" if erase else "brush", refine.paint_stroke, points,
-                                self.brush_radius.value(), self.document.study.shape, erase=erase)
+            return self._refine(
+                "brush erase" if erase else "brush",
+                refine.paint_stroke,
+                points,
+                self.brush_radius.value(),
+                self.document.study.shape,
+                erase=erase,
+            )
         if tool == "lasso_add":
             return self._refine("lasso add", refine.add_lasso, points)
         if tool == "lasso_subtract":
@@ -893,8 +967,19 @@ class SliceEditorWorkspace(SlicesWorkspace):
             return
         study = self.document.study
         others = [self.store.get(m) for m in list_outlined_muscles(study) if m != self.muscle]
-        self._start_long_task("propagate", _propagate_task, study, self.store.get(self.muscle), k, target,
-                              threshold, others, tendon, self.seed_references.get(self.muscle), go_to=target)
+        self._start_long_task(
+            "propagate",
+            _propagate_task,
+            study,
+            self.store.get(self.muscle),
+            k,
+            target,
+            threshold,
+            others,
+            tendon,
+            self.seed_references.get(self.muscle),
+            go_to=target,
+        )
 
     def interpolate(self) -> None:
         """Interpolate the current muscle on the slices between its outlined ones."""
@@ -916,8 +1001,9 @@ class SliceEditorWorkspace(SlicesWorkspace):
         muscle = self.muscle
         before = self.store.get(muscle)
         task = run_task(fn, *args, parent=self)
-        task.progress.connect(lambda stage, f: (self.progress.setFormat(f"{label}: {stage} %p%"),
-                                                self.progress.setValue(int(100 * f))))
+        task.progress.connect(
+            lambda stage, f: (self.progress.setFormat(f"{label}: {stage} %p%"), self.progress.setValue(int(100 * f)))
+        )
         task.finished.connect(lambda result: self._on_long_finished(label, muscle, before, result, go_to))
         task.failed.connect(lambda exc: self._on_long_ended(f"{label}: {one_based_message(str(exc))}"))
         task.cancelledDone.connect(lambda: self._on_long_ended(f"{label}: cancelled; nothing changed"))

@@ -17,20 +17,50 @@ import pyvista as pv
 from PySide6.QtCore import Qt, QTimer, Signal
 from PySide6.QtGui import QKeySequence, QShortcut
 from PySide6.QtWidgets import (
-    QAbstractItemView, QComboBox, QDoubleSpinBox, QFileDialog, QGridLayout, QHBoxLayout, QHeaderView, QLabel,
-    QProgressBar, QPushButton, QSpinBox, QSplitter, QTableWidget, QTableWidgetItem, QTabWidget, QVBoxLayout, QWidget,
+    QAbstractItemView,
+    QComboBox,
+    QDoubleSpinBox,
+    QFileDialog,
+    QGridLayout,
+    QHBoxLayout,
+    QHeaderView,
+    QLabel,
+    QProgressBar,
+    QPushButton,
+    QSpinBox,
+    QSplitter,
+    QTableWidget,
+    QTableWidgetItem,
+    QTabWidget,
+    QVBoxLayout,
+    QWidget,
 )
 
 from app.document import StudyDocument
 from app.errors import error_dialog, show_error
 from app.slicer_commands import (
-    AddSliceCommand, AutoSliceCommand, DeleteSliceCommand, MoveSliceCommand, ReplaceSlicesCommand, SetTendonCommand,
-    SlicerSlice, SliceSet, check_neighbours, insertion_index, positions_mm,
+    AddSliceCommand,
+    AutoSliceCommand,
+    DeleteSliceCommand,
+    MoveSliceCommand,
+    ReplaceSlicesCommand,
+    SetTendonCommand,
+    SlicerSlice,
+    SliceSet,
+    check_neighbours,
+    insertion_index,
+    positions_mm,
 )
 from app.worker import run_task
 from pipeline.errors import MuscleBenchError
-from pipeline.points_format import read_points, write_points
-from pipeline.slicing import auto_slice, check_slice_order, check_surface, line_of_action, slice_mesh
+from pipeline.io.points import read_points, write_points
+from pipeline.slicing.planes import (
+    auto_slice,
+    check_slice_order,
+    check_surface,
+    line_of_action,
+    slice_mesh,
+)
 from widgets.area_plot import AreaPlot
 from widgets.library_panel import LibraryPanel
 from widgets.mesh_view import MeshView
@@ -39,8 +69,12 @@ from widgets.plane_widget import PlaneWidget
 #: Mesh files tried for a muscle, best first (the thesis sliced the low set).
 MESH_PREFERENCE = ("low", "high", "smoothed", "raw")
 #: Choices of the first centreline's direction for Auto-slice: (label, axis).
-AUTO_SLICE_AXES = (("runs along z (limb)", (0.0, 0.0, 1.0)), ("principal axis", None),
-                   ("runs along x", (1.0, 0.0, 0.0)), ("runs along y", (0.0, 1.0, 0.0)))
+AUTO_SLICE_AXES = (
+    ("runs along z (limb)", (0.0, 0.0, 1.0)),
+    ("principal axis", None),
+    ("runs along x", (1.0, 0.0, 0.0)),
+    ("runs along y", (0.0, 1.0, 0.0)),
+)
 SLICE_RGB = np.array([0.15, 0.85, 0.3])
 TENDON_LOOP_RGB = np.array([0.75, 0.75, 0.95])
 SELECTED_RGB = np.array([0.2, 0.95, 1.0])
@@ -114,7 +148,7 @@ def _phantom_truth(study):
     if not study.synthetic:
         return None
     try:
-        from pipeline.phantom import load_truth
+        from pipeline.phantom.generate import load_truth
 
         return load_truth(study)
     except (ImportError, MuscleBenchError, OSError):
@@ -169,8 +203,10 @@ class SlicerWorkspace(QWidget):
         self.axis_combo = QComboBox(self)
         for text, axis in AUTO_SLICE_AXES:
             self.axis_combo.addItem(text, axis)
-        self.axis_combo.setToolTip("The direction the muscle runs across, for the first centreline: the stack's "
-                                   "z axis suits limb muscles; the principal axis, muscles that run across the slices")
+        self.axis_combo.setToolTip(
+            "The direction the muscle runs across, for the first centreline: the stack's "
+            "z axis suits limb muscles; the principal axis, muscles that run across the slices"
+        )
         self.reverse_button = QPushButton("Swap origin / insertion", self)
         self.tendon_button = QPushButton("Tendon from outlines", self)
         self.export_button = QPushButton("Export .points", self)
@@ -258,9 +294,13 @@ class SlicerWorkspace(QWidget):
         document.muscleChanged.connect(self._on_document_muscle_changed)
 
         for keys, slot in (
-            ("A", self.add_slice), ("P", self.snap_perpendicular), ("M", self.move_selected_slice),
-            ("N", lambda: self.step_plane(+1)), ("Shift+N", lambda: self.step_plane(-1)),
-            ("Alt+Down", lambda: self.step_plane(+1)), ("Alt+Up", lambda: self.step_plane(-1)),
+            ("A", self.add_slice),
+            ("P", self.snap_perpendicular),
+            ("M", self.move_selected_slice),
+            ("N", lambda: self.step_plane(+1)),
+            ("Shift+N", lambda: self.step_plane(-1)),
+            ("Alt+Down", lambda: self.step_plane(+1)),
+            ("Alt+Up", lambda: self.step_plane(-1)),
             ("Delete", self.delete_selected_slice),
         ):
             shortcut = QShortcut(QKeySequence(keys), self)
@@ -310,15 +350,20 @@ class SlicerWorkspace(QWidget):
         studies) its true surface."""
         meshes = find_muscle_meshes(self.document.study)
         if name in meshes:
-            from pipeline.mesh_io import read_vtp
+            from pipeline.io.meshes import read_vtp
 
             mesh, _meta = read_vtp(meshes[name])
             self.set_mesh(name, mesh, f"{meshes[name].name}")
         elif self.truth is not None and name in {m.name for m in self.truth.muscles}:
-            self.set_mesh(name, self.truth.muscle(name).surface(resolution_mm=1.0),
-                          "phantom true surface (synthetic ground truth, not a reconstruction)")
+            self.set_mesh(
+                name,
+                self.truth.muscle(name).surface(resolution_mm=1.0),
+                "phantom true surface (synthetic ground truth, not a reconstruction)",
+            )
         else:
-            raise MuscleBenchError(f"no mesh for muscle {name!r} in {self.document.study.meshes_dir}: reconstruct it first")
+            raise MuscleBenchError(
+                f"no mesh for muscle {name!r} in {self.document.study.meshes_dir}: reconstruct it first"
+            )
         index = self.muscle_combo.findData(name)
         if index >= 0:
             self.muscle_combo.setCurrentIndex(index)
@@ -351,7 +396,8 @@ class SlicerWorkspace(QWidget):
         problem = self.mesh_problem()
         self.mesh_info.setText(
             f"<b>{name}</b>: {label}; {self.mesh.n_points} vertices, {self.mesh.n_cells} triangles"
-            + (f"<br><span style='color:#c62828'>cannot be sliced: {problem}</span>" if problem else ""))
+            + (f"<br><span style='color:#c62828'>cannot be sliced: {problem}</span>" if problem else "")
+        )
         if len(self.slice_set) == 0:
             self._load_existing_points(name)
         self.view.reset_camera(view="anterior")
@@ -374,8 +420,10 @@ class SlicerWorkspace(QWidget):
             return
         try:
             muscle = read_points(path)
-            slices = [SlicerSlice(slice_mesh(self.mesh, p.centroid, p.normal, line_point=p.centroid), p.tendon)
-                      for p in muscle.planes]
+            slices = [
+                SlicerSlice(slice_mesh(self.mesh, p.centroid, p.normal, line_point=p.centroid), p.tendon)
+                for p in muscle.planes
+            ]
             check_slice_order([s.cut for s in slices], names="slices")
         except MuscleBenchError as exc:
             self.document.message.emit(f"{path.name} does not fit this mesh, starting with no slices: {exc}")
@@ -444,7 +492,8 @@ class SlicerWorkspace(QWidget):
             raise MuscleBenchError(
                 f"the plane crosses the mesh in {len(outer)} separate loops (areas "
                 f"{', '.join(f'{a:.1f}' for a in sorted(outer, reverse=True))} mm²): a slice must cut the muscle "
-                "once; turn or move the plane")
+                "once; turn or move the plane"
+            )
         return SlicerSlice(cut, 0.0)
 
     def _line_point(self, origin) -> np.ndarray | None:
@@ -468,7 +517,8 @@ class SlicerWorkspace(QWidget):
             holes = sum(a < 0 for a in cut.loop_areas_mm2)
             self.view.set_loops("plane cut", [cut.points], color=PREVIEW_RGB, width=4)
             text = f"{where}: area {cut.area_mm2:.1f} mm², {len(cut.points)} points" + (
-                f", {holes} hole(s) not kept" if holes else "")
+                f", {holes} hole(s) not kept" if holes else ""
+            )
         else:
             self.view.remove_layer("plane cut")
             text = f"{where}: {self.preview_error}"
@@ -493,7 +543,8 @@ class SlicerWorkspace(QWidget):
             self.select_slice(index)
             self.document.message.emit(
                 f"{self.muscle}: slice {index + 1} added, {s.cut.area_mm2:.1f} mm²"
-                + (f" ({'; '.join(s.cut.warnings)})" if s.cut.warnings else ""))
+                + (f" ({'; '.join(s.cut.warnings)})" if s.cut.warnings else "")
+            )
             added = True
         return added
 
@@ -548,12 +599,14 @@ class SlicerWorkspace(QWidget):
         if len(self.slice_set) == 0:
             return
         with error_dialog(self, "Cannot reverse the slices"):
-            flipped = [SlicerSlice(slice_mesh(self.mesh, s.cut.origin, -s.normal, line_point=s.centroid), s.tendon)
-                       for s in reversed(self.slice_set.slices)]
+            flipped = [
+                SlicerSlice(slice_mesh(self.mesh, s.cut.origin, -s.normal, line_point=s.centroid), s.tendon)
+                for s in reversed(self.slice_set.slices)
+            ]
             self._push(ReplaceSlicesCommand(self.slice_set, flipped, "Swap origin and insertion"))
 
     def start_auto_slice(self, n_planes: int):
-        """Run :func:`pipeline.slicing.auto_slice` with ``n_planes`` in a worker;
+        """Run :func:`pipeline.slicing.planes.auto_slice` with ``n_planes`` in a worker;
         the result replaces the slices (one undo step) and stays editable."""
         if self.mesh is None:
             show_error(self, "Cannot auto-slice", "no mesh to slice: choose a muscle with a mesh first")
@@ -585,7 +638,8 @@ class SlicerWorkspace(QWidget):
         self._push(AutoSliceCommand(slice_set, slices))
         notes = f" ({'; '.join(result.warnings)})" if result.warnings else ""
         self.document.message.emit(
-            f"{slice_set.name}: {len(slices)} planes after {result.iterations} refinement(s){notes}")
+            f"{slice_set.name}: {len(slices)} planes after {result.iterations} refinement(s){notes}"
+        )
 
     def _on_auto_slice_failed(self, exc) -> None:
         self._auto_slice_done()
@@ -597,7 +651,7 @@ class SlicerWorkspace(QWidget):
         if len(self.slice_set) == 0:
             return
         with error_dialog(self, "Cannot measure the tendon", wait_cursor=True):
-            from pipeline.slicing import tendon_fractions
+            from pipeline.slicing.planes import tendon_fractions
 
             study = self.document.study
             tendon, muscle = self._tendon_masks()
@@ -606,7 +660,8 @@ class SlicerWorkspace(QWidget):
             self._push(ReplaceSlicesCommand(self.slice_set, slices, "Tendon values from the outlines"))
 
     def _tendon_masks(self):
-        from pipeline.outline import list_outlined_muscles, outline_mask_stack, tendon_mask_stack
+        from pipeline.io.outlines import list_outlined_muscles
+        from pipeline.outline.masks import outline_mask_stack, tendon_mask_stack
 
         study = self.document.study
         if self.muscle in list_outlined_muscles(study):
@@ -621,8 +676,9 @@ class SlicerWorkspace(QWidget):
         path = None
         with error_dialog(self, "Cannot export the slices"):
             if len(self.slice_set) < 2:
-                raise MuscleBenchError(f"{self.muscle or 'muscle'}: expected at least 2 slices to export, "
-                                       f"got {len(self.slice_set)}")
+                raise MuscleBenchError(
+                    f"{self.muscle or 'muscle'}: expected at least 2 slices to export, got {len(self.slice_set)}"
+                )
             check_slice_order([s.cut for s in self.slice_set.slices], names="slices")
             path = write_points(self.document.study.points_dir / f"{self.muscle}.points", self.slice_set.to_muscle())
             self.document.pointsChanged.emit(self.muscle)
@@ -659,8 +715,10 @@ class SlicerWorkspace(QWidget):
     def _draw_slices(self) -> None:
         slices = self.slice_set.slices
         selected = self.selected_index()
-        colours = [SELECTED_RGB if i == selected else (1 - s.tendon) * SLICE_RGB + s.tendon * TENDON_LOOP_RGB
-                   for i, s in enumerate(slices)]
+        colours = [
+            SELECTED_RGB if i == selected else (1 - s.tendon) * SLICE_RGB + s.tendon * TENDON_LOOP_RGB
+            for i, s in enumerate(slices)
+        ]
         self.view.set_loops("slices", [s.points for s in slices], colors=colours, width=3)
         if selected is not None and selected < len(slices):
             self.view.set_loops("selected slice", [slices[selected].points], color=SELECTED_RGB, width=6)
@@ -672,8 +730,9 @@ class SlicerWorkspace(QWidget):
         else:
             self.view.remove_layer("line of action")
             self.view.remove_layer("centroids")
-        self.area_plot.set_data(positions_mm(slices), [s.cut.area_mm2 for s in slices],
-                                tendon=[s.tendon for s in slices], selected=selected)
+        self.area_plot.set_data(
+            positions_mm(slices), [s.cut.area_mm2 for s in slices], tendon=[s.tendon for s in slices], selected=selected
+        )
 
     def _on_table_selection_changed(self) -> None:
         index = self.selected_index()
@@ -690,8 +749,11 @@ class SlicerWorkspace(QWidget):
             value = float(item.text())
             self.set_tendon(row, value)
         except (ValueError, MuscleBenchError) as exc:
-            message = str(exc) if isinstance(exc, MuscleBenchError) else (
-                f"slice {row + 1}: expected a tendon value from 0 to 1, got {item.text()!r}")
+            message = (
+                str(exc)
+                if isinstance(exc, MuscleBenchError)
+                else (f"slice {row + 1}: expected a tendon value from 0 to 1, got {item.text()!r}")
+            )
             self._refresh_slices()
             show_error(self, "Bad tendon value", MuscleBenchError(message))
 
@@ -700,8 +762,9 @@ class SlicerWorkspace(QWidget):
         self._load_combo_index(index)
 
     def _on_open_mesh_clicked(self) -> None:
-        path, _ = QFileDialog.getOpenFileName(self, "Open a muscle mesh", str(self.document.study.meshes_dir),
-                                              "Meshes (*.vtp *.vtk *.stl *.ply *.obj)")
+        path, _ = QFileDialog.getOpenFileName(
+            self, "Open a muscle mesh", str(self.document.study.meshes_dir), "Meshes (*.vtp *.vtk *.stl *.ply *.obj)"
+        )
         if path:
             with error_dialog(self, "Cannot open the mesh", wait_cursor=True):
                 self.open_mesh_file(path)
@@ -744,6 +807,6 @@ class SlicerWorkspace(QWidget):
 
 
 def _auto_slice_task(mesh: pv.PolyData, n_planes: int, axis, *, progress, cancelled):
-    """:func:`pipeline.slicing.auto_slice` in the worker's calling convention."""
+    """:func:`pipeline.slicing.planes.auto_slice` in the worker's calling convention."""
     progress("auto-slice", 0.0)
     return auto_slice(mesh, n_planes, axis=axis)

@@ -19,8 +19,7 @@ def describe_pixel(study, k: int, col: float, row: float) -> str | None:
         return None
     x, y, z = study.pixel_to_world([c], [r], [k])[0]  # the affine maps pixel centres
     rgb = study.image(k)[r, c]
-    return (f"px ({c}, {r})   mm ({x:.2f}, {y:.2f}, {z:.2f})   "
-            f"RGB ({int(rgb[0])}, {int(rgb[1])}, {int(rgb[2])})")
+    return f"px ({c}, {r})   mm ({x:.2f}, {y:.2f}, {z:.2f})   RGB ({int(rgb[0])}, {int(rgb[1])}, {int(rgb[2])})"
 
 
 class SlicesWorkspace(QWidget):

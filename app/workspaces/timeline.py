@@ -10,15 +10,15 @@ action and origin/insertion paths, over a timeline bar. Right, plots of the
 current muscle's measures that follow the playhead, the keyframe editor,
 and the exports.
 
-Every frame comes from :class:`pipeline.playback.Scene`; the view's
-PolyData are overwritten in place (:class:`pipeline.playback.SceneMesh`), so
+Every frame comes from :class:`pipeline.playback.scene.Scene`; the view's
+PolyData are overwritten in place (:class:`pipeline.playback.scene.SceneMesh`), so
 a frame costs one pose of every muscle, one upload of points and normals and
 one render. During playback the next frame is posed on a worker thread while
 the current one renders (VTK releases Python's lock while it draws), so the
 model's share of a frame overlaps the drawing. When the resolution or the
 chosen muscles change, the new wireframes and meshes (half a second for 31
 muscles) are built in a worker while the view keeps its last frame, then
-swapped in (:func:`pipeline.playback.prepare_scene_mesh`). PNG and movie
+swapped in (:func:`pipeline.playback.scene.prepare_scene_mesh`). PNG and movie
 exports render on the GUI thread one frame per timer tick and hand the
 images to a writer in a worker; the ``.vtp`` series and the measures CSV run
 wholly in a worker. Both show progress and Cancel.
@@ -35,9 +35,25 @@ import numpy as np
 from PySide6.QtCore import Qt, QTimer, Signal
 from PySide6.QtGui import QAction, QBrush, QColor, QKeySequence
 from PySide6.QtWidgets import (
-    QCheckBox, QComboBox, QDoubleSpinBox, QFileDialog, QFormLayout, QGroupBox, QHBoxLayout, QLabel,
-    QLineEdit, QListWidget, QListWidgetItem, QMenu, QProgressBar, QPushButton, QSpinBox, QSplitter,
-    QTabWidget, QVBoxLayout, QWidget,
+    QCheckBox,
+    QComboBox,
+    QDoubleSpinBox,
+    QFileDialog,
+    QFormLayout,
+    QGroupBox,
+    QHBoxLayout,
+    QLabel,
+    QLineEdit,
+    QListWidget,
+    QListWidgetItem,
+    QMenu,
+    QProgressBar,
+    QPushButton,
+    QSpinBox,
+    QSplitter,
+    QTabWidget,
+    QVBoxLayout,
+    QWidget,
 )
 
 from app.commands.render import add_scene_actors
@@ -45,13 +61,21 @@ from app.document import StudyDocument
 from app.errors import error_dialog, show_error
 from app.worker import run_task
 from pipeline.errors import CancelledError, MuscleBenchError
-from pipeline.playback import (
-    DEFAULT_TRAJECTORY, FrameWriter, PlaybackParams, Scene, SceneMesh, export_measures_csv,
-    export_vtp_series, path_polydata, pose_frame, prepare_scene_mesh,
+from pipeline.io.points import read_library
+from pipeline.model.synthetic_library import write_synthetic_library
+from pipeline.model.trajectory import Keyframe, keyframe_trajectory
+from pipeline.playback.scene import (
+    DEFAULT_TRAJECTORY,
+    FrameWriter,
+    PlaybackParams,
+    Scene,
+    SceneMesh,
+    export_measures_csv,
+    export_vtp_series,
+    path_polydata,
+    pose_frame,
+    prepare_scene_mesh,
 )
-from pipeline.points_format import read_library
-from pipeline.synthetic_library import write_synthetic_library
-from pipeline.trajectory import Keyframe, keyframe_trajectory
 from widgets.keyframe_editor import KeyframeEditor
 from widgets.measure_plots import MeasurePlots, PlotPicture, render_measure_plots
 from widgets.mesh_view import MeshView
@@ -76,8 +100,9 @@ def default_plotted_slices(n_long: int) -> list[int]:
     return sorted({0, n_long // 2, n_long - 1})
 
 
-def plot_measures(scene: Scene, muscle: str, slices: list[int] | None, size_px: tuple[int, int], *, progress=None,
-                  cancelled=None) -> PlotPicture:
+def plot_measures(
+    scene: Scene, muscle: str, slices: list[int] | None, size_px: tuple[int, int], *, progress=None, cancelled=None
+) -> PlotPicture:
     """Worker: ``muscle``'s measures over the whole timeline (areas of
     ``slices``, None: the default ones), drawn as a picture of ``size_px``."""
     if slices is None:
@@ -86,14 +111,27 @@ def plot_measures(scene: Scene, muscle: str, slices: list[int] | None, size_px: 
     if cancelled is not None and cancelled():
         raise CancelledError("plots cancelled")
     return render_measure_plots(
-        series["times"], title=muscle, length_mm=series["length_mm"], volume_mm3=series["volume_mm3"],
-        muscle_volume_mm3=series["muscle_volume_mm3"], areas_mm2={f"slice {k}": series[f"area {k}"] for k in slices},
-        skipped=series["skipped"], size_px=size_px,
+        series["times"],
+        title=muscle,
+        length_mm=series["length_mm"],
+        volume_mm3=series["volume_mm3"],
+        muscle_volume_mm3=series["muscle_volume_mm3"],
+        areas_mm2={f"slice {k}": series[f"area {k}"] for k in slices},
+        skipped=series["skipped"],
+        size_px=size_px,
     )
 
 
-def _prepare_drawing(scene: Scene, index: int, muscle: str | None, slices: list[int] | None, size_px: tuple[int, int], *,
-                     progress, cancelled):
+def _prepare_drawing(
+    scene: Scene,
+    index: int,
+    muscle: str | None,
+    slices: list[int] | None,
+    size_px: tuple[int, int],
+    *,
+    progress,
+    cancelled,
+):
     """Worker: the scene mesh of ``scene`` at frame ``index`` and, for the
     plots, ``(muscle, picture)`` (None without a muscle)."""
     mesh = prepare_scene_mesh(scene, index, progress=progress, cancelled=cancelled)
@@ -260,8 +298,7 @@ class TimelineWorkspace(QWidget):
         left.setMinimumWidth(270)
         left.setMaximumWidth(380)
 
-        self.view = MeshView(self, lighting="headlight", native_window=True, gradient_background=False,
-                             multi_samples=0)
+        self.view = MeshView(self, lighting="headlight", native_window=True, gradient_background=False, multi_samples=0)
         self.view.setMinimumSize(400, 300)
         self.plotter = self.view.plotter
         self.bar = TimelineBar(self, n_frames=self.frames_spin.value())
@@ -303,8 +340,15 @@ class TimelineWorkspace(QWidget):
         self.export_label.setWordWrap(True)
         export_page = QWidget(self)
         ev = QVBoxLayout(export_page)
-        for w in (self.png_button, self.movie_button, self.vtp_button, self.csv_export_button, self.progress,
-                  self.cancel_button, self.export_label):
+        for w in (
+            self.png_button,
+            self.movie_button,
+            self.vtp_button,
+            self.csv_export_button,
+            self.progress,
+            self.cancel_button,
+            self.export_label,
+        ):
             ev.addWidget(w)
         ev.addStretch(1)
 
@@ -365,8 +409,12 @@ class TimelineWorkspace(QWidget):
         forward.triggered.connect(lambda: self.bar.step(1))
         menu.addActions([play, back, forward])
         menu.addSeparator()
-        for text, button in (("Export PNG frames...", self.png_button), ("Export movie...", self.movie_button),
-                             ("Export .vtp series...", self.vtp_button), ("Export measures CSV...", self.csv_export_button)):
+        for text, button in (
+            ("Export PNG frames...", self.png_button),
+            ("Export movie...", self.movie_button),
+            ("Export .vtp series...", self.vtp_button),
+            ("Export measures CSV...", self.csv_export_button),
+        ):
             action = QAction(text, menu)
             action.triggered.connect(button.click)
             menu.addAction(action)
@@ -383,7 +431,9 @@ class TimelineWorkspace(QWidget):
             self.library_path = path
             self.broken = broken
             self.synthetic_button.setVisible(not muscles)
-            self.library_label.setText(f"{path}\n{len(muscles)} muscles" + (f", {len(broken)} broken" if broken else ""))
+            self.library_label.setText(
+                f"{path}\n{len(muscles)} muscles" + (f", {len(broken)} broken" if broken else "")
+            )
             self.broken_label.setText("\n".join(f"broken: {e}" for e in broken))
             self._fill_muscle_list(muscles, broken)
             self._nothing_checked = not muscles
@@ -442,9 +492,12 @@ class TimelineWorkspace(QWidget):
         self._on_muscle_item_changed(None)
 
     def checked_muscles(self) -> list[str]:
-        return [self.muscle_list.item(k).text() for k in range(self.muscle_list.count())
-                if self.muscle_list.item(k).flags() & Qt.ItemFlag.ItemIsUserCheckable
-                and self.muscle_list.item(k).checkState() == Qt.CheckState.Checked]
+        return [
+            self.muscle_list.item(k).text()
+            for k in range(self.muscle_list.count())
+            if self.muscle_list.item(k).flags() & Qt.ItemFlag.ItemIsUserCheckable
+            and self.muscle_list.item(k).checkState() == Qt.CheckState.Checked
+        ]
 
     def set_checked_muscles(self, names) -> None:
         """Check exactly ``names`` (for scripts and tests)."""
@@ -467,8 +520,13 @@ class TimelineWorkspace(QWidget):
 
     # -- settings -----------------------------------------------------------
     def _params(self) -> PlaybackParams:
-        return PlaybackParams(lat=self.lat_spin.value(), long=self.long_spin.value(), mode=self.mode_box.currentText(),
-                              frames=self.frames_spin.value(), fps=self.bar.nominal_fps)
+        return PlaybackParams(
+            lat=self.lat_spin.value(),
+            long=self.long_spin.value(),
+            mode=self.mode_box.currentText(),
+            frames=self.frames_spin.value(),
+            fps=self.bar.nominal_fps,
+        )
 
     def _on_settings_changed(self, *_):
         if self.scene is None:
@@ -580,8 +638,14 @@ class TimelineWorkspace(QWidget):
         paths = self.scene.end_paths(name)
         rows = np.linspace(0, len(paths.origins) - 1, SEED_KEYFRAMES).round().astype(int)
         times = self.scene.times
-        return [Keyframe(time=float(times[r]), origin=tuple(map(float, paths.origins[r])),
-                         insertion=tuple(map(float, paths.insertions[r]))) for r in rows]
+        return [
+            Keyframe(
+                time=float(times[r]),
+                origin=tuple(map(float, paths.origins[r])),
+                insertion=tuple(map(float, paths.insertions[r])),
+            )
+            for r in rows
+        ]
 
     def _on_keyframes_changed(self, keyframes: list) -> None:
         name = self.current_muscle
@@ -639,7 +703,9 @@ class TimelineWorkspace(QWidget):
         task.finished.connect(lambda result: self._on_prepared(task, scene, snapshot, result))
         task.failed.connect(lambda exc: self._on_prepare_failed(task, exc))
         task.cancelledDone.connect(lambda: self._on_prepare_failed(task, None))
-        task.progress.connect(lambda stage, f: self.statusText.emit(f"{stage}: {100 * f:.0f}%") if task is self.prepare_task else None)
+        task.progress.connect(
+            lambda stage, f: self.statusText.emit(f"{stage}: {100 * f:.0f}%") if task is self.prepare_task else None
+        )
 
     def _cancel_prepare(self) -> None:
         if self.prepare_task is not None:
@@ -697,14 +763,23 @@ class TimelineWorkspace(QWidget):
             return
         paths = path_polydata([self.scene.end_paths(n) for n in self.scene.chosen])
         if paths.n_points:
-            self.plotter.add_mesh(paths, name="paths", scalars="end", cmap=["#40c0ff", "#ff60c0"], line_width=2,
-                                  show_scalar_bar=False, reset_camera=False, lighting=False)
+            self.plotter.add_mesh(
+                paths,
+                name="paths",
+                scalars="end",
+                cmap=["#40c0ff", "#ff60c0"],
+                line_width=2,
+                show_scalar_bar=False,
+                reset_camera=False,
+                lighting=False,
+            )
         name = self.current_muscle
         traj, keys = self._keyframes.get(name, (None, None))
         if keys and traj is self.scene.trajectory_of(name):
             pts = np.array([k.origin for k in keys] + [k.insertion for k in keys], float)
-            self.plotter.add_points(pts, name="keys", color="white", point_size=12, render_points_as_spheres=True,
-                                    reset_camera=False)
+            self.plotter.add_points(
+                pts, name="keys", color="white", point_size=12, render_points_as_spheres=True, reset_camera=False
+            )
 
     def _on_layers_toggled(self, *_):
         self._apply_layers()
@@ -863,7 +938,12 @@ class TimelineWorkspace(QWidget):
         self.export_task = task
         self.progress.setValue(0)
         self.export_label.setText(f"{what}...")
-        task.progress.connect(lambda stage, f: (self.progress.setValue(int(1000 * f)), self.export_label.setText(f"{stage}: {100 * f:.0f}%")))
+        task.progress.connect(
+            lambda stage, f: (
+                self.progress.setValue(int(1000 * f)),
+                self.export_label.setText(f"{stage}: {100 * f:.0f}%"),
+            )
+        )
         task.finished.connect(lambda result: self._on_export_finished(what, result))
         task.failed.connect(lambda exc: self._on_export_failed(what, exc))
         task.cancelledDone.connect(lambda: self._on_export_finished(what, None))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pipeline.study import Study
+from pipeline.io.study import Study
 
 
 @pytest.fixture(autouse=True)

@@ -5,8 +5,8 @@ import json
 import numpy as np
 
 from app.cli import main
-from pipeline.imaging import save_png
-from pipeline.study import Study
+from pipeline.io.images import save_png
+from pipeline.io.study import Study
 
 
 def test_import_json_and_geometry(tmp_path, capsys):

@@ -6,7 +6,7 @@ import pytest
 import pyvista as pv
 
 from app.cli import main
-from pipeline.synthetic_library import write_synthetic_library
+from pipeline.model.synthetic_library import write_synthetic_library
 
 
 @pytest.fixture(scope="module")
@@ -17,14 +17,38 @@ def library(tmp_path_factory):
 
 
 def test_json_shape(library, capsys):
-    assert main(["model", str(library), "--trajectory", "stretch:0.8:1.2", "--frames", "3", "--lat", "12", "--long", "10", "--json"]) == 0
+    assert (
+        main(
+            [
+                "model",
+                str(library),
+                "--trajectory",
+                "stretch:0.8:1.2",
+                "--frames",
+                "3",
+                "--lat",
+                "12",
+                "--long",
+                "10",
+                "--json",
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {"muscles", "ms_per_frame"}
     assert [m["name"] for m in out["muscles"]] == [f"synthetic spindle 0{k}" for k in (1, 2, 3)]
     for m in out["muscles"]:
         assert [f["t"] for f in m["frames"]] == [0.0, 0.5, 1.0]
         assert m["frames"][1]["length_mm"] == pytest.approx(1.2 * m["rest_length_mm"])
-        assert set(m["frames"][0]) == {"t", "length_mm", "volume_mm3", "muscle_volume_mm3", "surface_volume_mm3", "warnings"}
+        assert set(m["frames"][0]) == {
+            "t",
+            "length_mm",
+            "volume_mm3",
+            "muscle_volume_mm3",
+            "surface_volume_mm3",
+            "warnings",
+        }
         assert m["frames"][0]["volume_mm3"] > 0
 
 
@@ -38,7 +62,21 @@ def test_bad_library_exits_2(tmp_path, capsys):
 
 def test_out_writes_pvd_series(library, tmp_path, capsys):
     out = tmp_path / "series"
-    args = ["model", str(library), "--trajectory", "flex:0,0,-200:1,0,0:30", "--frames", "4", "--lat", "10", "--long", "8", "--out", str(out), "--json"]
+    args = [
+        "model",
+        str(library),
+        "--trajectory",
+        "flex:0,0,-200:1,0,0:30",
+        "--frames",
+        "4",
+        "--lat",
+        "10",
+        "--long",
+        "8",
+        "--out",
+        str(out),
+        "--json",
+    ]
     assert main(args) == 0
     reader = pv.get_reader(str(out / "model.pvd"))
     assert len(reader.time_values) == 4

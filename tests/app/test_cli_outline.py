@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 
 from app.cli import main
-from pipeline.study import Study
+from pipeline.io.study import Study
 
 
 def _ellipse_study(tmp_path):
@@ -23,12 +23,17 @@ def _ellipse_study(tmp_path):
 def test_outline_propagate_interpolate_json_and_mask(tmp_path, capsys):
     study = _ellipse_study(tmp_path)
     mask = tmp_path / "m.png"
-    assert main(["outline", str(study.root), "biceps", "--slice", "0", "--seed", "40,30", "--mask", str(mask), "--json"]) == 0
+    assert (
+        main(["outline", str(study.root), "biceps", "--slice", "0", "--seed", "40,30", "--mask", str(mask), "--json"])
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     (s,) = out["slices"]
     assert s["status"] == "edited" and abs(s["area_mm2"] - np.pi * 15 * 10 * 0.25) < 8
     png = cv2.imread(str(mask), cv2.IMREAD_UNCHANGED)
-    assert png.shape == (60, 80) and png.dtype == np.uint8 and (png == 255).sum() == (study.image(0)[..., 0] == 62).sum()
+    assert (
+        png.shape == (60, 80) and png.dtype == np.uint8 and (png == 255).sum() == (study.image(0)[..., 0] == 62).sum()
+    )
     assert main(["propagate", str(study.root), "biceps", "--from", "0", "--to", "2", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert [r["slice"] for r in out["slices"]] == [1, 2] and all(r["status"] == "propagated" for r in out["slices"])

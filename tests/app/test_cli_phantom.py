@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from pipeline.phantom import load_truth
-from pipeline.study import Study
+from pipeline.io.study import Study
+from pipeline.phantom.generate import load_truth
 
 
+@pytest.mark.slow
 def test_phantom_json_describes_the_study(tmp_path, capsys):
     out_dir = tmp_path / "ph"
     assert main(["phantom", str(out_dir), "--seed", "2", "--slices", "6", "--size", "128", "--json"]) == 0
@@ -31,9 +32,14 @@ def test_phantom_json_describes_the_study(tmp_path, capsys):
     assert np.any(truth.labels)
 
 
-@pytest.mark.parametrize("argv, word", [
-    (["--slices", "0"], "slices"), (["--size", "10"], "size"), (["--seed", "-3"], "seed"),
-])
+@pytest.mark.parametrize(
+    "argv, word",
+    [
+        (["--slices", "0"], "slices"),
+        (["--size", "10"], "size"),
+        (["--seed", "-3"], "seed"),
+    ],
+)
 def test_bad_arguments_exit_2_with_the_value(tmp_path, capsys, argv, word):
     assert main(["phantom", str(tmp_path / "ph"), *argv, "--json"]) == 2
     captured = capsys.readouterr()

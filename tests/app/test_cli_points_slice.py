@@ -8,13 +8,15 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from pipeline.points_format import Plane, PointsMuscle, write_points
+from pipeline.io.points import Plane, PointsMuscle, write_points
 
 
 def _square_muscle(tmp_path, name="teres minor"):
     planes = []
     for k, side in enumerate((2.0, 4.0)):
-        pts = np.array([[0, 0, -5 * k], [side, 0, -5 * k], [side, side, -5 * k], [0, side, -5 * k], [0, 0, -5 * k]], float)
+        pts = np.array(
+            [[0, 0, -5 * k], [side, 0, -5 * k], [side, side, -5 * k], [0, side, -5 * k], [0, 0, -5 * k]], float
+        )
         c = np.array([side / 2, side / 2, -5.0 * k])
         planes.append(Plane(points=pts, offset=pts[:4].mean(axis=0), matrix=np.eye(4), centroid=c, tendon=0.5 * k))
     return write_points(tmp_path / f"{name}.points", PointsMuscle(name, planes))
@@ -54,7 +56,7 @@ def test_points_info_bad_file_exits_2(tmp_path, capsys):
 
 def test_slice_command_writes_points(tmp_path, capsys):
     from app.bench.slice import bent_capsule
-    from pipeline.points_format import read_points
+    from pipeline.io.points import read_points
 
     mesh, _ = bent_capsule(around=48, along=40, cap_rings=6)
     mesh_path = tmp_path / "capsule.vtp"
@@ -86,19 +88,21 @@ def test_slice_command_bad_input_exits_2(tmp_path, capsys):
 @pytest.fixture(scope="module")
 def biceps_mesh(small_phantom, tmp_path_factory):
     """The small phantom's biceps (tendinous at both ends) as a coarse .vtp."""
-    from pipeline.phantom import load_truth
+    from pipeline.phantom.generate import load_truth
 
     path = tmp_path_factory.mktemp("biceps") / "biceps.vtp"
     load_truth(small_phantom).muscle("biceps").surface(resolution_mm=1.5).save(path)
     return path
 
 
+@pytest.mark.slow
 def test_slice_command_tendon_from_phantom_truth_and_outlines(
     small_phantom, small_phantom_copy, biceps_mesh, tmp_path, capsys
 ):
-    from pipeline.outline import MuscleOutlines, outline_from_mask, save_outlines
-    from pipeline.phantom import load_truth
-    from pipeline.points_format import read_points
+    from pipeline.io.outlines import MuscleOutlines, save_outlines
+    from pipeline.io.points import read_points
+    from pipeline.outline.raster import outline_from_mask
+    from pipeline.phantom.generate import load_truth
 
     out = tmp_path / "biceps.points"
     args = ["slice", str(biceps_mesh), str(out), "--planes", "9", "--study", str(small_phantom.root), "--json"]
@@ -120,21 +124,55 @@ def test_slice_command_tendon_from_phantom_truth_and_outlines(
         if whole[k].any()
     }
     save_outlines(study, MuscleOutlines("biceps", slices))
-    assert main(["slice", str(biceps_mesh), str(out), "--planes", "9", "--study", str(study.root), "--muscle", "biceps", "--json"]) == 0
+    assert (
+        main(
+            [
+                "slice",
+                str(biceps_mesh),
+                str(out),
+                "--planes",
+                "9",
+                "--study",
+                str(study.root),
+                "--muscle",
+                "biceps",
+                "--json",
+            ]
+        )
+        == 0
+    )
     outline_run = json.loads(capsys.readouterr().out)
     assert outline_run["tendon_source"] == "outlines"
     np.testing.assert_allclose(outline_run["tendon"], tendon, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_slice_command_tendon_bad_input_exits_2(small_phantom, biceps_mesh, tmp_path, capsys):
     out = tmp_path / "biceps.points"
     assert main(["slice", str(biceps_mesh), str(out), "--planes", "5", "--muscle", "biceps"]) == 2
     assert "--muscle needs --study" in capsys.readouterr().err
-    assert main(["slice", str(biceps_mesh), str(out), "--planes", "5", "--study", str(small_phantom.root), "--muscle", "deltoidus"]) == 2
+    assert (
+        main(
+            [
+                "slice",
+                str(biceps_mesh),
+                str(out),
+                "--planes",
+                "5",
+                "--study",
+                str(small_phantom.root),
+                "--muscle",
+                "deltoidus",
+            ]
+        )
+        == 2
+    )
     assert "no muscle 'deltoidus' in the phantom" in capsys.readouterr().err
     plain = tmp_path / "plain"
     plain.mkdir()
-    assert main(["slice", str(biceps_mesh), str(out), "--planes", "5", "--study", str(plain), "--muscle", "biceps"]) == 2
+    assert (
+        main(["slice", str(biceps_mesh), str(out), "--planes", "5", "--study", str(plain), "--muscle", "biceps"]) == 2
+    )
     assert str(plain) in capsys.readouterr().err
     assert not out.exists()
 

@@ -5,10 +5,16 @@ import numpy as np
 import pytest
 
 from app.document import StudyDocument
-from app.workspaces.reconstruct import SOURCE_OUTLINES, SOURCE_TRUTH, ReconstructWorkspace, outline_rings_world
-from pipeline.outline import MuscleOutlines, outline_from_mask, save_outlines
-from pipeline.phantom import load_truth, make_phantom_study
-from pipeline.reconstruct import mesh_paths
+from app.workspaces.reconstruct import (
+    SOURCE_OUTLINES,
+    SOURCE_TRUTH,
+    ReconstructWorkspace,
+    outline_rings_world,
+)
+from pipeline.io.outlines import MuscleOutlines, save_outlines
+from pipeline.outline.raster import outline_from_mask
+from pipeline.phantom.generate import load_truth, make_phantom_study
+from pipeline.surface.reconstruct import mesh_paths
 
 MUSCLE = "coracobrachialis"
 
@@ -113,8 +119,8 @@ def test_outline_rings_lie_on_the_raw_surface(phantom):
     """Marching cubes (the thesis' surface) passes exactly where the outlines cross each slice."""
     from scipy.spatial import cKDTree
 
-    from pipeline.reconstruct import ReconstructParams, reconstruct
-    from pipeline.surface import SurfaceParams
+    from pipeline.surface.extract import SurfaceParams
+    from pipeline.surface.reconstruct import ReconstructParams, reconstruct
 
     truth = load_truth(phantom)
     mask = truth.labels == truth.muscle(MUSCLE).label

@@ -9,14 +9,15 @@ from PySide6.QtCore import QPoint, Qt
 
 from app.main_window import MainWindow
 from app.shortcuts import SHORTCUTS, ShortcutsDialog
-from pipeline.evaluate import dice
-from pipeline.outline import Region, SliceOutline, load_outlines, outlines_path, rasterize
-from pipeline.study import Study
+from pipeline.io.outlines import Region, SliceOutline, load_outlines, outlines_path
+from pipeline.io.study import Study
+from pipeline.outline.raster import rasterize
+from pipeline.phantom.evaluate import dice
 
 
 @pytest.fixture(scope="module")
 def phantom_master(tmp_path_factory):
-    from pipeline.phantom import make_phantom_study
+    from pipeline.phantom.generate import make_phantom_study
 
     return make_phantom_study(tmp_path_factory.mktemp("phantom") / "study", slices=12, size=200).root
 
@@ -30,7 +31,7 @@ def phantom(phantom_master, tmp_path):
 
 @pytest.fixture
 def truth(phantom):
-    from pipeline.phantom import load_truth
+    from pipeline.phantom.generate import load_truth
 
     return load_truth(phantom)
 
@@ -141,8 +142,10 @@ def test_drag_a_vertex_is_one_undo_step_and_saved(editor, qtbot, phantom):
 
     window.document.undo_stack.undo()
     assert ws.current_outline(k) == square
-    assert np.allclose(np.sort(np.array(on_disk(phantom, "square")[str(k)]["regions"][0]["outer"]), axis=0),
-                       np.sort(square.regions[0].outer, axis=0))
+    assert np.allclose(
+        np.sort(np.array(on_disk(phantom, "square")[str(k)]["regions"][0]["outer"]), axis=0),
+        np.sort(square.regions[0].outer, axis=0),
+    )
     window.document.undo_stack.redo()
     assert np.allclose(ws.current_outline(k).regions[0].outer, moved)
 
@@ -153,10 +156,10 @@ def test_cut_keeps_the_seed_side_and_undo_restores(editor, qtbot, phantom):
     k = 3
     window.document.set_slice(k)
     mask = np.zeros(phantom.shape, bool)
-    mask[50:90, 40:80] = True   # left block
+    mask[50:90, 40:80] = True  # left block
     mask[50:90, 110:150] = True  # right block
-    mask[65:75, 80:110] = True   # the bridge the threshold joined them by
-    from pipeline.outline import outline_from_mask
+    mask[65:75, 80:110] = True  # the bridge the threshold joined them by
+    from pipeline.outline.raster import outline_from_mask
 
     joined = outline_from_mask(mask)
     assert ws.commit(k, joined, "joined")
@@ -172,8 +175,18 @@ def test_cut_keeps_the_seed_side_and_undo_restores(editor, qtbot, phantom):
     left = mask.copy()
     left[:, 95:] = False
     assert dice(cut, left) > 0.97
-    assert rasterize(SliceOutline([Region(np.array(r["outer"]), [np.array(h) for h in r["holes"]])
-                                   for r in on_disk(phantom, "pair")[str(k)]["regions"]]), phantom.shape).sum() == cut.sum()
+    assert (
+        rasterize(
+            SliceOutline(
+                [
+                    Region(np.array(r["outer"]), [np.array(h) for h in r["holes"]])
+                    for r in on_disk(phantom, "pair")[str(k)]["regions"]
+                ]
+            ),
+            phantom.shape,
+        ).sum()
+        == cut.sum()
+    )
     window.document.undo_stack.undo()
     assert np.array_equal(rasterize(load_outlines(phantom, "pair").slices[k], phantom.shape), mask)
 
@@ -184,7 +197,7 @@ def test_cut_without_a_seed_asks_for_the_side_to_keep(editor, qtbot, phantom):
     window.document.set_slice(1)
     mask = np.zeros(phantom.shape, bool)
     mask[50:90, 40:150] = True
-    from pipeline.outline import outline_from_mask
+    from pipeline.outline.raster import outline_from_mask
 
     assert ws.commit(1, outline_from_mask(mask), "block")
     ws.set_tool("cut")
@@ -205,8 +218,9 @@ def test_bad_input_leaves_the_outline_unchanged(editor, qtbot, phantom, truth):
     count = window.document.undo_stack.count()
 
     # a seed on the background (a rejected pixel, far from the muscle colour)
-    with qtbot.waitSignal(window.document.message, timeout=10000,
-                          check_params_cb=lambda text: "rejects" in text or "accepts" in text):
+    with qtbot.waitSignal(
+        window.document.message, timeout=10000, check_params_cb=lambda text: "rejects" in text or "accepts" in text
+    ):
         qtbot.mouseClick(ws.view.viewport(), Qt.MouseButton.LeftButton, pos=view_point(ws, 3, 3))
     # a seed outside the image
     ws.place_seed(-40, 10)
@@ -304,7 +318,7 @@ def test_tendon_by_lightness_is_one_undo_step(editor, qtbot, phantom, truth):
     own = truth.labels[k] == m.label
     window.document.set_muscle(m.name)
     window.document.set_slice(k)
-    from pipeline.outline import outline_from_mask, rasterize_tendon
+    from pipeline.outline.raster import outline_from_mask, rasterize_tendon
 
     assert ws.commit(k, outline_from_mask(own), "truth")
     ws.set_step(2)
@@ -321,7 +335,7 @@ def test_tendon_by_lightness_is_one_undo_step(editor, qtbot, phantom, truth):
 
 
 def test_threshold_panel_starts_at_the_pipeline_default(editor):
-    from pipeline.threshold import DEFAULT_THRESHOLD
+    from pipeline.outline.threshold import DEFAULT_THRESHOLD
 
     window, ws = editor
     assert ws.threshold_panel.threshold() == DEFAULT_THRESHOLD
@@ -343,7 +357,8 @@ def test_propagate_and_interpolate_mark_the_strip(editor, qtbot, phantom, truth)
     assert ws.report_table.rowCount() == 1
     assert [ws.report_table.item(0, c).text() for c in (0, 1)] == [str(k + 2), "propagated"]
     assert float(ws.report_table.item(0, 2).text()) == pytest.approx(
-        ws.current_outline(k + 1).area_px * phantom.pixel_mm ** 2, abs=0.1)
+        ws.current_outline(k + 1).area_px * phantom.pixel_mm**2, abs=0.1
+    )
     truth_next = truth.labels[k + 1] == m.label
     assert (rasterize(ws.current_outline(k + 1), phantom.shape) & truth_next).sum() > 0.7 * truth_next.sum()
 
@@ -396,7 +411,7 @@ def test_neighbour_outlines_are_faint_overlays(editor, qtbot, phantom):
 
 
 def test_notes_and_reference_images_are_kept_in_the_study(editor, qtbot, phantom, tmp_path):
-    from pipeline.imaging import save_png
+    from pipeline.io.images import save_png
 
     window, ws = editor
     window.document.set_muscle("biceps")
@@ -423,8 +438,10 @@ def test_shortcuts_sheet_lists_every_action_key(editor, qtbot):
     assert dialog.table.rowCount() == len(SHORTCUTS)
     keys = {dialog.table.item(r, 0).text() for r in range(dialog.table.rowCount())}
     for name, action in {**ws.tool_actions, **ws.op_actions}.items():
-        assert action.shortcut().toString() in keys or action.shortcut().toString(
-            action.shortcut().SequenceFormat.NativeText) in keys
+        assert (
+            action.shortcut().toString() in keys
+            or action.shortcut().toString(action.shortcut().SequenceFormat.NativeText) in keys
+        )
     ws.view.setFocus()
     qtbot.keyClick(ws.view, Qt.Key.Key_C)
     assert ws.tool == "cut"
@@ -488,8 +505,8 @@ def test_tendon_colour_click_carries_the_outline_into_the_tendon(small_editor, q
     from scipy import ndimage
 
     from app.workspaces.slice_editor import load_tendon_colour
-    from pipeline.outline import rasterize_tendon
-    from pipeline.phantom import load_truth
+    from pipeline.outline.raster import rasterize_tendon
+    from pipeline.phantom.generate import load_truth
 
     window, ws = small_editor
     study = small_phantom_copy
@@ -554,7 +571,7 @@ def test_tendon_colour_click_carries_the_outline_into_the_tendon(small_editor, q
 
 
 def test_tendon_colour_click_on_dark_muscle_changes_nothing(small_editor, qtbot, small_phantom_copy):
-    from pipeline.phantom import load_truth
+    from pipeline.phantom.generate import load_truth
 
     window, ws = small_editor
     study = small_phantom_copy

@@ -9,7 +9,7 @@ from PySide6.QtCore import Qt
 import app.errors
 from app.document import StudyDocument
 from app.workspaces.slicer import LineGuide, SlicerWorkspace
-from pipeline.points_format import read_points
+from pipeline.io.points import read_points
 
 A, B, C = 10.0, 12.0, 40.0  # semi-axes of the test spindle, mm
 

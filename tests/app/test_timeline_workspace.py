@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from app.document import StudyDocument
-from pipeline.points_format import write_library
-from pipeline.synthetic_library import make_synthetic_library
-from pipeline.trajectory import Keyframe, write_keyframes_csv
+from pipeline.io.points import write_library
+from pipeline.model.synthetic_library import make_synthetic_library
+from pipeline.model.trajectory import Keyframe, write_keyframes_csv
 
 pytestmark = pytest.mark.gui
 
@@ -88,7 +88,7 @@ def test_scrub_updates_view_and_plots(workspace, qtbot):
     assert ws.last_frame.index == 10
     poses = ws.scene.frame(10).poses
     n = ws.scene_mesh.points_per_muscle
-    np.testing.assert_allclose(surface_points(ws)[n:n + 90], poses.vertices[1].reshape(-1, 3))
+    np.testing.assert_allclose(surface_points(ws)[n : n + 90], poses.vertices[1].reshape(-1, 3))
     assert ws.plots.playhead_time == pytest.approx(10 / 30.0)
     qtbot.waitUntil(lambda: ws.plots.redraw_count > redraws, timeout=3000)
     picture = ws.plots.picture
@@ -106,11 +106,15 @@ def test_resolution_is_built_in_a_worker_and_mode_applies_at_once(workspace, qtb
     settle(ws, qtbot)
     assert ws.scene_mesh.n_lat == 12
     assert ws.scene_mesh.surface.n_points == 3 * (9 * 12 + 2)
-    np.testing.assert_allclose(surface_points(ws)[:9 * 12], ws.scene.frame(ws.bar.frame).poses.vertices[0].reshape(-1, 3))
+    np.testing.assert_allclose(
+        surface_points(ws)[: 9 * 12], ws.scene.frame(ws.bar.frame).poses.vertices[0].reshape(-1, 3)
+    )
     ws.long_spin.setValue(6)
     settle(ws, qtbot)
     assert ws.plots.series["area slice 5"].shape == (20,)  # default slices: origin, middle, insertion of 6
-    np.testing.assert_allclose(ws.plots.series["area slice 5"], ws.scene.muscle_series(ws.current_muscle, slices=[5])["area 5"])
+    np.testing.assert_allclose(
+        ws.plots.series["area slice 5"], ws.scene.muscle_series(ws.current_muscle, slices=[5])["area 5"]
+    )
     before = ws.plots.series["volume_mm3"].copy()
     ws.mode_box.setCurrentText("thesis")
     assert ws.scene.params.mode == "thesis"
@@ -175,12 +179,15 @@ def test_keyframe_edit_drives_the_muscle(workspace, tmp_path):
     assert "paths" in ws.plotter.actors and "keys" in ws.plotter.actors
 
 
-@pytest.mark.parametrize("text,message", [
-    ("time,ox,oy\n0,1,2\n", "missing"),
-    ("time,ox,oy,oz,ix,iy,iz\n0,0,0,0,1,1,x\n1,0,0,0,1,1,1\n", "expected a number"),
-    ("time,ox,oy,oz,ix,iy,iz\n1,0,0,0,1,1,1\n0,0,0,0,1,1,1\n", "expected a time after"),
-    ("time,ox,oy,oz,ix,iy,iz\n0,0,0,0,1,1,1\n", "at least 2"),
-])
+@pytest.mark.parametrize(
+    "text,message",
+    [
+        ("time,ox,oy\n0,1,2\n", "missing"),
+        ("time,ox,oy,oz,ix,iy,iz\n0,0,0,0,1,1,x\n1,0,0,0,1,1,1\n", "expected a number"),
+        ("time,ox,oy,oz,ix,iy,iz\n1,0,0,0,1,1,1\n0,0,0,0,1,1,1\n", "expected a time after"),
+        ("time,ox,oy,oz,ix,iy,iz\n0,0,0,0,1,1,1\n", "at least 2"),
+    ],
+)
 def test_bad_keyframe_csv_is_named(workspace, tmp_path, text, message):
     from pipeline.errors import FormatError
 

@@ -6,8 +6,8 @@ import pytest
 import pyvista as pv
 
 from pipeline.errors import MuscleBenchError
-from pipeline.points_format import PointsMuscle, write_points
-from pipeline.slicing import slice_mesh
+from pipeline.io.points import PointsMuscle, write_points
+from pipeline.slicing.planes import slice_mesh
 from widgets.area_plot import AreaPlot
 from widgets.library_panel import LibraryPanel, library_entries, plane_volume_mm3
 from widgets.mesh_view import MeshView, loops_polydata
@@ -35,7 +35,7 @@ def test_surface_layer_is_drawn_and_toggled(view):
     view.reset_camera()
     shown = _reddish(view.screenshot())
     h, w = shown.shape
-    assert shown[h // 3: 2 * h // 3, w // 3: 2 * w // 3].mean() > 0.9
+    assert shown[h // 3 : 2 * h // 3, w // 3 : 2 * w // 3].mean() > 0.9
     assert not shown[:10, :10].any()
     view.set_layer_visible("muscle", False)
     assert _reddish(view.screenshot()).mean() < 0.001
@@ -88,10 +88,15 @@ def test_area_plot_keeps_its_data(qtbot):
 
 
 def _cylinder_muscle(name: str, radius: float = 5.0, length: float = 40.0, planes: int = 9) -> PointsMuscle:
-    mesh = pv.Cylinder(radius=radius, height=length, direction=(0, 0, 1), resolution=120, capping=True).triangulate().clean()
+    mesh = (
+        pv.Cylinder(radius=radius, height=length, direction=(0, 0, 1), resolution=120, capping=True)
+        .triangulate()
+        .clean()
+    )
     zs = np.linspace(length / 2 - 1, -length / 2 + 1, planes)
-    return PointsMuscle(name, [slice_mesh(mesh, (0, 0, z), (0, 0, -1)).to_plane(0.2 if k == 0 else 0.0)
-                               for k, z in enumerate(zs)])
+    return PointsMuscle(
+        name, [slice_mesh(mesh, (0, 0, z), (0, 0, -1)).to_plane(0.2 if k == 0 else 0.0) for k, z in enumerate(zs)]
+    )
 
 
 def test_library_lists_muscles_and_broken_files(qtbot, tmp_path):

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from PySide6.QtCore import QPoint, Qt
 
-from pipeline.outline import Region, SliceOutline
-from pipeline.threshold import DEFAULT_THRESHOLD, LabThreshold, RGBBoxThreshold
+from pipeline.io.outlines import Region, SliceOutline
+from pipeline.outline.threshold import DEFAULT_THRESHOLD, LabThreshold, RGBBoxThreshold
 from widgets.lasso_tool import StrokeItem
 from widgets.outline_items import OutlineItem
 from widgets.qt_image import qimage_to_rgb
@@ -13,9 +13,15 @@ from widgets.slice_strip import SliceStripWidget
 from widgets.slice_view import SliceView
 from widgets.threshold_panel import ThresholdPanel
 
-SQUARE = SliceOutline([Region(np.array([[20, 20], [60, 20], [60, 60], [20, 60]], float),
-                              [np.array([[35, 35], [45, 35], [45, 45], [35, 45]], float)])],
-                      tendon=[Region(np.array([[20, 20], [30, 20], [30, 60], [20, 60]], float))])
+SQUARE = SliceOutline(
+    [
+        Region(
+            np.array([[20, 20], [60, 20], [60, 60], [20, 60]], float),
+            [np.array([[35, 35], [45, 35], [45, 45], [35, 45]], float)],
+        )
+    ],
+    tendon=[Region(np.array([[20, 20], [30, 20], [30, 60], [20, 60]], float))],
+)
 
 
 @pytest.fixture
@@ -44,9 +50,9 @@ def test_outline_is_drawn_over_its_pixels_with_its_hole(view, qtbot):
     hole = at(view, 40, 40)
     outside = at(view, 70, 70)
     inside = at(view, 50, 28)
-    assert shot[edge.y(), edge.x(), 1] > 150                      # the green border
-    assert shot[inside.y(), inside.x(), 1] > 10                  # faint green fill
-    assert shot[hole.y(), hole.x()].max() == 0                   # the hole is not filled
+    assert shot[edge.y(), edge.x(), 1] > 150  # the green border
+    assert shot[inside.y(), inside.x(), 1] > 10  # faint green fill
+    assert shot[hole.y(), hole.x()].max() == 0  # the hole is not filled
     assert shot[outside.y(), outside.x()].max() == 0
 
 
@@ -65,7 +71,7 @@ def test_dragging_a_vertex_reports_moves_and_finishes_once(view, qtbot):
     region, ring, index, x, y = finished[0]
     assert (region, ring, index) == (0, 0, 1)
     assert abs(x - 68) < 0.5 and abs(y - 18) < 0.5
-    assert item.outline is SQUARE                                 # the item never edits the outline itself
+    assert item.outline is SQUARE  # the item never edits the outline itself
     assert np.allclose(item.ring_vertices(0, 0)[1], (x, y))
 
 
@@ -145,6 +151,6 @@ def test_threshold_panel_debounces_and_builds_the_threshold(qtbot):
     panel.kind_box.setCurrentIndex(2)
     qtbot.waitUntil(lambda: len(got) == 2, timeout=2000)
     assert got[1] == RGBBoxThreshold(prefilter=DEFAULT_THRESHOLD.prefilter)
-    panel.rgb_lo[0].set_value(90)                 # above hi = 50: invalid, nothing emitted
+    panel.rgb_lo[0].set_value(90)  # above hi = 50: invalid, nothing emitted
     qtbot.wait(400)
     assert len(got) == 2 and "must not exceed" in panel.error_label.text()

@@ -36,7 +36,7 @@ def test_headlight_native_view_draws_with_one_light(qtbot):
         view.reset_camera()
         shown = _reddish(view.screenshot())
         h, w = shown.shape
-        assert shown[h // 3: 2 * h // 3, w // 3: 2 * w // 3].mean() > 0.9
+        assert shown[h // 3 : 2 * h // 3, w // 3 : 2 * w // 3].mean() > 0.9
         corner = view.screenshot()[:10, :10].reshape(-1, 3)
         assert np.all(np.abs(corner.astype(int) - corner[0].astype(int)) <= 1)  # flat background
     finally:
@@ -66,6 +66,7 @@ def test_native_view_swaps_its_frames_to_the_screen_itself(qtbot):
         view.show()
         qtbot.waitExposed(view)
         view.render()
+
         def green_not_red() -> bool:
             shot = _on_screen(view)[80:160, 80:160].astype(int)
             green = (shot[..., 1] > 90) & (shot[..., 1] > 2 * shot[..., 0])
@@ -115,8 +116,11 @@ def _on_screen(widget) -> np.ndarray:
     top_left = widget.mapToGlobal(QPoint(0, 0))
     pixmap = QApplication.primaryScreen().grabWindow(0, top_left.x(), top_left.y(), widget.width(), widget.height())
     image = pixmap.toImage().convertToFormat(pixmap.toImage().Format.Format_RGB888)
-    return np.frombuffer(image.constBits(), np.uint8).reshape(image.height(), image.bytesPerLine())[:, : 3 * image.width()].reshape(
-        image.height(), image.width(), 3)
+    return (
+        np.frombuffer(image.constBits(), np.uint8)
+        .reshape(image.height(), image.bytesPerLine())[:, : 3 * image.width()]
+        .reshape(image.height(), image.width(), 3)
+    )
 
 
 def _playhead_columns(image: np.ndarray) -> np.ndarray:
@@ -134,8 +138,14 @@ def test_playhead_moves_on_screen_by_repainting_its_band(qtbot):
     plots.show()
     qtbot.waitExposed(plots)
     times = np.linspace(0.0, 1.0, 11)
-    plots.set_series(times, title="test", length_mm=100 + 10 * times, volume_mm3=np.full(11, 2000.0),
-                     muscle_volume_mm3=np.full(11, 1900.0), areas_mm2={"slice 0": 50 + times})
+    plots.set_series(
+        times,
+        title="test",
+        length_mm=100 + 10 * times,
+        volume_mm3=np.full(11, 2000.0),
+        muscle_volume_mm3=np.full(11, 1900.0),
+        areas_mm2={"slice 0": 50 + times},
+    )
     qtbot.wait(100)
     picture = plots.picture
     assert picture.image.shape[:2] == (plots.picture_size().height(), plots.picture_size().width())
@@ -159,8 +169,14 @@ def test_render_measure_plots_rejects_mismatched_series():
     from widgets.measure_plots import render_measure_plots
 
     with pytest.raises(ValueError, match="expected every series of 3 values"):
-        render_measure_plots(np.arange(3.0), title="x", length_mm=np.ones(3), volume_mm3=np.ones(2),
-                             muscle_volume_mm3=np.ones(3), areas_mm2={})
+        render_measure_plots(
+            np.arange(3.0),
+            title="x",
+            length_mm=np.ones(3),
+            volume_mm3=np.ones(2),
+            muscle_volume_mm3=np.ones(3),
+            areas_mm2={},
+        )
 
 
 def test_bar_plays_frame_after_frame_and_a_slot_can_pause_it(qtbot):

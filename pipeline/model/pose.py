@@ -1,0 +1,671 @@
+"""The dynamic muscle model, the thesis' ``domuscles`` (thesis 4.4 to 4.7,
+SPEC section 6): pose a wireframe for a new origin and insertion.
+
+Per frame and muscle: slices are placed along the new line of action
+(contraction, tendon keeping its length), their radii scaled so each slice's
+area times depth is kept (bulging), their planes rotated by the end patches'
+rotations distributed over the length, then normals by the thesis' 3x3 rule
+and the Table 4.1 materials mixed by tendon value.
+
+Posing is vectorised over slices, vertices and muscles: muscles of one
+resolution are stacked (:func:`stack_wireframes`) and posed together
+(:func:`pose_stack`); :func:`pose` is the one-muscle form.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property, lru_cache
+from typing import Sequence
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from pipeline.errors import MuscleBenchError
+from pipeline.io.points import Plane, PointsMuscle
+from pipeline.model.wireframe import Wireframe, slice_depths
+
+MODES = ("default", "thesis")
+
+
+# ---------------------------------------------------------------------------
+# Materials (thesis Table 4.1)
+
+
+@lru_cache(maxsize=1)
+def load_materials() -> dict[str, dict[str, np.ndarray]]:
+    """The muscle and tendon materials of thesis Table 4.1 (``resources/materials.json``).
+
+    Returns
+    -------
+    dict
+        ``{"muscle": {...}, "tendon": {...}}``, each with ``ambient``,
+        ``diffuse``, ``specular`` ((3,) ndarrays, 0 to 1) and ``shininess``.
+    """
+    from resources import read_json
+
+    raw = read_json("materials.json")
+    return {
+        kind: {key: np.asarray(raw[kind][key], float) for key in ("ambient", "diffuse", "specular", "shininess")}
+        for kind in ("muscle", "tendon")
+    }
+
+
+def mix_materials(tendon: np.ndarray) -> dict[str, np.ndarray]:
+    """Linear mix of the muscle and tendon materials by tendon value.
+
+    Parameters
+    ----------
+    tendon : (...,) ndarray
+        Tendon values, 0 (muscle) to 1 (tendon).
+
+    Returns
+    -------
+    dict
+        ``ambient``, ``diffuse``, ``specular`` of shape (..., 3) and
+        ``shininess`` of shape (...,).
+    """
+    t = np.asarray(tendon, float)
+    m = load_materials()
+    out = {
+        key: (1.0 - t)[..., None] * m["muscle"][key] + t[..., None] * m["tendon"][key]
+        for key in ("ambient", "diffuse", "specular")
+    }
+    out["shininess"] = (1.0 - t) * float(m["muscle"]["shininess"]) + t * float(m["tendon"]["shininess"])
+    return out
+
+
+# ---------------------------------------------------------------------------
+# Small vectorised helpers
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotations taking unit vectors ``a`` to ``b``.
+
+    Parameters
+    ----------
+    a, b : (M, 3) ndarray
+        Unit vectors.
+
+    Returns
+    -------
+    (M, 3, 3) ndarray
+        Rotation matrices (column-vector convention). Opposite vectors get a
+        half turn about an axis perpendicular to ``a``.
+    """
+    axis = _cross(a, b)
+    s = np.linalg.norm(axis, axis=1)
+    c = np.sum(a * b, axis=1)
+    flip = s < 1e-12
+    if np.any(flip):
+        helper = np.eye(3)[np.argmin(np.abs(a[flip]), axis=1)]
+        perp = _cross(a[flip], helper)
+        perp /= np.linalg.norm(perp, axis=1, keepdims=True)
+        axis[flip] = np.where((c[flip] < 0)[:, None], perp, 0.0)
+        s[flip] = np.where(c[flip] < 0, 1.0, 0.0)
+        c = np.where(flip, np.sign(c), c)
+    k = np.divide(axis, s[:, None], out=np.zeros_like(axis), where=s[:, None] > 0)
+    kx = np.zeros((len(a), 3, 3))
+    kx[:, 0, 1], kx[:, 0, 2] = -k[:, 2], k[:, 1]
+    kx[:, 1, 0], kx[:, 1, 2] = k[:, 2], -k[:, 0]
+    kx[:, 2, 0], kx[:, 2, 1] = -k[:, 1], k[:, 0]
+    return np.eye(3) + s[:, None, None] * kx + (1.0 - c)[:, None, None] * (kx @ kx)
+
+
+def _as_matrix(rotation, what: str) -> np.ndarray | None:
+    if rotation is None:
+        return None
+    if isinstance(rotation, Rotation):
+        return rotation.as_matrix()
+    m = np.asarray(rotation, float)
+    if m.shape != (3, 3) or not np.all(np.isfinite(m)):
+        raise MuscleBenchError(f"pose: expected {what} a finite 3x3 rotation matrix, got shape {m.shape}")
+    if np.abs(m @ m.T - np.eye(3)).max() > 1e-6 or np.linalg.det(m) < 0:
+        raise MuscleBenchError(f"pose: expected {what} a rotation (orthonormal, det +1), got {m.tolist()}")
+    return m
+
+
+def _fan_vectors(ring: np.ndarray, ring_next: np.ndarray) -> np.ndarray:
+    """``sum over l of ring_l x ring_next_l`` per slice, (M, 3, S), by
+    reductions that never store the products."""
+    out = np.empty(ring.shape[:3])
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        out[:, i] = np.einsum("msl,msl->ms", ring[:, j], ring_next[:, k]) - np.einsum(
+            "msl,msl->ms", ring[:, k], ring_next[:, j]
+        )
+    return out
+
+
+def _triple_sum(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``sum over s, l of a . (b x c)`` per muscle, (M,), by reductions."""
+    total = np.zeros(a.shape[0])
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        total += np.einsum("msl,msl,msl->m", a[:, i], b[:, j], c[:, k])
+        total -= np.einsum("msl,msl,msl->m", a[:, i], b[:, k], c[:, j])
+    return total
+
+
+def _extend(grid: np.ndarray) -> np.ndarray:
+    """Component-first grids (M, 3, S, L) padded by one slice at each end
+    (clamped: a copy of the end slice) and one vertex each side (wrapped)."""
+    m, _, s, n_lat = grid.shape
+    ext = np.empty((m, 3, s + 2, n_lat + 2))
+    ext[:, :, 1:-1, 1:-1] = grid
+    ext[:, :, 0, 1:-1] = grid[:, :, 0]
+    ext[:, :, -1, 1:-1] = grid[:, :, -1]
+    ext[:, :, :, 0] = ext[:, :, :, -2]
+    ext[:, :, :, -1] = ext[:, :, :, 1]
+    return ext
+
+
+def _normals_soa(ext: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """Unit normals (M, 3, S, L) by the 3x3 rule from an :func:`_extend`-ed
+    grid, written into ``out`` when given.
+
+    With corners b- b+ (previous slice, previous and next vertex) and a- a+
+    (next slice), the averaged latitudinal difference is ``(d1 + d2) / 2``
+    and the longitudinal one ``(d1 - d2) / 2`` with the diagonals ``d1 = a+
+    - b-`` and ``d2 = b+ - a-``; their cross product is ``d2 x d1``. The
+    differences are kept one component at a time (M, S, L) and the cross
+    product is written straight into the result, so no full-size temporary
+    is allocated.
+    """
+    d1 = [np.subtract(ext[:, c, 2:, 2:], ext[:, c, :-2, :-2]) for c in range(3)]
+    d2 = [np.subtract(ext[:, c, :-2, 2:], ext[:, c, 2:, :-2]) for c in range(3)]
+    normal = np.empty(d1[0].shape[:1] + (3,) + d1[0].shape[1:]) if out is None else out
+    tmp = np.empty(d1[0].shape)
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        np.multiply(d2[j], d1[k], out=normal[:, i])
+        np.multiply(d2[k], d1[j], out=tmp)
+        normal[:, i] -= tmp
+    length = np.einsum("mcsl,mcsl->msl", normal, normal)
+    np.sqrt(length, out=length)
+    normal /= length[:, None]
+    return normal
+
+
+def vertex_normals(vertices: np.ndarray) -> np.ndarray:
+    """Unit normals by the thesis' 3x3 rule (thesis 4.7.1).
+
+    For vertex (s, i), take the four corners of its 3x3 neighbourhood
+    (wrapping around the slice, clamped at the end slices), average the two
+    latitudinal and the two longitudinal corner differences and cross them.
+    With loops counter-clockwise about the origin-to-insertion direction the
+    latitudinal x longitudinal cross product points outward.
+
+    Parameters
+    ----------
+    vertices : (LONG, LAT, 3) ndarray
+
+    Returns
+    -------
+    (LONG, LAT, 3) ndarray
+    """
+    grid = np.moveaxis(np.asarray(vertices, float), -1, 0)[None]
+    return np.moveaxis(_normals_soa(_extend(grid))[0], 0, -1)
+
+
+# ---------------------------------------------------------------------------
+# Stacked wireframes and poses
+
+
+@dataclass(frozen=True, eq=False)
+class WireframeStack:
+    """Wireframes of one resolution stacked on a leading muscle axis (M),
+    holding only what posing reads. Grids are component-first, (M, 3, S, L),
+    so every coordinate of a muscle is one contiguous block."""
+
+    wireframes: tuple[Wireframe, ...]
+    in_plane: np.ndarray
+    off_plane: np.ndarray
+    placement: np.ndarray
+    rest_positions: np.ndarray
+    rest_depths: np.ndarray
+    tendon: np.ndarray
+    offsets: np.ndarray
+    rest_normals: np.ndarray
+    origin: np.ndarray
+    direction: np.ndarray
+    rest_length: np.ndarray
+    tendon_length: np.ndarray
+
+    @property
+    def names(self) -> list[str]:
+        return [w.name for w in self.wireframes]
+
+
+def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
+    """Stack wireframes of one resolution for :func:`pose_stack`.
+
+    Raises
+    ------
+    MuscleBenchError
+        For no wireframes or mixed resolutions.
+    """
+    wfs = tuple(wireframes)
+    if not wfs:
+        raise MuscleBenchError("pose: expected at least one wireframe, got none")
+    shapes = {(w.long, w.lat) for w in wfs}
+    if len(shapes) != 1:
+        raise MuscleBenchError(f"pose: expected wireframes of one resolution to stack, got {sorted(shapes)}")
+
+    def stack(attr):
+        return np.stack([np.asarray(getattr(w, attr)) for w in wfs])
+
+    tendon_length = np.array(
+        [
+            w.rest_positions[w.tendon_runs[0]] + w.rest_length_mm - w.rest_positions[w.long - 1 - w.tendon_runs[1]]
+            for w in wfs
+        ]
+    )
+    return WireframeStack(
+        wireframes=wfs,
+        in_plane=np.ascontiguousarray(np.moveaxis(stack("in_plane"), -1, 1)),
+        off_plane=np.ascontiguousarray(np.moveaxis(stack("off_plane"), -1, 1)),
+        placement=stack("placement"),
+        rest_positions=stack("rest_positions"),
+        rest_depths=stack("rest_depths"),
+        tendon=stack("tendon"),
+        offsets=stack("offsets"),
+        rest_normals=np.stack([w.frames[:, 2] for w in wfs]),
+        origin=stack("origin"),
+        direction=np.stack([w.rest_direction for w in wfs]),
+        rest_length=np.array([w.rest_length_mm for w in wfs]),
+        tendon_length=tendon_length,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Pose:
+    """One muscle posed for one origin and insertion.
+
+    Attributes
+    ----------
+    wireframe : Wireframe
+        What was posed.
+    mode : str
+        ``"default"`` or ``"thesis"``.
+    origin, insertion : (3,) ndarray
+        The new ends, mm.
+    vertices, normals : (LONG, LAT, 3) ndarray
+        The posed grid and its unit outward normals.
+    centres : (LONG, 3) ndarray
+        Slice centres: the line of action.
+    rotations : (LONG, 3, 3) ndarray
+        Each slice plane's rotation from rest.
+    positions, depths : (LONG,) ndarray
+        Slice distances from the origin along the new line, and their depths.
+    scales : (LONG,) ndarray
+        The bulging factor applied to each slice's radii.
+    warnings : tuple of str
+        What the model had to bend (tendons longer than the muscle).
+    """
+
+    wireframe: Wireframe
+    mode: str
+    origin: np.ndarray
+    insertion: np.ndarray
+    vertices: np.ndarray
+    normals: np.ndarray
+    centres: np.ndarray
+    rotations: np.ndarray
+    positions: np.ndarray
+    depths: np.ndarray
+    scales: np.ndarray
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def name(self) -> str:
+        return self.wireframe.name
+
+    @property
+    def tendon(self) -> np.ndarray:
+        """(LONG,) tendon value of each slice."""
+        return self.wireframe.tendon
+
+    @property
+    def length_mm(self) -> float:
+        return float(np.linalg.norm(self.insertion - self.origin))
+
+    @property
+    def slice_normals(self) -> np.ndarray:
+        """(LONG, 3) unit normal of each posed slice plane."""
+        return np.einsum("sij,sj->si", self.rotations, self.wireframe.frames[:, 2])
+
+    @cached_property
+    def slice_materials(self) -> dict[str, np.ndarray]:
+        """Per-slice Table 4.1 materials mixed by tendon value."""
+        return mix_materials(self.tendon)
+
+    def vertex_material(self, key: str) -> np.ndarray:
+        """Per-vertex ``ambient``/``diffuse``/``specular`` (LONG, LAT, 3) or
+        ``shininess`` (LONG, LAT): a read-only broadcast of the slice's mix."""
+        value = self.slice_materials[key]
+        shape = self.vertices.shape[:2] + value.shape[1:]
+        return np.broadcast_to(value[:, None], shape)
+
+    @property
+    def rgb(self) -> np.ndarray:
+        """(LONG, LAT, 3) uint8 colour: the diffuse material."""
+        return np.round(self.vertex_material("diffuse") * 255.0).astype(np.uint8)
+
+
+@dataclass(frozen=True, eq=False)
+class PoseStack:
+    """Poses of stacked muscles. Grids are component-first (M, 3, S, L);
+    ``relative`` is the grid relative to each muscle's new origin, padded as
+    :func:`_extend` does (what normals and measures read)."""
+
+    stack: WireframeStack
+    mode: str
+    origins: np.ndarray
+    insertions: np.ndarray
+    relative: np.ndarray
+    grid: np.ndarray
+    normal_grid: np.ndarray
+    centres: np.ndarray
+    rotations: np.ndarray
+    positions: np.ndarray
+    depths: np.ndarray
+    scales: np.ndarray
+    slice_normals: np.ndarray
+    warnings: tuple[tuple[str, ...], ...]
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """(M, LONG, LAT, 3) view of the posed grids."""
+        return np.moveaxis(self.grid, 1, -1)
+
+    @property
+    def normals(self) -> np.ndarray:
+        """(M, LONG, LAT, 3) view of the unit normals."""
+        return np.moveaxis(self.normal_grid, 1, -1)
+
+    @property
+    def poses(self) -> list[Pose]:
+        """One :class:`Pose` per muscle (views into the stacked arrays)."""
+        vertices, normals = self.vertices, self.normals
+        return [
+            Pose(
+                wireframe=w,
+                mode=self.mode,
+                origin=self.origins[m],
+                insertion=self.insertions[m],
+                vertices=vertices[m],
+                normals=normals[m],
+                centres=self.centres[m],
+                rotations=self.rotations[m],
+                positions=self.positions[m],
+                depths=self.depths[m],
+                scales=self.scales[m],
+                warnings=self.warnings[m],
+            )
+            for m, w in enumerate(self.stack.wireframes)
+        ]
+
+
+def _end_rotations(values, m: int, what: str) -> list[np.ndarray | None]:
+    if values is None:
+        return [None] * m
+    if (
+        isinstance(values, Rotation)
+        and values.single
+        or (not isinstance(values, (list, tuple)) and np.ndim(values) == 2)
+    ):
+        values = [values] * m
+    values = list(values)
+    if len(values) != m:
+        raise MuscleBenchError(f"pose: expected {m} {what}s, got {len(values)}")
+    return [_as_matrix(v, what) for v in values]
+
+
+def _slice_rotations(r_origin: np.ndarray, r_insertion: np.ndarray, fractions: np.ndarray, mode: str) -> np.ndarray:
+    """Rotations of the slices between two end rotations, distributed by
+    fraction of length from the origin: linear Euler angles (x, y, z) in
+    thesis mode, quaternion slerp by default. Shapes (M,3,3), (M,3,3), (M,S)."""
+    m, s = fractions.shape
+    if mode == "thesis":
+        e0 = Rotation.from_matrix(r_origin).as_euler("xyz")
+        e1 = Rotation.from_matrix(r_insertion).as_euler("xyz")
+        angles = e0[:, None] + fractions[..., None] * (e1 - e0)[:, None]
+        return Rotation.from_euler("xyz", angles.reshape(-1, 3)).as_matrix().reshape(m, s, 3, 3)
+    relative = Rotation.from_matrix(r_insertion @ np.swapaxes(r_origin, 1, 2)).as_rotvec()
+    steps = (
+        Rotation.from_rotvec((fractions[..., None] * relative[:, None]).reshape(-1, 3)).as_matrix().reshape(m, s, 3, 3)
+    )
+    return steps @ r_origin[:, None]
+
+
+def pose_stack(
+    stack: WireframeStack,
+    origins: np.ndarray,
+    insertions: np.ndarray,
+    *,
+    origin_rotations=None,
+    insertion_rotations=None,
+    mode: str = "default",
+    out: PoseStack | None = None,
+) -> PoseStack:
+    """Pose stacked muscles for new origins and insertions (SPEC 6).
+
+    Parameters
+    ----------
+    stack : WireframeStack
+        From :func:`stack_wireframes`.
+    origins, insertions : (M, 3) array_like
+        New ends, mm.
+    origin_rotations, insertion_rotations : None, a rotation, or M of them
+        Rotation of each attachment patch from its rest orientation, world
+        axes (3x3 matrices or :class:`scipy.spatial.transform.Rotation`; a
+        ``None`` entry: the patch follows the line of action). The end slice
+        ends up rotated by it; the slices between get the rotations
+        distributed by their fraction of length from the origin.
+    mode : {"default", "thesis"}
+        Thesis: every slice bulges, Euler angles are interpolated. Default:
+        tendon resists bulging in proportion to its tendon value, quaternions
+        are interpolated.
+    out : PoseStack, optional
+        A previous result of the same stack that the caller is done with: its
+        grids are overwritten and reused (as numpy's ``out=``), which spares
+        the page faults of fresh arrays in a frame loop. Views of it, and
+        measures made from it, change with it.
+
+    Returns
+    -------
+    PoseStack
+
+    Raises
+    ------
+    MuscleBenchError
+        Bad mode, NaN or infinite positions, origin equal to insertion,
+        wrong shapes or rotations.
+    """
+    if mode not in MODES:
+        raise MuscleBenchError(f"pose: expected mode one of {MODES}, got {mode!r}")
+    m = len(stack.wireframes)
+    o = np.asarray(origins, float).reshape(-1, 3) if np.size(origins) else np.empty((0, 3))
+    i = np.asarray(insertions, float).reshape(-1, 3) if np.size(insertions) else np.empty((0, 3))
+    if o.shape != (m, 3) or i.shape != (m, 3):
+        raise MuscleBenchError(f"pose: expected origins and insertions of shape ({m}, 3), got {o.shape} and {i.shape}")
+    bad = ~(np.isfinite(o).all(axis=1) & np.isfinite(i).all(axis=1))
+    if np.any(bad):
+        k = int(np.flatnonzero(bad)[0])
+        raise MuscleBenchError(
+            f"pose {stack.wireframes[k].name!r}: expected finite origin and insertion, got {o[k].tolist()} "
+            f"and {i[k].tolist()}"
+        )
+    line = i - o
+    length = np.linalg.norm(line, axis=1)
+    short = length < 1e-9
+    if np.any(short):
+        k = int(np.flatnonzero(short)[0])
+        raise MuscleBenchError(
+            f"pose {stack.wireframes[k].name!r}: expected origin and insertion apart, got both at {o[k].tolist()}"
+        )
+    direction = line / length[:, None]
+
+    positions = stack.placement[:, 0] + stack.placement[:, 1] * length[:, None]
+    warnings: list[tuple[str, ...]] = [()] * m
+    folded = np.any(np.diff(positions, axis=1) <= 0, axis=1)
+    if np.any(folded):
+        for k in np.flatnonzero(folded):
+            warnings[k] = (
+                f"{stack.wireframes[k].name}: the tendons ({stack.tendon_length[k]:.2f} mm at rest) do not fit in the "
+                f"new length {length[k]:.2f} mm; every slice was scaled to it",
+            )
+        positions[folded] = stack.rest_positions[folded] * (length[folded] / stack.rest_length[folded])[:, None]
+    depths = slice_depths(positions)
+    scales = bulge_scales(stack.rest_depths / depths, stack.tendon, mode)
+
+    line_rotation = rotation_between(stack.direction, direction)
+    centres_rel = positions[..., None] * direction[:, None, :] + stack.offsets @ np.swapaxes(line_rotation, 1, 2)
+    # The in-plane layout is built in ``grid``'s buffer (overwritten with the
+    # posed grid at the end): the only full-size arrays written here are the
+    # three the result keeps (each first write of a fresh page costs a fault).
+    n_long, n_lat = positions.shape[1], stack.in_plane.shape[-1]
+    if out is not None and out.stack is stack:
+        ext, grid, normal_grid = out.relative, out.grid, out.normal_grid
+    else:
+        ext = np.empty((m, 3, n_long + 2, n_lat + 2))
+        grid, normal_grid = np.empty(stack.in_plane.shape), np.empty(stack.in_plane.shape)
+    np.multiply(scales[:, None, :, None], stack.in_plane, out=grid)
+    grid += stack.off_plane
+    r_o = _end_rotations(origin_rotations, m, "origin rotation")
+    r_i = _end_rotations(insertion_rotations, m, "insertion rotation")
+    inner = ext[:, :, 1:-1, 1:-1]
+    if all(r is None for r in r_o + r_i):
+        rotations = np.broadcast_to(line_rotation[:, None], (m, n_long, 3, 3))
+        np.matmul(line_rotation[:, None], np.swapaxes(grid, 1, 2), out=np.swapaxes(inner, 1, 2))
+    else:
+        start = np.stack([line_rotation[k] if r is None else r for k, r in enumerate(r_o)])
+        end = np.stack([line_rotation[k] if r is None else r for k, r in enumerate(r_i)])
+        rotations = _slice_rotations(start, end, positions / length[:, None], mode)
+        np.matmul(rotations, np.swapaxes(grid, 1, 2), out=np.swapaxes(inner, 1, 2))
+    inner += np.swapaxes(centres_rel, 1, 2)[..., None]
+    ext[:, :, 0, 1:-1] = inner[:, :, 0]
+    ext[:, :, -1, 1:-1] = inner[:, :, -1]
+    ext[:, :, :, 0] = ext[:, :, :, -2]
+    ext[:, :, :, -1] = ext[:, :, :, 1]
+    np.add(inner, o[:, :, None, None], out=grid)
+    slice_normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
+    _normals_soa(ext, out=normal_grid)
+    poses = PoseStack(
+        stack=stack,
+        mode=mode,
+        origins=o,
+        insertions=i,
+        relative=ext,
+        grid=grid,
+        normal_grid=normal_grid,
+        centres=centres_rel + o[:, None, :],
+        rotations=rotations,
+        positions=positions,
+        depths=depths,
+        scales=scales,
+        slice_normals=slice_normals,
+        warnings=tuple(warnings),
+    )
+    return poses
+
+
+def bulge_scales(depth_ratio: np.ndarray, tendon: np.ndarray, mode: str) -> np.ndarray:
+    """Radius factor of each slice for ``depth_ratio = depth0 / depth``.
+
+    Thesis mode: ``sqrt(depth0 / depth)`` on every slice, so each slice's
+    area x depth is kept. Default: the tendon part ``t`` of a slice's area is
+    rigid and only its muscle part ``1 - t`` keeps its volume, so the area
+    factor is ``t + (1 - t) * depth0 / depth``. Pure tendon keeps its geometry
+    exactly, pure muscle bulges as in the thesis, and to first order in the
+    change of depth this is the SPEC's "exponent scaled by 1 - t"
+    (``(depth0/depth) ** ((1 - t) / 2)``); unlike that rule it keeps the
+    muscle-only volume exactly (see :func:`pipeline.model.measures.measure`).
+    """
+    if mode == "thesis":
+        return np.sqrt(depth_ratio)
+    return np.sqrt(tendon + (1.0 - tendon) * depth_ratio)
+
+
+def muscle_area_fraction(scales: np.ndarray, tendon: np.ndarray, mode: str) -> np.ndarray:
+    """Fraction of each posed slice's area that is muscle.
+
+    The tendon part is ``t`` of the rest area: rigid in default mode (so
+    ``t / scale**2`` of the posed area) and bulging with the rest in thesis
+    mode (``t`` of the posed area).
+    """
+    if mode == "thesis":
+        return 1.0 - tendon
+    return 1.0 - tendon / scales**2
+
+
+@lru_cache(maxsize=64)
+def _single_stack(wireframe: Wireframe) -> WireframeStack:
+    return stack_wireframes([wireframe])
+
+
+def pose(
+    wireframe: Wireframe,
+    origin: np.ndarray,
+    insertion: np.ndarray,
+    *,
+    origin_rotation=None,
+    insertion_rotation=None,
+    mode: str = "default",
+) -> Pose:
+    """Pose one muscle for a new origin and insertion (SPEC 6).
+
+    See :func:`pose_stack` for the parameters; rotations are single 3x3
+    matrices or :class:`scipy.spatial.transform.Rotation` (or ``None``).
+
+    Examples
+    --------
+    >>> from pipeline.model.synthetic_library import make_synthetic_library
+    >>> from pipeline.model.wireframe import build_wireframe
+    >>> wf = build_wireframe(make_synthetic_library(1)[0], lat=15, long=15)
+    >>> p = pose(wf, wf.origin, wf.origin + 1.2 * (wf.insertion - wf.origin))
+    >>> round(p.length_mm / wf.rest_length_mm, 6)
+    1.2
+    """
+    return pose_stack(
+        _single_stack(wireframe),
+        np.asarray(origin, float)[None],
+        np.asarray(insertion, float)[None],
+        origin_rotations=None if origin_rotation is None else [origin_rotation],
+        insertion_rotations=None if insertion_rotation is None else [insertion_rotation],
+        mode=mode,
+    ).poses[0]
+
+
+def pose_to_points(p: Pose) -> PointsMuscle:
+    """The posed muscle as a ``.points`` muscle: one plane per posed slice.
+
+    Each plane's points are the slice's vertices with the first repeated at
+    the end (the thesis' file layout), its offset their mean, its centroid
+    the area-weighted centroid of the slice's fan tessellation, its matrix
+    the posed slice frame (rows: reference axis, second axis, normal) and
+    its tendon value the slice's.
+    """
+    frames = p.rotations @ np.swapaxes(p.wireframe.frames, 1, 2)
+    planes = []
+    for s in range(p.vertices.shape[0]):
+        ring = p.vertices[s]
+        normal = frames[s][:, 2]
+        a, b = ring - p.centres[s], np.roll(ring, -1, axis=0) - p.centres[s]
+        areas = 0.5 * _cross(a, b) @ normal
+        centroid = p.centres[s] + (areas[:, None] * (a + b) / 3.0).sum(axis=0) / areas.sum()
+        matrix = np.eye(4)
+        matrix[:3, :3] = frames[s].T
+        points = np.vstack([ring, ring[:1]])
+        planes.append(
+            Plane(
+                points=points, offset=points.mean(axis=0), matrix=matrix, centroid=centroid, tendon=float(p.tendon[s])
+            )
+        )
+    return PointsMuscle(name=p.name, planes=planes)

@@ -1,0 +1,153 @@
+"""A synthetic ``.points`` library: parametric spindle muscles for tests,
+benchmarks and demonstrations on a machine with no measured data.
+
+Each muscle is an elliptic, tapered spindle along a straight or slightly
+bowed axis, sliced by planes perpendicular to the axis as the thesis' slicer
+did (SPEC 5), with unevenly spaced points, a repeated closing point and loops
+that start at different places, like the thesis' own teres minor file. The
+muscles are clearly named as synthetic (``synthetic spindle 01``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.errors import MuscleBenchError
+from pipeline.io.points import Plane, PointsMuscle, write_library
+
+#: Tendon layout by muscle index modulo 4: none, at the origin, at the
+#: insertion, at both ends. Values are for the first / last two planes.
+_TENDON_PATTERNS = ("none", "origin", "insertion", "both")
+
+
+def _polygon_centroid(points: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """Area-weighted centroid of a planar loop's fan tessellation."""
+    ref = points.mean(axis=0)
+    a, b = points - ref, np.roll(points, -1, axis=0) - ref
+    areas = 0.5 * np.cross(a, b) @ normal
+    centres = ref + (a + b) / 3.0
+    return (areas[:, None] * centres).sum(axis=0) / areas.sum()
+
+
+def _frame(direction: np.ndarray, twist: float) -> tuple[np.ndarray, np.ndarray]:
+    helper = np.eye(3)[int(np.argmin(np.abs(direction)))]
+    u = np.cross(direction, helper)
+    u /= np.linalg.norm(u)
+    v = np.cross(direction, u)
+    c, s = np.cos(twist), np.sin(twist)
+    return c * u + s * v, -s * u + c * v
+
+
+def make_synthetic_muscle(
+    name: str,
+    rng: np.random.Generator,
+    *,
+    planes: int = 9,
+    points_per_plane: int = 40,
+    tendon: str = "none",
+) -> PointsMuscle:
+    """One parametric spindle muscle (see the module docstring).
+
+    Parameters
+    ----------
+    name : str
+        The muscle's name.
+    rng : numpy.random.Generator
+        Source of its size, orientation, curvature and point spacing.
+    planes : int
+        Measured planes, >= 2.
+    points_per_plane : int
+        Points per plane before the closing point, >= 3.
+    tendon : {"none", "origin", "insertion", "both"}
+        Which ends are tendon: the end plane 1.0 and its neighbour 0.5.
+    """
+    if planes < 2:
+        raise MuscleBenchError(f"synthetic library: expected at least 2 planes, got {planes}")
+    if points_per_plane < 3:
+        raise MuscleBenchError(f"synthetic library: expected at least 3 points per plane, got {points_per_plane}")
+    if tendon not in _TENDON_PATTERNS:
+        raise MuscleBenchError(f"synthetic library: expected tendon one of {_TENDON_PATTERNS}, got {tendon!r}")
+    length = rng.uniform(60.0, 260.0)
+    semi_major = rng.uniform(8.0, 30.0)
+    aspect = rng.uniform(0.4, 0.95)
+    end_fraction = rng.uniform(0.15, 0.35)
+    bow = rng.uniform(0.0, 0.08) * length * rng.choice([0.0, 1.0])
+    tilt = rng.normal(size=3) * np.array([0.4, 0.4, 0.0])
+    axis = np.array([0.0, 0.0, -1.0]) + tilt
+    axis /= np.linalg.norm(axis)
+    bow_dir, _ = _frame(axis, rng.uniform(0, 2 * np.pi))
+    start = rng.uniform(-100.0, 100.0, size=3) + np.array([0.0, 0.0, -200.0])
+    twist_total = rng.uniform(-0.6, 0.6)
+    size = rng.uniform(1.1, 3.5)
+
+    u = np.linspace(0.0, 1.0, planes)
+    centres = start + np.outer(u * length, axis) + np.outer(bow * np.sin(np.pi * u), bow_dir)
+    tangents = np.outer(np.full(planes, length), axis) + np.outer(bow * np.pi * np.cos(np.pi * u), bow_dir)
+    tangents /= np.linalg.norm(tangents, axis=1, keepdims=True)
+    profile = end_fraction + (1.0 - end_fraction) * np.sin(np.pi * u) ** 1.5
+
+    tendon_values = np.zeros(planes)
+    if tendon in ("origin", "both"):
+        tendon_values[:2] = (1.0, 0.5)
+    if tendon in ("insertion", "both"):
+        tendon_values[-2:] = (0.5, 1.0)
+
+    result = []
+    for j in range(planes):
+        e1, e2 = _frame(tangents[j], twist_total * u[j])
+        gaps = rng.uniform(0.3, 1.7, size=points_per_plane)
+        theta = np.cumsum(gaps) / gaps.sum() * 2 * np.pi
+        theta = np.roll(theta, int(rng.integers(points_per_plane))) + rng.uniform(0, 2 * np.pi)
+        a, b = semi_major * profile[j], semi_major * aspect * profile[j]
+        wobble = 1.0 + 0.04 * np.sin(3 * theta + j)
+        ring = centres[j] + (a * np.cos(theta) * wobble)[:, None] * e1 + (b * np.sin(theta) * wobble)[:, None] * e2
+        points = np.vstack([ring, ring[:1]])
+        matrix = np.eye(4)
+        matrix[0, :3], matrix[1, :3], matrix[2, :3] = size * e1, size * e2, size * tangents[j]
+        result.append(
+            Plane(
+                points=points,
+                offset=points.mean(axis=0),
+                matrix=matrix,
+                centroid=_polygon_centroid(ring, tangents[j]),
+                tendon=float(tendon_values[j]),
+            )
+        )
+    return PointsMuscle(name=name, planes=result)
+
+
+def make_synthetic_library(
+    n: int = 31, *, seed: int = 0, planes: int = 9, points_per_plane: int = 40
+) -> list[PointsMuscle]:
+    """``n`` synthetic spindle muscles, reproducible from ``seed``.
+
+    Muscle ``k`` (from 0) has its tendon pattern ``("none", "origin",
+    "insertion", "both")[k % 4]`` and is named ``synthetic spindle NN``.
+
+    Examples
+    --------
+    >>> [m.name for m in make_synthetic_library(2)]
+    ['synthetic spindle 01', 'synthetic spindle 02']
+    """
+    if n < 1:
+        raise MuscleBenchError(f"synthetic library: expected at least 1 muscle, got {n}")
+    rng = np.random.default_rng(seed)
+    return [
+        make_synthetic_muscle(
+            f"synthetic spindle {k + 1:02d}",
+            rng,
+            planes=planes,
+            points_per_plane=points_per_plane,
+            tendon=_TENDON_PATTERNS[k % 4],
+        )
+        for k in range(n)
+    ]
+
+
+def write_synthetic_library(
+    folder: str | Path, n: int = 31, *, seed: int = 0, planes: int = 9, points_per_plane: int = 40
+) -> list[Path]:
+    """Write :func:`make_synthetic_library` as ``folder/<name>.points`` files."""
+    return write_library(folder, make_synthetic_library(n, seed=seed, planes=planes, points_per_plane=points_per_plane))

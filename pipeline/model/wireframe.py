@@ -1,0 +1,613 @@
+"""The muscle's wireframe: a (LONG, LAT) grid of control points built from
+the measured planes of a ``.points`` muscle (thesis 4.3, SPEC section 6).
+
+Each measured plane's loop is put in order, oriented counter-clockwise about
+the line of action and started at one reference angle carried from plane to
+plane, so the longitudinal strips do not twist. A closed Cardinal spline
+(alpha 0.5, the thesis' matrix form) through each loop is resampled to LAT
+points at equal distances along its perimeter and scaled so the resampled
+slice keeps the measured polygon's area exactly. An open Cardinal spline
+through the planes, per strip, then gives LONG slices at equal parametric
+length from origin (0) to insertion (1).
+
+Everything the posing needs that does not depend on the new origin and
+insertion is computed here once: slice centres and frames, the polar form of
+every vertex, rest positions along the line and rest depths, and the
+coefficients of the slices' placement (which is affine in the new length).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from pipeline.errors import MuscleBenchError
+from pipeline.io.points import Plane, PointsMuscle
+
+#: The thesis' Cardinal spline matrix (thesis 4.3.1), rows for t^3, t^2, t, 1.
+CARDINAL_MATRIX = np.array([[2.0, -2.0, 1.0, 1.0], [-3.0, 3.0, -2.0, -1.0], [0.0, 0.0, 1.0, 0.0], [1.0, 0.0, 0.0, 0.0]])
+#: Two points closer than this (mm) are one point (a loop's closing point).
+CLOSING_TOL_MM = 1e-6
+#: Tendon values at or under this count as no tendon (thesis 4.4: 0.0001 percent).
+TENDON_TOL = 1e-6
+#: Spline samples per segment for the arc-length inversion.
+DENSE_PER_SEGMENT = 64
+
+
+@dataclass(frozen=True)
+class WireframeParams:
+    """Resolution of the wireframe.
+
+    Attributes
+    ----------
+    lat : int
+        Points per slice (latitudinal resolution), >= 3.
+    long : int
+        Slices from origin to insertion (longitudinal resolution), >= 3.
+    alpha : float
+        Cardinal spline tension; the thesis' 0.5 spreads the curvature evenly.
+    """
+
+    lat: int = 20
+    long: int = 20
+    alpha: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("lat", "long"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 3:
+                raise MuscleBenchError(f"wireframe: expected {name} resolution an integer >= 3, got {value!r}")
+        if not (np.isfinite(self.alpha) and 0.0 < self.alpha <= 1.0):
+            raise MuscleBenchError(f"wireframe: expected alpha in (0, 1], got {self.alpha!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class Wireframe:
+    """The rest wireframe of one muscle and everything posing precomputes.
+
+    Attributes
+    ----------
+    name : str
+        The muscle's name.
+    params : WireframeParams
+        The resolution it was built at.
+    vertices : (LONG, LAT, 3) ndarray
+        The resampled rest grid, mm; slice 0 at the origin.
+    centres : (LONG, 3) ndarray
+        Slice centres on the rest line of action (spline through the
+        measured centroids).
+    frames : (LONG, 3, 3) ndarray
+        Rows: the in-plane reference axis, the second in-plane axis and the
+        slice normal (towards the insertion). Orthonormal, right-handed.
+    angles, radii : (LONG, LAT) ndarray
+        Polar form of each vertex about its centre in its slice plane.
+    heights : (LONG, LAT) ndarray
+        Each vertex's distance off its slice plane along the normal
+        (interpolated slices are not exactly planar); kept when posing.
+    tendon : (LONG,) ndarray
+        Tendon value of each slice, linearly interpolated between planes.
+    origin, insertion : (3,) ndarray
+        Rest origin and insertion: the centroids of the first and last planes.
+    rest_positions : (LONG,) ndarray
+        Each centre's distance from the origin along the rest line, strictly
+        increasing from 0 to the rest length.
+    rest_depths : (LONG,) ndarray
+        Length each slice owns (half-way to its neighbours; end slices from
+        themselves half-way inward). Sums to the rest length.
+    offsets : (LONG, 3) ndarray
+        Each centre's sideways offset from the rest line.
+    placement : (2, LONG) ndarray
+        Slice positions for a new length ``L`` are ``placement[0] +
+        placement[1] * L`` (SPEC 6 contraction, solved once; see
+        :func:`placement_coefficients`).
+    """
+
+    name: str
+    params: WireframeParams
+    vertices: np.ndarray
+    centres: np.ndarray
+    frames: np.ndarray
+    angles: np.ndarray
+    radii: np.ndarray
+    heights: np.ndarray
+    tendon: np.ndarray
+    origin: np.ndarray
+    insertion: np.ndarray
+    rest_positions: np.ndarray
+    rest_depths: np.ndarray
+    offsets: np.ndarray
+    placement: np.ndarray
+    tendon_runs: tuple[int, int] = field(default=(0, 0))
+
+    @property
+    def lat(self) -> int:
+        return self.params.lat
+
+    @property
+    def long(self) -> int:
+        return self.params.long
+
+    @property
+    def rest_length_mm(self) -> float:
+        """Distance from rest origin to rest insertion."""
+        return float(self.rest_positions[-1])
+
+    @property
+    def rest_direction(self) -> np.ndarray:
+        """Unit vector from rest origin to rest insertion."""
+        return (self.insertion - self.origin) / self.rest_length_mm
+
+    @cached_property
+    def in_plane(self) -> np.ndarray:
+        """(LONG, LAT, 3) the in-plane part of each vertex's offset from its
+        centre (``r cos a * u + r sin a * v``): what bulging scales."""
+        x = self.radii * np.cos(self.angles)
+        y = self.radii * np.sin(self.angles)
+        return x[..., None] * self.frames[:, None, 0, :] + y[..., None] * self.frames[:, None, 1, :]
+
+    @cached_property
+    def off_plane(self) -> np.ndarray:
+        """(LONG, LAT, 3) the part of each vertex's offset along the normal."""
+        return self.heights[..., None] * self.frames[:, None, 2, :]
+
+
+# ---------------------------------------------------------------------------
+# Cardinal splines
+
+
+def cardinal_segments(
+    p0: np.ndarray, p1: np.ndarray, p2: np.ndarray, p3: np.ndarray, t: np.ndarray, *, alpha: float = 0.5
+) -> np.ndarray:
+    """Evaluate Cardinal spline segments, thesis 4.3.1 matrix form.
+
+    Parameters
+    ----------
+    p0, p1, p2, p3 : (..., D) ndarray
+        The point before, the two boundary points and the point after each
+        segment (broadcast together).
+    t : (...,) ndarray
+        Local parameter in [0, 1] per evaluation (broadcast with the points'
+        leading axes).
+    alpha : float
+        Tension; 0.5 in the thesis.
+
+    Returns
+    -------
+    (..., D) ndarray
+        ``p(t)``, equal to ``p1`` at t = 0 and ``p2`` at t = 1.
+    """
+    t = np.asarray(t, float)[..., None]
+    powers = np.concatenate([t**3, t**2, t, np.ones_like(t)], axis=-1)
+    weights = powers @ CARDINAL_MATRIX
+    return (
+        weights[..., 0:1] * p1
+        + weights[..., 1:2] * p2
+        + weights[..., 2:3] * (alpha * (p2 - p0))
+        + weights[..., 3:4] * (alpha * (p3 - p1))
+    )
+
+
+def _closed_spline(points: np.ndarray, params: np.ndarray, alpha: float) -> np.ndarray:
+    """Evaluate the closed Cardinal spline through ``points`` (N, D) at global
+    parameters in [0, N) (segment i runs from point i to point i+1)."""
+    n = len(points)
+    params = np.mod(params, n)
+    seg = np.minimum(np.floor(params).astype(int), n - 1)
+    t = params - seg
+    return cardinal_segments(
+        points[(seg - 1) % n], points[seg], points[(seg + 1) % n], points[(seg + 2) % n], t, alpha=alpha
+    )
+
+
+def open_spline(points: np.ndarray, knots: np.ndarray, u: np.ndarray, *, alpha: float = 0.5) -> np.ndarray:
+    """Evaluate the open Cardinal spline through ``points`` at parameters ``u``.
+
+    The end tangents come from reflected phantom points (``2 p0 - p1`` before
+    the first, ``2 p_last - p_prev`` after the last), so the curve leaves its
+    ends along the first and last chords without overshoot.
+
+    Parameters
+    ----------
+    points : (P, ...) ndarray
+        Control points, P >= 2, any trailing shape (one spline per element).
+    knots : (P,) ndarray
+        Strictly increasing parameters of the control points, 0 to 1.
+    u : (S,) ndarray
+        Where to evaluate, within [knots[0], knots[-1]].
+
+    Returns
+    -------
+    (S, ...) ndarray
+    """
+    p = np.asarray(points, float)
+    ext = np.concatenate([2 * p[:1] - p[1:2], p, 2 * p[-1:] - p[-2:-1]], axis=0)
+    seg = np.clip(np.searchsorted(knots, u, side="right") - 1, 0, len(p) - 2)
+    t = (u - knots[seg]) / (knots[seg + 1] - knots[seg])
+    flat = ext.reshape(len(ext), -1)
+    out = cardinal_segments(flat[seg], flat[seg + 1], flat[seg + 2], flat[seg + 3], t, alpha=alpha)
+    return out.reshape((len(u),) + p.shape[1:])
+
+
+# ---------------------------------------------------------------------------
+# Plane loops
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _segments_cross(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Whether 2D segments a-b and c-d properly cross (broadcast)."""
+
+    def orient(p, q, r):
+        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+
+    d1, d2 = orient(a, b, c), orient(a, b, d)
+    d3, d4 = orient(c, d, a), orient(c, d, b)
+    return (d1 * d2 < 0) & (d3 * d4 < 0)
+
+
+def is_simple_loop(points_2d: np.ndarray) -> bool:
+    """Whether the closed polygon through ``points_2d`` (N, 2) in the given
+    order is simple: no two non-adjacent edges cross."""
+    q = np.asarray(points_2d, float)
+    n = len(q)
+    if n < 4:
+        return True
+    a, b = q, np.roll(q, -1, axis=0)
+    i, j = np.triu_indices(n, k=2)
+    keep = ~((i == 0) & (j == n - 1))
+    i, j = i[keep], j[keep]
+    return not bool(np.any(_segments_cross(a[i], b[i], a[j], b[j])))
+
+
+def _shoelace(xy: np.ndarray) -> float:
+    x, y = xy[..., 0], xy[..., 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def order_loop(plane: Plane, axis: np.ndarray) -> np.ndarray:
+    """The plane's points as one counter-clockwise loop about ``axis``.
+
+    A closing point equal to the first is dropped. When the given order is
+    not a simple polygon (points listed as the slicer found them), the
+    points are sorted by angle about the centroid in the plane.
+
+    Parameters
+    ----------
+    plane : Plane
+        A measured plane (N >= 3 distinct points).
+    axis : (3,) ndarray
+        The line of action's direction at the plane (origin to insertion).
+
+    Returns
+    -------
+    (N', 3) ndarray
+        The ordered loop without its closing point.
+    """
+    pts = np.asarray(plane.points, float)
+    if len(pts) > 1 and np.linalg.norm(pts[-1] - pts[0]) <= CLOSING_TOL_MM:
+        pts = pts[:-1]
+    if len(pts) < 3:
+        raise MuscleBenchError(f"wireframe: expected a plane with at least 3 distinct points, got {len(pts)}")
+    centre = np.asarray(plane.centroid, float)
+    rel = pts - pts.mean(axis=0)
+    normal = np.linalg.svd(rel, full_matrices=False)[2][2]
+    if normal @ axis < 0:
+        normal = -normal
+    u = _unit(np.cross(normal, np.eye(3)[np.argmin(np.abs(normal))]))
+    v = np.cross(normal, u)
+    xy = np.stack([(pts - centre) @ u, (pts - centre) @ v], axis=1)
+    if not is_simple_loop(xy):
+        order = np.argsort(np.arctan2(xy[:, 1], xy[:, 0]), kind="stable")
+        pts, xy = pts[order], xy[order]
+    if _shoelace(xy) < 0:
+        pts = pts[::-1]
+    return pts
+
+
+def newell_normal(loop: np.ndarray) -> np.ndarray:
+    """Vector area of a closed loop (N, 3): its direction is the loop's
+    plane normal (right-hand rule), its length the loop's area."""
+    rel = loop - loop.mean(axis=0)
+    return 0.5 * np.cross(rel, np.roll(rel, -1, axis=0)).sum(axis=0)
+
+
+def _minimal_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation taking unit vector ``a`` to unit vector ``b``."""
+    axis = np.cross(a, b)
+    s, c = np.linalg.norm(axis), float(a @ b)
+    if s < 1e-12:
+        if c > 0:
+            return np.eye(3)
+        perp = _unit(np.cross(a, np.eye(3)[np.argmin(np.abs(a))]))
+        return 2.0 * np.outer(perp, perp) - np.eye(3)
+    k = axis / s
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + s * kx + (1 - c) * kx @ kx
+
+
+def resample_loop(
+    loop: np.ndarray, centre: np.ndarray, normal: np.ndarray, reference: np.ndarray, *, lat: int, alpha: float = 0.5
+) -> np.ndarray:
+    """Resample an ordered loop to ``lat`` points at equal perimeter spacing.
+
+    A closed Cardinal spline runs through the loop; it is evaluated densely,
+    its arc length inverted, and evaluated again exactly at the parameters of
+    equal arc length. The first point is where the spline crosses the ray
+    from ``centre`` along ``reference`` (the outermost crossing). The
+    in-plane radii are then scaled so the polygon's area, projected on
+    ``normal``, equals the measured loop's exactly.
+
+    Parameters
+    ----------
+    loop : (N, 3) ndarray
+        Counter-clockwise about ``normal``, no closing point.
+    centre : (3,) ndarray
+        The plane's centroid.
+    normal : (3,) ndarray
+        Unit plane normal.
+    reference : (3,) ndarray
+        Unit in-plane reference direction (angle 0).
+    lat : int
+        Points wanted.
+
+    Returns
+    -------
+    (lat, 3) ndarray
+    """
+    n = len(loop)
+    side = np.cross(normal, reference)
+    dense_t = np.arange(n * DENSE_PER_SEGMENT) / DENSE_PER_SEGMENT
+    dense = _closed_spline(loop, dense_t, alpha)
+    x, y = (dense - centre) @ reference, (dense - centre) @ side
+    y_next, x_next = np.roll(y, -1), np.roll(x, -1)
+    crossing = np.flatnonzero((y < 0) & (y_next >= 0) & (x + x_next > 0))
+    if len(crossing) == 0:
+        start = 0.0
+    else:
+        frac = -y[crossing] / (y_next[crossing] - y[crossing])
+        radius = x[crossing] + frac * (x_next[crossing] - x[crossing])
+        best = int(np.argmax(radius))
+        start = dense_t[crossing[best]] + frac[best] / DENSE_PER_SEGMENT
+    chords = np.linalg.norm(np.roll(dense, -1, axis=0) - dense, axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(chords)])
+    params = np.append(dense_t, float(n))
+    perimeter = arc[-1]
+    start_arc = np.interp(start, params, arc)
+    targets = np.mod(start_arc + perimeter * np.arange(lat) / lat, perimeter)
+    ring = _closed_spline(loop, np.interp(targets, arc, params), alpha)
+    rel = ring - centre
+    h = rel @ normal
+    xy = np.stack([rel @ reference, rel @ side], axis=1)
+    loop_xy = np.stack([(loop - centre) @ reference, (loop - centre) @ side], axis=1)
+    area_resampled, area_measured = _shoelace(xy), _shoelace(loop_xy)
+    if area_resampled <= 0 or area_measured <= 0:
+        raise MuscleBenchError(f"wireframe: expected a plane loop enclosing an area, got {area_measured:.6g} mm^2")
+    scale = np.sqrt(area_measured / area_resampled)
+    return centre + scale * (xy[:, :1] * reference + xy[:, 1:] * side) + h[:, None] * normal
+
+
+# ---------------------------------------------------------------------------
+# Placement (SPEC 6 contraction), solved once as an affine function of length
+
+
+def _place_pass(positions: np.ndarray, rest: np.ndarray, tendon: np.ndarray, start: int, stop: int, end: int) -> int:
+    """Place slices ``start, start+1, ...`` from one end while their tendon
+    value is above the tolerance and not above the previous slice's.
+
+    ``positions`` (S, 2) holds each slice's distance from this end as
+    (constant, coefficient of the new length); ``rest`` the rest distances;
+    ``end`` the index of the last slice placed from the other end. Returns
+    the index of the last slice placed (``start - 1`` when none).
+    """
+    s = start
+    while s < stop and tendon[s] > TENDON_TOL and tendon[s] <= tendon[s - 1]:
+        t = tendon[s]
+        weight = (rest[s] - rest[s - 1]) / (rest[end] - rest[s - 1])
+        spread = positions[s - 1] + (positions[end] - positions[s - 1]) * weight
+        positions[s] = t * np.array([rest[s], 0.0]) + (1 - t) * spread
+        s += 1
+    return s - 1
+
+
+def placement_coefficients(rest_positions: np.ndarray, tendon: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
+    """Solve the SPEC 6 contraction once for any new length.
+
+    From each end inward, while a slice's tendon value is above 1e-6 and not
+    above the previous slice's, it is placed at ``L_s = t_s L0_s + (1 - t_s)
+    (L_(s-1) + (L_end - L_(s-1)) w_s)`` (distances from that end), where
+    ``w_s = (L0_s - L0_(s-1)) / (L0_end - L0_(s-1))`` is the slice's share of
+    the rest gap to the last slice placed from the other end. On evenly
+    spaced slices ``w_s = 1 / (end - s + 1)``, the even spread of the
+    remaining gaps (the thesis prints ``end - s``, which would put slice
+    ``end - 1`` on ``end`` itself); weighting by the rest gaps makes the rest
+    pose reproduce the rest wireframe exactly. The all-muscle slices left
+    between the two ends' last tendon slices keep their rest proportions.
+
+    Every step is linear in the new length, so positions are ``A + B * L``;
+    this returns ``(A, B)`` and the number of tendon slices placed from each
+    end.
+
+    Parameters
+    ----------
+    rest_positions : (S,) ndarray
+        Rest distances from the origin, strictly increasing, 0 to L0.
+    tendon : (S,) ndarray
+        Tendon values.
+
+    Returns
+    -------
+    coefficients : (2, S) ndarray
+    runs : (int, int)
+        Slices placed by the origin pass and by the insertion pass.
+    """
+    rest = np.asarray(rest_positions, float)
+    n = len(rest)
+    from_origin = np.zeros((n, 2))
+    from_origin[-1] = (0.0, 1.0)
+    last_origin = _place_pass(from_origin, rest, tendon, 1, n - 1, n - 1)
+    rev_rest = rest[-1] - rest[::-1]
+    rev_tendon = tendon[::-1]
+    from_insertion = np.zeros((n, 2))
+    end_rev = n - 1 - last_origin
+    from_insertion[end_rev] = np.array([0.0, 1.0]) - from_origin[last_origin]
+    last_rev = _place_pass(from_insertion, rev_rest, rev_tendon, 1, end_rev, end_rev)
+    first_insertion = n - 1 - last_rev
+    positions = from_origin.copy()
+    positions[first_insertion:] = (np.array([0.0, 1.0]) - from_insertion[: last_rev + 1])[::-1]
+    a, b = last_origin, first_insertion
+    between = np.arange(a + 1, b)
+    share = (rest[between] - rest[a]) / (rest[b] - rest[a])
+    positions[between] = positions[a] + share[:, None] * (positions[b] - positions[a])
+    return positions.T.copy(), (last_origin, n - 1 - first_insertion)
+
+
+def slice_depths(positions: np.ndarray) -> np.ndarray:
+    """Length each slice owns: half-way to its neighbours; the end slices
+    from themselves half-way inward (thesis 4.5). Works on (..., S)."""
+    gaps = np.diff(positions, axis=-1)
+    depth = np.empty_like(positions)
+    depth[..., 0] = 0.5 * gaps[..., 0]
+    depth[..., -1] = 0.5 * gaps[..., -1]
+    depth[..., 1:-1] = 0.5 * (gaps[..., :-1] + gaps[..., 1:])
+    return depth
+
+
+# ---------------------------------------------------------------------------
+# The wireframe
+
+
+def _check_muscle(muscle: PointsMuscle) -> None:
+    if len(muscle.planes) < 2:
+        raise MuscleBenchError(
+            f"muscle {muscle.name!r}: expected at least 2 planes to build a wireframe, got {len(muscle.planes)}"
+        )
+    for i, plane in enumerate(muscle.planes):
+        for attr in ("points", "centroid"):
+            if not np.all(np.isfinite(np.asarray(getattr(plane, attr), float))):
+                raise MuscleBenchError(
+                    f"muscle {muscle.name!r}, plane {i}: expected finite {attr}, got NaN or infinity"
+                )
+        if not (np.isfinite(plane.tendon) and 0.0 <= plane.tendon <= 1.0):
+            raise MuscleBenchError(
+                f"muscle {muscle.name!r}, plane {i}: expected a tendon value in [0, 1], got {plane.tendon}"
+            )
+
+
+def build_wireframe(muscle: PointsMuscle, *, lat: int = 20, long: int = 20, alpha: float = 0.5) -> Wireframe:
+    """Build the wireframe of a measured muscle (thesis 4.3, SPEC 6).
+
+    Parameters
+    ----------
+    muscle : PointsMuscle
+        At least 2 planes, origin first.
+    lat, long : int
+        Points per slice and slices, each >= 3 (the thesis used 15 to 40).
+    alpha : float
+        Cardinal spline tension (0.5).
+
+    Returns
+    -------
+    Wireframe
+
+    Raises
+    ------
+    MuscleBenchError
+        Fewer than 2 planes, a resolution under 3, NaN or infinite
+        coordinates, origin and insertion at one point, a degenerate plane,
+        or slices that do not advance along the line of action.
+
+    Examples
+    --------
+    >>> from pipeline.model.synthetic_library import make_synthetic_library
+    >>> wf = build_wireframe(make_synthetic_library(1)[0], lat=15, long=15)
+    >>> wf.vertices.shape
+    (15, 15, 3)
+    """
+    params = WireframeParams(lat=lat, long=long, alpha=alpha)
+    _check_muscle(muscle)
+    centroids = muscle.centroids
+    origin, insertion = centroids[0].copy(), centroids[-1].copy()
+    rest_length = float(np.linalg.norm(insertion - origin))
+    if rest_length < 1e-9:
+        raise MuscleBenchError(
+            f"muscle {muscle.name!r}: expected origin and insertion apart, got both at {origin.tolist()}"
+        )
+    chords = np.linalg.norm(np.diff(centroids, axis=0), axis=1)
+    if np.any(chords < 1e-9):
+        raise MuscleBenchError(
+            f"muscle {muscle.name!r}: expected distinct plane centroids, got two planes at one centroid"
+        )
+    tangents = np.gradient(centroids, axis=0)
+    tangents = _unit(tangents)
+
+    loops, normals = [], []
+    for plane, tangent in zip(muscle.planes, tangents):
+        loop = order_loop(plane, tangent)
+        loops.append(loop)
+        normals.append(_unit(newell_normal(loop)))
+    normals = np.array(normals)
+
+    first = normals[0]
+    references = [_unit(np.cross(first, np.eye(3)[np.argmin(np.abs(first))]))]
+    for j in range(1, len(normals)):
+        carried = _minimal_rotation(normals[j - 1], normals[j]) @ references[-1]
+        carried = carried - (carried @ normals[j]) * normals[j]
+        references.append(_unit(carried))
+    references = np.array(references)
+
+    rings = np.array(
+        [
+            resample_loop(loop, c, n, r, lat=params.lat, alpha=params.alpha)
+            for loop, c, n, r in zip(loops, centroids, normals, references)
+        ]
+    )
+    knots = np.concatenate([[0.0], np.cumsum(chords)]) / chords.sum()
+    knots[-1] = 1.0
+    u = np.linspace(0.0, 1.0, params.long)
+    vertices = open_spline(rings, knots, u, alpha=params.alpha)
+    centres = open_spline(centroids, knots, u, alpha=params.alpha)
+    vertices[0], vertices[-1] = rings[0], rings[-1]
+    centres[0], centres[-1] = origin, insertion
+    slice_normals = _unit(open_spline(normals, knots, u, alpha=params.alpha))
+    slice_refs = open_spline(references, knots, u, alpha=params.alpha)
+    slice_refs = _unit(slice_refs - np.sum(slice_refs * slice_normals, axis=1, keepdims=True) * slice_normals)
+    frames = np.stack([slice_refs, np.cross(slice_normals, slice_refs), slice_normals], axis=1)
+    tendon = np.interp(u, knots, [p.tendon for p in muscle.planes])
+
+    direction = (insertion - origin) / rest_length
+    rest_positions = (centres - origin) @ direction
+    rest_positions[0], rest_positions[-1] = 0.0, rest_length
+    if np.any(np.diff(rest_positions) <= 0):
+        bad = int(np.flatnonzero(np.diff(rest_positions) <= 0)[0]) + 1
+        raise MuscleBenchError(
+            f"muscle {muscle.name!r}: expected slices advancing along the line of action, got slice {bad} "
+            f"at {rest_positions[bad]:.3f} mm, not beyond slice {bad - 1} at {rest_positions[bad - 1]:.3f} mm"
+        )
+    offsets = centres - origin - rest_positions[:, None] * direction
+    rel = vertices - centres[:, None, :]
+    local = np.einsum("slk,sjk->slj", rel, frames)
+    angles = np.arctan2(local[..., 1], local[..., 0])
+    radii = np.hypot(local[..., 0], local[..., 1])
+    placement, runs = placement_coefficients(rest_positions, tendon)
+    return Wireframe(
+        name=muscle.name,
+        params=params,
+        vertices=vertices,
+        centres=centres,
+        frames=frames,
+        angles=angles,
+        radii=radii,
+        heights=local[..., 2],
+        tendon=tendon,
+        origin=origin,
+        insertion=insertion,
+        rest_positions=rest_positions,
+        rest_depths=slice_depths(rest_positions),
+        offsets=offsets,
+        placement=placement,
+        tendon_runs=runs,
+    )

@@ -1,0 +1,2 @@
+"""The synthetic phantom study with its ground truth, and the evaluation of
+outlines against that truth (SPEC section 9)."""

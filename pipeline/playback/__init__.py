@@ -1,0 +1,2 @@
+"""Playing trajectories through the model frame by frame, and exporting the
+frames (SPEC section 7)."""

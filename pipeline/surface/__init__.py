@@ -1,0 +1,2 @@
+"""Reconstruction: a muscle's outlines to its binary volume, surface, smoothed
+and decimated meshes (SPEC section 4)."""
