@@ -2,7 +2,7 @@
 #   make run    set up .venv and open the workbench (the phantom study when there is none)
 #   make test   set up .venv and run the whole suite (GUI tests under Xvfb when there is no display)
 #   make test-fast  the unit tests alone (no GUI, nothing slow), in under 30 seconds
-#   make bench  run the benchmarks and print their figures
+#   make bench  run the benchmarks, print their figures and write them to docs/benchmarks.md
 
 PYTHON ?= python3
 VENV   := .venv
@@ -42,7 +42,7 @@ test-fast: $(STAMP)
 	QT_API=pyside6 QT_QPA_PLATFORM=offscreen $(BIN)/python -m pytest -q -p no:cacheprovider -m "not gui and not slow" $(PYTEST_ARGS)
 
 bench: sysdeps $(STAMP)
-	QT_API=pyside6 $(XRUN) $(BIN)/musclebench bench all
+	QT_API=pyside6 $(XRUN) $(BIN)/musclebench bench all --markdown docs/benchmarks.md
 
 screenshots: sysdeps $(STAMP)
 	for script in scripts/screenshot_*.py; do QT_API=pyside6 $(XRUN) $(BIN)/python $$script || exit 1; done

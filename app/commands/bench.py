@@ -2,6 +2,8 @@
 
 Each benchmark is a module of :mod:`app.bench` with ``run(quick=False) -> dict``;
 it measures its baseline in the same run and returns figures and ratios.
+``--markdown PATH`` also writes the figures as a page (``make bench`` writes
+``docs/benchmarks.md``, see :mod:`app.bench.report`).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="run benchmarks and print their figures")
     p.add_argument("name", nargs="?", default="all", choices=[*BENCHMARKS, "all"])
     p.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
+    p.add_argument("--markdown", metavar="PATH", help="also write the figures as a Markdown page to PATH")
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -36,9 +39,14 @@ def _module(name: str):
 
 
 def run(args: argparse.Namespace) -> int:
+    names = list(BENCHMARKS) if args.name == "all" else [args.name]
+    results = {name: _module(name).run(quick=args.quick) for name in names}
+    if args.markdown:
+        from app.bench.report import write_benchmarks_markdown
+
+        write_benchmarks_markdown(results, args.markdown, command=f"musclebench bench {args.name}")
     if args.name == "all":
-        results = {name: _module(name).run(quick=args.quick) for name in BENCHMARKS}
         emit(args, results, lambda: "\n".join(f"{k}: {json.dumps(v, indent=2)}" for k, v in results.items()))
-        return 0
-    emit(args, _module(args.name).run(quick=args.quick))
+    else:
+        emit(args, results[args.name])
     return 0
