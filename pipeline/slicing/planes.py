@@ -29,6 +29,7 @@ from skimage.measure import points_in_poly
 
 from pipeline.errors import MuscleBenchError
 from pipeline.io.points import Plane, PointsMuscle
+from pipeline.slicing.axis import principal_axis
 
 __all__ = [
     "AutoSliceParams",
@@ -769,10 +770,10 @@ def _initial_points(surface: _Surface, slabs: int, axis: np.ndarray | None) -> n
     a, b, c = (surface.points[f[:, k]] for k in range(3))
     area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
     centre = (a + b + c) / 3.0
-    mean = np.average(centre, axis=0, weights=area)
-    cov = np.cov((centre - mean).T, aweights=area)
+    principal = principal_axis(surface.points, f)
+    mean = principal.centre
     if axis is None:
-        axis = np.linalg.eigh(cov)[1][:, -1]
+        axis = principal.direction
     proj = (centre - mean) @ axis
     edges = np.linspace(proj.min(), proj.max(), slabs + 1)
     which = np.clip(np.searchsorted(edges, proj, side="right") - 1, 0, slabs - 1)
