@@ -1,0 +1,80 @@
+"""What the surface workspace reconstructs from: a muscle's outlines or a
+phantom's true labels, as voxels and as rings; and the worker job."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pipeline.errors import CancelledError, MuscleBenchError
+from pipeline.surface.reconstruct import ReconstructParams, reconstruct, write_reconstruction
+
+SOURCE_OUTLINES = "outlines"
+SOURCE_TRUTH = "phantom truth"
+
+
+def muscle_mask_stack(study, muscle: str, source: str, truth=None) -> np.ndarray:
+    """``(K, H, W)`` bool voxels of ``muscle``: its filled outlines, or the
+    phantom's true labels (``source`` ``"phantom truth"``, needs ``truth``)."""
+    if source == SOURCE_TRUTH:
+        if truth is None:
+            raise MuscleBenchError(f"{study.root}: not a phantom study, so there is no true label of {muscle!r}")
+        return truth.labels == truth.muscle(muscle).label
+    from pipeline.io.outlines import list_outlined_muscles
+    from pipeline.outline.masks import outline_mask_stack
+
+    if muscle not in list_outlined_muscles(study):
+        raise MuscleBenchError(f"muscle {muscle!r} has no outlines in {study.outlines_dir}: outline it first")
+    return outline_mask_stack(study, muscle)
+
+
+def outline_rings_world(study, muscle: str, source: str, truth=None) -> list[np.ndarray]:
+    """The muscle's outline rings (outer and holes) in world mm at their slice
+    heights: its saved outlines, or the phantom's labels traced.
+
+    Outline vertices are in pixel-centre coordinates (pixel ``c`` centred on
+    ``c``), the indices the study's affine maps, so the rings lie exactly on
+    the marching-cubes surface of the same outlines.
+    """
+    from pipeline.io.outlines import load_outlines
+    from pipeline.outline.raster import outline_from_mask
+
+    if source == SOURCE_TRUTH:
+        mask = muscle_mask_stack(study, muscle, source, truth)
+        outlines = {int(k): outline_from_mask(mask[k]) for k in np.flatnonzero(mask.any(axis=(1, 2)))}
+    else:
+        outlines = load_outlines(study, muscle).slices
+    rings = []
+    for k, outline in sorted(outlines.items()):
+        for region in outline.regions:
+            for ring in region.rings:
+                ring = np.asarray(ring, float)
+                rings.append(study.pixel_to_world(ring[:, 0], ring[:, 1], np.full(len(ring), k)))
+    return rings
+
+
+def reconstruct_muscles(
+    study, muscles: list[str], source: str, params: ReconstructParams, truth=None, *, progress, cancelled
+) -> list[tuple[str, object, dict]]:
+    """Reconstruct and store each muscle in turn (the worker's job).
+
+    Each muscle's files appear only once all of them are written
+    (:func:`write_reconstruction` is all or nothing), so a cancel leaves no
+    file of the muscle being built.
+
+    Returns
+    -------
+    list of (muscle, Reconstruction, paths)
+    """
+    done = []
+    for i, muscle in enumerate(muscles):
+        prefix = f"{muscle} ({i + 1}/{len(muscles)}): " if len(muscles) > 1 else ""
+        mask = muscle_mask_stack(study, muscle, source, truth)
+        rec = reconstruct(
+            mask, study.affine, params, progress=lambda s, f, p=prefix: progress(p + s, f), cancelled=cancelled
+        )
+        if cancelled():
+            raise CancelledError("reconstruction cancelled before writing")
+        progress(prefix + "writing", 1.0)
+        paths = write_reconstruction(study, muscle, rec, cancelled=cancelled)
+        done.append((muscle, rec, paths))
+    return done
