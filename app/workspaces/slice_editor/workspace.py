@@ -43,11 +43,11 @@ from PySide6.QtWidgets import QMenu, QWidget
 from app.document import StudyDocument
 from app.outline_commands import OutlineStore
 from app.shortcuts import SHORTCUTS, shortcut, show_shortcuts
+from app.workspaces.slice_editor.browser import SlicesWorkspace
 from app.workspaces.slice_editor.controller import SliceEditorController
 from app.workspaces.slice_editor.layout import build_layout
 from app.workspaces.slice_editor.messages import study_muscles
 from app.workspaces.slice_editor.outline_jobs import OutlineJobs
-from app.workspaces.slices import SlicesWorkspace
 
 
 class SliceEditorWorkspace(SliceEditorController, OutlineJobs, SlicesWorkspace):
