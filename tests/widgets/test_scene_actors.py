@@ -13,7 +13,9 @@ def scene_mesh():
     return prepare_scene_mesh(scene, 0)
 
 
-def test_actors_draw_the_scene_mesh_itself_with_the_muscle_material(scene_mesh):
+@pytest.mark.slow
+def test_actors_draw_the_scene_mesh_itself_with_the_muscle_material_and_the_layers_asked_for(scene_mesh):
+    """One test: VTK's first render window takes over a second to open."""
     plotter = pv.Plotter(off_screen=True)
     try:
         actors = add_scene_actors(plotter, scene_mesh)
@@ -30,9 +32,6 @@ def test_actors_draw_the_scene_mesh_itself_with_the_muscle_material(scene_mesh):
         assert plotter.ren_win.GetMultiSamples() == 0
     finally:
         plotter.close()
-
-
-def test_layers_follow_the_options_and_the_mesh_moves_the_drawing(scene_mesh):
     plotter = pv.Plotter(off_screen=True)
     try:
         actors = add_scene_actors(plotter, scene_mesh, wireframe=True, line_of_action=False)
