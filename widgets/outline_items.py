@@ -38,6 +38,7 @@ STATUS_COLOURS = {
     "propagated": QColor(70, 160, 255),
     "interpolated": QColor(235, 200, 40),
     "truth": QColor(200, 120, 255),
+    "imported": QColor(255, 150, 60),
     "empty": QColor(90, 90, 96),
 }
 

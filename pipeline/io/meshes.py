@@ -8,7 +8,7 @@ NRRD label map and as a 3D Slicer segmentation (``.seg.nrrd``: a standard
 NRRD whose header carries ``Segment0_Name``, ``Segment0_Color`` and the other
 ``SegmentN_*`` keys). World space is the study's: x along columns, y along
 rows (posterior is larger y), z superior, which NRRD names
-``left-posterior-superior`` for images viewed from below. Every write goes to
+``left-posterior-superior`` (:data:`pipeline.geometry.WORLD_SPACE`). Every write goes to
 a temporary file in the target folder, renamed when complete.
 """
 
@@ -22,6 +22,7 @@ import numpy as np
 import pyvista as pv
 
 from pipeline.errors import FormatError, MuscleBenchError
+from pipeline.geometry import WORLD_SPACE
 from pipeline.io.atomic import temporary_path
 
 #: Field-data key holding a mesh's JSON metadata.
@@ -31,7 +32,7 @@ METADATA_KEY = "musclebench"
 EXPORT_FORMATS = (".stl", ".ply", ".obj")
 
 #: NRRD ``space`` of a study's world coordinates.
-NRRD_SPACE = "left-posterior-superior"
+NRRD_SPACE = WORLD_SPACE
 
 
 def _replace_into(tmp: Path, path: Path) -> Path:

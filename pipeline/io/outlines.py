@@ -32,7 +32,7 @@ from pipeline.geometry import ring_signed_area
 from pipeline.io.atomic import atomic_write_json
 
 #: How an outline came to be.
-STATUSES = ("edited", "propagated", "interpolated", "truth")
+STATUSES = ("edited", "propagated", "interpolated", "truth", "imported")
 
 
 def drop_collinear(ring: np.ndarray) -> np.ndarray:
@@ -143,8 +143,9 @@ class SliceOutline:
     tendon : list of Region
         The tendon part, a sub-region of ``regions`` (may be empty).
     status : str
-        ``"edited"`` (by a user), ``"propagated"``, ``"interpolated"`` or
-        ``"truth"`` (filled from a phantom's labels).
+        ``"edited"`` (by a user), ``"propagated"``, ``"interpolated"``,
+        ``"truth"`` (filled from a phantom's labels) or ``"imported"`` (traced
+        from a label map made elsewhere).
     author, time : str
         Who made the last edit and when (ISO 8601, UTC).
     """

@@ -9,9 +9,11 @@ A study is a folder (SPEC section 2)::
     meshes/      reconstructed surfaces per muscle
     points/      the .points library
 
-World coordinates are millimetres: ``x = col * pixel``, ``y = row * pixel``
-(anterior is up, i.e. smaller row), ``z = z0 - k * spacing`` (slice 0 is the
-most superior; superior is larger z). The affine is written once, as NRRD
+World coordinates are millimetres: ``x = x0 + col * pixel``, ``y = y0 + row *
+pixel`` (anterior is up, i.e. smaller row), ``z = z0 - k * spacing`` (slice 0
+is the most superior; superior is larger z); ``x0`` and ``y0`` are 0 unless
+the study was made from a label map placed elsewhere. The frame is
+:data:`pipeline.geometry.WORLD_SPACE`, left-posterior-superior. The affine is written once, as NRRD
 writes ``space origin`` and ``space directions``, and used everywhere.
 """
 
@@ -27,6 +29,7 @@ from typing import Iterable
 import numpy as np
 
 from pipeline.errors import FormatError, MuscleBenchError
+from pipeline.geometry import WORLD_SPACE
 from pipeline.io.atomic import atomic_write_json
 from pipeline.io.images import RawLayout, load_image, load_raw_rgb, save_png
 
@@ -93,10 +96,12 @@ class Study:
     thresholds: dict = field(default_factory=dict)
     meta: dict = field(default_factory=dict)
     cache_bytes: int = DEFAULT_CACHE_BYTES
+    origin_xy_mm: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         self.root = Path(self.root)
         self.shape = (int(self.shape[0]), int(self.shape[1]))
+        self.origin_xy_mm = (float(self.origin_xy_mm[0]), float(self.origin_xy_mm[1]))
         for label, value in (("pixel size", self.pixel_mm), ("slice spacing", self.slice_spacing_mm)):
             if not np.isfinite(value) or value <= 0:
                 raise MuscleBenchError(
@@ -123,7 +128,7 @@ class Study:
 
     @property
     def space_origin(self) -> np.ndarray:
-        return np.array([0.0, 0.0, self.z0_mm])
+        return np.array([*self.origin_xy_mm, self.z0_mm])
 
     @property
     def affine(self) -> np.ndarray:
@@ -206,7 +211,7 @@ class Study:
             "images": list(self.image_files),
             "raw": self.raw.to_json() if self.raw else None,
             "z_mm": [round(float(z), 6) for z in self.z_mm],
-            "space": "right-anterior-superior (x = col * pixel, y = row * pixel, z = z0 - k * spacing)",
+            "space": f"{WORLD_SPACE} (x = x0 + col * pixel, y = y0 + row * pixel, z = z0 - k * spacing)",
             "space_origin": self.space_origin.tolist(),
             "space_directions": self.space_directions.tolist(),
             "thresholds": self.thresholds,
@@ -249,8 +254,8 @@ class Study:
             for label, value in (("pixel size", pixel), ("slice spacing", spacing)):
                 if not np.isfinite(value) or value <= 0:
                     raise MuscleBenchError(f"{label} must be a positive number of mm, got {value}")
-            if directions.shape != (3, 3) or origin.shape != (3,):
-                raise ValueError("space_directions must be 3x3 and space_origin 3 numbers")
+            if directions.shape != (3, 3) or origin.shape != (3,) or not np.all(np.isfinite(origin)):
+                raise ValueError("space_directions must be 3x3 and space_origin 3 finite numbers")
             expected = np.diag([pixel, pixel, -spacing])
             if not np.allclose(directions, expected, atol=1e-9):
                 raise ValueError(f"space_directions {directions.tolist()} disagree with pixel_mm and slice_spacing_mm")
@@ -262,6 +267,7 @@ class Study:
                 image_files=[str(f) for f in obj["images"]],
                 shape=tuple(obj["shape"]),
                 z0_mm=float(origin[2]),
+                origin_xy_mm=(float(origin[0]), float(origin[1])),
                 synthetic=bool(obj.get("synthetic", False)),
                 raw=RawLayout.from_json(obj["raw"]) if obj.get("raw") else None,
                 thresholds=dict(obj.get("thresholds") or {}),
@@ -284,6 +290,7 @@ class Study:
         pixel_mm: float,
         slice_spacing_mm: float,
         z0_mm: float = 0.0,
+        origin_xy_mm: tuple[float, float] = (0.0, 0.0),
         synthetic: bool = False,
         meta: dict | None = None,
         thresholds: dict | None = None,
@@ -314,6 +321,7 @@ class Study:
             image_files=files,
             shape=shape,
             z0_mm=z0_mm,
+            origin_xy_mm=origin_xy_mm,
             synthetic=synthetic,
             meta=dict(meta or {}),
             thresholds=dict(thresholds or {}),
