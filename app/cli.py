@@ -31,6 +31,9 @@ COMMAND_MODULES = [
     "interpolate",
     "evaluate",
     "reconstruct",
+    "labels",
+    "study",
+    "batch",
     "render",
     "bench",
 ]

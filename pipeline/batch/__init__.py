@@ -1,0 +1,1 @@
+"""A whole study's muscles through reconstruction, slicing and evaluation, in parallel on Dask."""
