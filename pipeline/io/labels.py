@@ -511,7 +511,7 @@ def geometry_differences(
 
 
 def _xyz(values, fmt: str = "{:.4g}") -> str:
-    return " x ".join(fmt.format(v) if "d" not in fmt else fmt.format(int(v)) for v in values)
+    return " x ".join(fmt.format(int(v)) if "d" in fmt else fmt.format(float(v) + 0.0) for v in values)
 
 
 def resample_labels(lm: LabelMap, affine: np.ndarray, shape: tuple[int, int, int]) -> LabelMap:
