@@ -19,6 +19,7 @@ from pipeline.io.atomic import atomic_write_json
 from pipeline.io.labels import PALETTE, STUDY_ORIENTATION, LabelMap, Segment, fit_to_grid, reorient_labels
 from pipeline.io.outlines import (
     MuscleOutlines,
+    OutlineEdit,
     default_author,
     list_outlined_muscles,
     load_outlines,
@@ -69,6 +70,16 @@ class LabelImport:
         """Slices of ``name`` whose earlier outline the import replaces."""
         old = self.before[name].slices
         return [k for k in self.after[name].slices if k in old and old[k] != self.after[name].slices[k]]
+
+    def edits(self, label: str = "import labels") -> dict[str, list[OutlineEdit]]:
+        """Per muscle, the slice edits that turn ``before`` into ``after`` (the GUI's one undo step)."""
+        out = {}
+        for name, after in self.after.items():
+            old = self.before[name].slices
+            edits = [OutlineEdit(name, k, old.get(k), s, label) for k, s in after.slices.items() if old.get(k) != s]
+            if edits:
+                out[name] = edits
+        return out
 
     def to_dict(self) -> dict:
         return {
