@@ -88,6 +88,10 @@ class LabelMap:
         Where the map came from, for messages.
     unknown : list of (int, int)
         ``(layer, value)`` pairs found in the data that no segment names.
+    cropped : bool
+        The file may hold a crop of the grid it was drawn on (3D Slicer
+        writes segmentations cropped to their extent), so it is placed on a
+        study's grid by its origin, whole voxels away.
     """
 
     layers: np.ndarray
@@ -95,6 +99,7 @@ class LabelMap:
     segments: list = field(default_factory=list)
     source: str = "label map"
     unknown: list = field(default_factory=list)
+    cropped: bool = False
 
     def __post_init__(self) -> None:
         layers = np.asarray(self.layers)
@@ -358,7 +363,8 @@ def read_segmentation(path: str | Path) -> LabelMap:
         i += 1
     if not segments:
         segments = _named_segments(layers, None)
-    return LabelMap(layers, affine, segments, str(path), _unknown_values(layers, segments))
+    cropped = "Segmentation_ReferenceImageExtentOffset" in header
+    return LabelMap(layers, affine, segments, str(path), _unknown_values(layers, segments), cropped)
 
 
 def _read_nrrd_labels(path: Path, names: dict | None) -> LabelMap:
@@ -469,7 +475,9 @@ def reorient_labels(lm: LabelMap, orientation: np.ndarray = STUDY_ORIENTATION) -
     ijk = lm.layers.transpose(3, 2, 1, 0)
     moved = apply_orientation(ijk, transform)
     affine = lm.affine @ inv_ornt_aff(transform, ijk.shape[:3])
-    return LabelMap(np.ascontiguousarray(moved.transpose(3, 2, 1, 0)), affine, lm.segments, lm.source, lm.unknown)
+    return LabelMap(
+        np.ascontiguousarray(moved.transpose(3, 2, 1, 0)), affine, lm.segments, lm.source, lm.unknown, lm.cropped
+    )
 
 
 def geometry_differences(
@@ -508,6 +516,35 @@ def geometry_differences(
             f"(off by {_xyz(offset, '{:.2f}')} voxels)"
         )
     return diffs
+
+
+def place_crop(lm: LabelMap, affine: np.ndarray, shape: tuple[int, int, int]) -> LabelMap | None:
+    """A cropped label map padded onto a grid with the same spacing and orientation, by its origin.
+
+    Returns None when spacing or orientation differ (the full check then
+    names them). Raises when labelled voxels would fall outside the grid.
+    """
+    shape = tuple(int(n) for n in shape)
+    a = np.asarray(affine, float)
+    axes = [d for d in geometry_differences(lm, a, shape) if d.startswith(("spacing", "orientation"))]
+    if axes:
+        return None
+    start = np.round(np.linalg.solve(a[:3, :3], lm.affine[:3, 3] - a[:3, 3])).astype(int)[::-1]  # (k, row, col)
+    stop = start + np.array(lm.shape)
+    lo, hi = np.maximum(start, 0), np.minimum(stop, shape)
+    out = np.zeros((lm.layers.shape[0], *shape), lm.layers.dtype)
+    inside = tuple(slice(int(a0 - s0), int(b0 - s0)) for a0, b0, s0 in zip(lo, hi, start))
+    kept = int(np.count_nonzero(lm.layers[(slice(None), *inside)])) if np.all(hi > lo) else 0
+    lost = int(np.count_nonzero(lm.layers)) - kept
+    if lost:
+        raise MuscleBenchError(
+            f"{lm.source}: {lost} labelled voxels lie outside the study's grid "
+            f"(the label map starts at voxel {_xyz(start[::-1], '{:d}')} of the study, which has "
+            f"{_xyz(shape[::-1], '{:d}')})"
+        )
+    if np.all(hi > lo):
+        out[(slice(None), *(slice(int(l0), int(h0)) for l0, h0 in zip(lo, hi)))] = lm.layers[(slice(None), *inside)]
+    return LabelMap(out, a, lm.segments, lm.source, lm.unknown)
 
 
 def _xyz(values, fmt: str = "{:.4g}") -> str:
@@ -551,6 +588,10 @@ def fit_to_grid(
         naming every difference.
     """
     oriented = reorient_labels(lm, io_study_orientation(affine))
+    if oriented.cropped:
+        placed = place_crop(oriented, affine, shape)
+        if placed is not None:
+            return placed, []
     diffs = geometry_differences(oriented, affine, shape)
     if not diffs:
         return LabelMap(oriented.layers, np.asarray(affine, float), lm.segments, lm.source, lm.unknown), []

@@ -53,6 +53,16 @@ def trace_labels(lm: LabelMap, *, author: str | None = None, time: str | None = 
     return out
 
 
+def _same_shape(a, b) -> bool:
+    """Two slice outlines with the same regions and tendon, whoever made them and when."""
+    return (
+        len(a.regions) == len(b.regions)
+        and len(a.tendon) == len(b.tendon)
+        and all(x == y for x, y in zip(a.regions, b.regions))
+        and all(x == y for x, y in zip(a.tendon, b.tendon))
+    )
+
+
 @dataclass
 class LabelImport:
     """A label import, not yet saved: each muscle's outlines before and after, and what was left out.
@@ -67,16 +77,16 @@ class LabelImport:
     resampled: list = field(default_factory=list)
 
     def replaced(self, name: str) -> list[int]:
-        """Slices of ``name`` whose earlier outline the import replaces."""
+        """Slices of ``name`` whose earlier outline the import replaces by another shape."""
         old = self.before[name].slices
-        return [k for k in self.after[name].slices if k in old and old[k] != self.after[name].slices[k]]
+        return [k for k, s in self.after[name].slices.items() if k in old and s is not old[k]]
 
     def edits(self, label: str = "import labels") -> dict[str, list[OutlineEdit]]:
         """Per muscle, the slice edits that turn ``before`` into ``after`` (the GUI's one undo step)."""
         out = {}
         for name, after in self.after.items():
             old = self.before[name].slices
-            edits = [OutlineEdit(name, k, old.get(k), s, label) for k, s in after.slices.items() if old.get(k) != s]
+            edits = [OutlineEdit(name, k, old.get(k), s, label) for k, s in after.slices.items() if old.get(k) is not s]
             if edits:
                 out[name] = edits
         return out
@@ -116,7 +126,11 @@ def plan_label_import(study, lm: LabelMap, *, resample: bool = False) -> LabelIm
     for name, outlines in traced.items():
         old = load_outlines(study, name)
         before[name] = old
-        after[name] = MuscleOutlines(name, {**old.slices, **outlines.slices})
+        merged = dict(old.slices)
+        for k, s in outlines.slices.items():
+            if not (k in old.slices and _same_shape(old.slices[k], s)):
+                merged[k] = s
+        after[name] = MuscleOutlines(name, merged)
     return LabelImport(before, after, empty, list(lm.unknown), resampled=resampled)
 
 

@@ -178,3 +178,21 @@ def test_bad_label_files_name_the_problem(tmp_path):
     (tmp_path / "bad.csv").write_text("1,biceps\nx,triceps\n")
     with pytest.raises(FormatError, match="bad.csv:2: expected a label value"):
         read_names(tmp_path / "bad.csv")
+
+
+def test_a_cropped_slicer_segmentation_is_placed_by_its_origin(tmp_path):
+    lm = two_balls()
+    crop = lm.layers[:, 1:8, 5:26, 3:37]  # Slicer writes a segmentation cropped to its extent
+    origin = lm.affine @ [3, 5, 1, 1]
+    affine = lm.affine.copy()
+    affine[:3, 3] = origin[:3]
+    write_labels(tmp_path / "crop.seg.nrrd", LabelMap(crop, affine, lm.segments, "crop"))
+    back = read_labels(tmp_path / "crop.seg.nrrd")
+    assert back.shape == (7, 21, 34) and back.cropped
+    fitted, resampled = fit_to_grid(back, AFFINE, SHAPE)
+    assert resampled == [] and np.array_equal(fitted.layers, lm.layers)
+    with pytest.raises(MuscleBenchError, match="labelled voxels lie outside the study's grid"):
+        fit_to_grid(back, AFFINE, (8, 30, 20))
+    plain = LabelMap(crop, affine, lm.segments, "plain crop")  # a plain label map must match the grid
+    with pytest.raises(MuscleBenchError, match="size 34 x 21 x 7 voxels.*origin"):
+        fit_to_grid(plain, AFFINE, SHAPE)
