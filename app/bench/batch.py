@@ -5,7 +5,8 @@ through the reconstruct and slice steps, once one after another in this
 process (:func:`pipeline.batch.run.run_serial`, the baseline) and once on a
 local cluster of two worker processes (:func:`pipeline.batch.run.run_batch`,
 cluster start-up included), in the same run; the ratio is serial time over
-parallel time.
+parallel time, with and without the cluster's start-up. The machine's load
+average is printed too: the ratio only means something on an idle machine.
 
 Real data: the six Visible Human Female muscle surfaces in
 ``../shared/data/real-meshes`` voxelised at the Visible Human Male's spacing
@@ -76,8 +77,11 @@ def speed(quick: bool = False, workers: int = 2) -> dict:
         "steps": list(steps),
         "serial_seconds": serial.seconds,
         "parallel_seconds": parallel.seconds,
+        "cluster_start_seconds": parallel.startup_seconds,
         "workers": parallel.workers,
         "speedup": serial.seconds / parallel.seconds,
+        "speedup_after_start": serial.seconds / max(parallel.seconds - parallel.startup_seconds, 1e-9),
+        "load_average_1min": os.getloadavg()[0],
         "per_muscle_serial_seconds": {r["muscle"]: r["seconds"] for r in serial.results},
         "failed": failed,
     }
@@ -190,7 +194,9 @@ def main(argv=None) -> int:
         s = out["speed"]
         print(
             f"speed: {s['muscles']} muscles, serial {s['serial_seconds']:.1f} s, {s['workers']} workers "
-            f"{s['parallel_seconds']:.1f} s: {s['speedup']:.2f}x"
+            f"{s['parallel_seconds']:.1f} s ({s['cluster_start_seconds']:.1f} s of it starting the cluster): "
+            f"{s['speedup']:.2f}x, {s['speedup_after_start']:.2f}x once started; "
+            f"load average {s['load_average_1min']:.1f}"
         )
     if "real" in out:
         r = out["real"]

@@ -178,6 +178,7 @@ class BatchResult:
     scheduler: str = ""
     workers: int = 0
     seconds: float = 0.0
+    startup_seconds: float = 0.0
 
     @property
     def failed(self) -> list[dict]:
@@ -188,6 +189,7 @@ class BatchResult:
             "scheduler": self.scheduler,
             "workers": self.workers,
             "seconds": self.seconds,
+            "startup_seconds": self.startup_seconds,
             "ok": len(self.results) - len(self.failed),
             "failed": [{"muscle": r["muscle"], "step": r["failed_step"], "error": r["error"]} for r in self.failed],
             "muscles": self.results,
@@ -254,6 +256,7 @@ def run_batch(
         raises :class:`~pipeline.errors.CancelledError` (a muscle being
         written finishes its files or leaves none: every write is atomic).
     """
+    import dask
     from distributed import Client, LocalCluster, wait
 
     from pipeline.io.study import Study
@@ -273,12 +276,19 @@ def run_batch(
                 raise MuscleBenchError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
         else:
             n = workers or min(os.cpu_count() or 1, len(names))
-            cluster = LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
-            )
+            with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environment(n)}):
+                cluster = LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,
+                )
             client = Client(cluster)
         with client:
             n_workers = len(client.scheduler_info()["workers"])
+            client.run(_warm_up)
+            started = time.perf_counter() - start
             futures = {
                 client.submit(run_muscle, study_root, name, steps, params=params, planes=planes, pure=False): name
                 for name in names
@@ -305,7 +315,25 @@ def run_batch(
     finally:
         if cluster is not None:
             cluster.close()
-    return BatchResult([by_name[n] for n in names], address, n_workers, time.perf_counter() - start)
+    return BatchResult([by_name[n] for n in names], address, n_workers, time.perf_counter() - start, started)
+
+
+def _warm_up() -> None:
+    """Import the stages in a worker before its first task (part of the start-up, not of a muscle)."""
+    import pipeline.slicing.planes  # noqa: F401
+    import pipeline.surface.reconstruct  # noqa: F401
+
+
+def worker_environment(n_workers: int) -> dict:
+    """Environment of the local cluster's worker processes: the cores shared out among them.
+
+    Dask's default also sets ``MALLOC_TRIM_THRESHOLD_`` low, which hands
+    freed memory back to the system at once; the reconstruction allocates
+    and frees large arrays all the time and runs about half as fast with it,
+    so it is left out.
+    """
+    threads = str(max(1, (os.cpu_count() or 1) // max(1, n_workers)))
+    return {"OMP_NUM_THREADS": threads, "MKL_NUM_THREADS": threads, "OPENBLAS_NUM_THREADS": threads}
 
 
 def _future_result(fut, name: str) -> dict:
