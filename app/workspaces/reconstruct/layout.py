@@ -15,6 +15,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from app.workspaces.reconstruct.batch import BatchRows
 from app.workspaces.reconstruct.params_panel import ParamsPanel
 from app.workspaces.reconstruct.stages_panel import StageTable
 from pipeline.surface.reconstruct import MESH_NAMES
@@ -52,6 +53,7 @@ def build_layout(ws: QWidget) -> None:
     ws.stage_bars = ws.stage_table.stage_bars
     ws.warnings_label = QLabel(ws)
     ws.warnings_label.setWordWrap(True)
+    ws.batch_rows = BatchRows(ws)
 
     ws.view = MeshView(ws)
     ws.layer_boxes = {name: QCheckBox(name, ws) for name in (*MESH_NAMES, "rings", "truth")}
@@ -72,6 +74,7 @@ def build_layout(ws: QWidget) -> None:
     controls_layout.addWidget(ws.progress_label)
     controls_layout.addWidget(ws.progress)
     controls_layout.addWidget(ws.stage_table, 1)
+    controls_layout.addWidget(ws.batch_rows, 1)
     controls_layout.addWidget(ws.warnings_label)
 
     toggles = QHBoxLayout()

@@ -14,16 +14,17 @@ from PySide6.QtCore import Signal
 from PySide6.QtWidgets import QWidget
 
 from app.document import StudyDocument
+from app.workspaces.reconstruct.batch import BatchController
 from app.workspaces.reconstruct.controller import ReconstructController
 from app.workspaces.reconstruct.display import ReconstructDisplay
 from app.workspaces.reconstruct.layout import build_layout
 
 
-class ReconstructWorkspace(ReconstructController, ReconstructDisplay, QWidget):
+class ReconstructWorkspace(BatchController, ReconstructController, ReconstructDisplay, QWidget):
     """Reconstruct muscles and look at their surfaces.
 
     The widgets come from :func:`~app.workspaces.reconstruct.layout.build_layout`;
-    the actions from the controller and display mixins.
+    the actions from the controller, batch and display mixins.
     """
 
     title = "Surface"
@@ -40,7 +41,7 @@ class ReconstructWorkspace(ReconstructController, ReconstructDisplay, QWidget):
         build_layout(self)
 
         self.reconstruct_button.clicked.connect(lambda: self.start_reconstruction([self.current_muscle()]))
-        self.reconstruct_all_button.clicked.connect(lambda: self.start_reconstruction(self.muscles()))
+        self.reconstruct_all_button.clicked.connect(self.reconstruct_all)
         self.cancel_button.clicked.connect(self.cancel)
         self.muscle_combo.activated.connect(lambda _i: self._on_muscle_chosen())
         self.source_combo.activated.connect(lambda _i: self._on_muscle_chosen())
