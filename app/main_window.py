@@ -84,6 +84,13 @@ class MainWindow(QMainWindow):
         self.recent_menu = file_menu.addMenu("&Recent studies")
         self.recent_menu.aboutToShow.connect(self._fill_recent_menu)
         file_menu.addSeparator()
+        from app.labels_actions import LabelActions
+
+        self.labels = LabelActions(self)
+        self._add_action(file_menu, "Import &labels...", self.labels.choose_import)
+        self._add_action(file_menu, "Import PNG &masks...", lambda: self.labels.choose_import(folder=True))
+        self._add_action(file_menu, "&Export labels...", self.labels.choose_export)
+        file_menu.addSeparator()
         self._add_action(file_menu, "&Quit", self.close, QKeySequence.StandardKey.Quit)
 
         self.edit_menu = self.menuBar().addMenu("&Edit")
