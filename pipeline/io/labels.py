@@ -27,6 +27,7 @@ import shlex
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -67,7 +68,7 @@ class Segment:
     name: str
     value: int = 1
     layer: int = 0
-    color: tuple[float, float, float] = PALETTE[0]
+    color: tuple[float, ...] = PALETTE[0]
 
     def to_dict(self) -> dict:
         return {"name": self.name, "value": self.value, "layer": self.layer, "color": list(self.color)}
@@ -113,7 +114,7 @@ class LabelMap:
         self.affine = _check_affine(self.affine, self.source)
 
     @property
-    def shape(self) -> tuple[int, int, int]:
+    def shape(self) -> tuple[int, ...]:
         """``(K, H, W)`` of the grid."""
         return tuple(int(n) for n in self.layers.shape[1:])
 
@@ -146,7 +147,7 @@ class LabelMap:
             data = self.layers[layer]
             if data.max(initial=0) > top:
                 data = np.where(data <= top, data, 0)
-            objects = find_objects(data.astype(np.int32, copy=False), max_label=top)
+            objects = find_objects(data, max_label=top)
             for s in segs:
                 out[s.name] = objects[s.value - 1] if s.value >= 1 else None
         return out
@@ -195,7 +196,7 @@ def _as_labels(data: np.ndarray, source: str) -> np.ndarray:
 
 
 # -- names --------------------------------------------------------------------
-def read_names(path: str | Path) -> dict[int, tuple[str, tuple[float, float, float] | None]]:
+def read_names(path: str | Path) -> dict[int, tuple[str, tuple[float, ...] | None]]:
     """Label names (and colours) by value from a CSV or an ITK-SNAP label description file.
 
     CSV rows are ``value,name[,r,g,b]`` (a header row is skipped; colours 0 to
@@ -209,7 +210,7 @@ def read_names(path: str | Path) -> dict[int, tuple[str, tuple[float, float, flo
         text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as exc:
         raise FormatError(path, None, f"expected UTF-8 text, got {exc}") from None
-    names: dict[int, tuple[str, tuple[float, float, float] | None]] = {}
+    names: dict[int, tuple[str, tuple[float, ...] | None]] = {}
     comma = "," in text
     rows = csv.reader(text.splitlines()) if comma else (shlex.split(line, comments=True) for line in text.splitlines())
     for line_no, row in enumerate(rows, start=1):
@@ -274,7 +275,7 @@ def label_kind(path: str | Path) -> str:
 
 
 def read_labels(
-    path: str | Path, *, names: dict | None = None, grid: tuple[np.ndarray, tuple[int, int, int]] | None = None
+    path: str | Path, *, names: dict | None = None, grid: tuple[np.ndarray, tuple[int, ...]] | None = None
 ) -> LabelMap:
     """Read a label map from a ``.seg.nrrd``, ``.nrrd``, ``.nii``/``.nii.gz`` file or a folder of PNG masks.
 
@@ -381,7 +382,7 @@ def _read_nifti(path: Path, names: dict | None) -> LabelMap:
     import nibabel as nib
 
     try:
-        img = nib.load(str(path))
+        img: Any = nib.load(str(path))
         data = np.asanyarray(img.dataobj)
     except Exception as exc:  # nibabel raises ImageFileError, EOFError, zlib errors...
         raise FormatError(path, None, f"expected a NIfTI image, got an unreadable file ({exc})") from exc
@@ -389,7 +390,7 @@ def _read_nifti(path: Path, names: dict | None) -> LabelMap:
         data = data[..., 0]
     if data.ndim != 3:
         raise FormatError(path, None, f"expected a 3D label volume, got shape {data.shape}")
-    affine = LPS_TO_RAS @ np.asarray(img.affine, float)
+    affine = LPS_TO_RAS @ np.asarray(img.affine, dtype=float)
     layers = np.ascontiguousarray(_as_labels(data, str(path)).transpose(2, 1, 0))[None]
     segments = _named_segments(layers, names)
     return LabelMap(layers, affine, segments, str(path), _unknown_values(layers, segments))
@@ -417,7 +418,7 @@ def _png_files(folder: Path) -> list[Path]:
 
 
 def read_png_masks(
-    folder: str | Path, *, affine: np.ndarray, shape: tuple[int, int, int], names: dict | None = None
+    folder: str | Path, *, affine: np.ndarray, shape: tuple[int, ...], names: dict | None = None
 ) -> LabelMap:
     """Read PNG masks onto a grid: one label image per slice, or one folder of binary masks per muscle.
 
@@ -481,7 +482,7 @@ def reorient_labels(lm: LabelMap, orientation: np.ndarray = STUDY_ORIENTATION) -
 
 
 def geometry_differences(
-    lm: LabelMap, affine: np.ndarray, shape: tuple[int, int, int], *, tolerance_voxels: float = 0.5
+    lm: LabelMap, affine: np.ndarray, shape: tuple[int, ...], *, tolerance_voxels: float = 0.5
 ) -> list[str]:
     """How the label map's grid differs from ``affine`` and ``shape`` by more than ``tolerance_voxels``.
 
@@ -518,7 +519,7 @@ def geometry_differences(
     return diffs
 
 
-def place_crop(lm: LabelMap, affine: np.ndarray, shape: tuple[int, int, int]) -> LabelMap | None:
+def place_crop(lm: LabelMap, affine: np.ndarray, shape: tuple[int, ...]) -> LabelMap | None:
     """A cropped label map padded onto a grid with the same spacing and orientation, by its origin.
 
     Returns None when spacing or orientation differ (the full check then
@@ -551,7 +552,7 @@ def _xyz(values, fmt: str = "{:.4g}") -> str:
     return " x ".join(fmt.format(int(v)) if "d" in fmt else fmt.format(float(v) + 0.0) for v in values)
 
 
-def resample_labels(lm: LabelMap, affine: np.ndarray, shape: tuple[int, int, int]) -> LabelMap:
+def resample_labels(lm: LabelMap, affine: np.ndarray, shape: tuple[int, ...]) -> LabelMap:
     """The label map on another grid, nearest voxel (labels never blend)."""
     from scipy.ndimage import affine_transform
 
@@ -574,7 +575,7 @@ def resample_labels(lm: LabelMap, affine: np.ndarray, shape: tuple[int, int, int
 
 
 def fit_to_grid(
-    lm: LabelMap, affine: np.ndarray, shape: tuple[int, int, int], *, resample: bool = False
+    lm: LabelMap, affine: np.ndarray, shape: tuple[int, ...], *, resample: bool = False
 ) -> tuple[LabelMap, list[str]]:
     """The label map on a study's grid: reoriented losslessly, then checked, or resampled when asked.
 

@@ -149,7 +149,7 @@ def save_label_import(study, plan: LabelImport) -> list:
     return paths
 
 
-def segment_colors(study) -> dict[str, tuple[float, float, float]]:
+def segment_colors(study) -> dict[str, tuple[float, ...]]:
     """Colours the study keeps for its muscles (from the label map it was made from), by name."""
     out = {}
     for s in study.meta.get("segments", []) if isinstance(study.meta, dict) else []:
