@@ -20,16 +20,14 @@ from pipeline.io.points import read_library
 from pipeline.io.series import write_series
 from pipeline.model.measures import measure_stack, pose_mesh
 from pipeline.model.pose import MODES, pose_stack, stack_wireframes
-from pipeline.model.trajectory import parse_trajectory
+from pipeline.model.trajectory import parse_trajectory, spec_help
 from pipeline.model.wireframe import build_wireframe
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("model", help="pose a .points library over a trajectory and measure it")
     p.add_argument("library", metavar="LIBRARY", help="a .points file or a folder of them")
-    p.add_argument(
-        "--trajectory", required=True, metavar="SPEC", help="stretch:A:B, flex:PX,PY,PZ:AX,AY,AZ:DEG or a keyframe CSV"
-    )
+    p.add_argument("--trajectory", required=True, metavar="SPEC", help=spec_help())
     p.add_argument("--frames", type=int, required=True, metavar="N", help="frames from t=0 to t=1")
     p.add_argument("--lat", type=int, default=20, metavar="N", help="points per slice (default 20)")
     p.add_argument("--long", type=int, default=20, metavar="N", help="slices per muscle (default 20)")

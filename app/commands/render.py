@@ -23,6 +23,7 @@ import numpy as np
 from app.cli import UsageError, add_json_flag, emit
 from pipeline.errors import MuscleBenchError
 from pipeline.io.points import read_library
+from pipeline.model.trajectory import spec_help
 from pipeline.playback.scene import (
     FrameWriter,
     PlaybackParams,
@@ -40,9 +41,7 @@ BACKGROUND = ((0.07, 0.07, 0.09), (0.20, 0.21, 0.24))
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("render", help="render a library's playback offscreen as PNG frames")
     p.add_argument("library", metavar="LIBRARY", help="a .points file or a folder of them")
-    p.add_argument(
-        "--trajectory", required=True, metavar="SPEC", help="stretch:A:B, flex:PX,PY,PZ:AX,AY,AZ:DEG or a keyframe CSV"
-    )
+    p.add_argument("--trajectory", required=True, metavar="SPEC", help=spec_help())
     p.add_argument("--frames", type=int, required=True, metavar="N", help="frames to render (>= 2)")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for frame_0000.png ...")
     p.add_argument("--size", default="800x600", metavar="WxH", help="image size in pixels (default 800x600)")

@@ -45,8 +45,8 @@ from pipeline.model.wireframe import Wireframe, build_wireframe
 #: A muscle shorter than this (mm) in a frame makes the frame skipped.
 MIN_LENGTH_MM = 1e-3
 #: The trajectory a scene starts with: from rest length, shorten to 0.75 of
-#: it and back (SPEC 11 ``stretch:A:B``).
-DEFAULT_TRAJECTORY = "stretch:1:0.75"
+#: it and back (SPEC 11 ``stretch:A:B:loop``).
+DEFAULT_TRAJECTORY = "stretch:1:0.75:loop"
 
 ProgressFn = Callable[[str, float], None]
 CancelledFn = Callable[[], bool]

@@ -23,7 +23,7 @@ def test_json_shape(library, capsys):
                 "model",
                 str(library),
                 "--trajectory",
-                "stretch:0.8:1.2",
+                "stretch:0.8:1.2:loop",
                 "--frames",
                 "3",
                 "--lat",

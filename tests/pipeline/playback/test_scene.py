@@ -42,7 +42,7 @@ def meet_at(scene, path, zero_length, keyframes=3) -> str:
 
 
 def test_stretch_positions_match_hand_computation():
-    scene = small_scene(trajectory="stretch:1:0.5")
+    scene = small_scene(trajectory="stretch:1:0.5:loop")
     for name in scene.chosen:
         wf = scene.wireframe(name)
         paths = scene.end_paths(name)
@@ -63,14 +63,14 @@ def test_flex_of_one_muscle_rotates_its_insertion_about_the_pivot():
     name = scene.chosen[1]
     wf = scene.wireframe(name)
     pivot = wf.origin
-    scene.set_trajectory(f"flex:{pivot[0]},{pivot[1]},{pivot[2]}:0,0,1:90", name)
+    scene.set_trajectory(f"flex:{pivot[0]},{pivot[1]},{pivot[2]}:0,0,1:90:loop", name)
     ins = scene.end_paths(name).insertions[2]  # t = 0.5: the full 90 degrees about +z
     rel = wf.insertion - pivot
     expected = pivot + np.array([-rel[1], rel[0], rel[2]])
     np.testing.assert_allclose(ins, expected, atol=1e-9)
     # the other muscles keep the scene's stretch
     other = scene.chosen[0]
-    assert scene.trajectory_of(other) == "stretch:1:0.75"
+    assert scene.trajectory_of(other) == "stretch:1:0.75:loop"
     # a new trajectory for all drops the muscle's own
     scene.set_trajectory("stretch:1:1.5")
     assert scene.trajectory_of(name) == "stretch:1:1.5"
@@ -228,7 +228,7 @@ def test_params_are_validated():
 def test_vtp_series_opens_in_pyvista_with_every_step(tmp_path):
     import pyvista as pv
 
-    scene = small_scene(frames=4, trajectory="stretch:1:0.5")
+    scene = small_scene(frames=4, trajectory="stretch:1:0.5:loop")
     pvd = export_vtp_series(scene, tmp_path / "series")
     reader = pv.get_reader(str(pvd))
     assert len(reader.time_values) == 4
