@@ -1,0 +1,71 @@
+"""Posing along a model's paths: the smoothed curve, lengths, the true volume, wrap depth."""
+
+import numpy as np
+import pytest
+
+from pipeline.errors import MuscleBenchError
+from pipeline.model.measures import pose_mesh
+from pipeline.model.synthetic_library import make_synthetic_library
+from pipeline.skeleton.attach import attach_library
+from pipeline.skeleton.posing import band_volumes, path_curve, push_out_of_wraps
+from pipeline.skeleton.wrap import WrapObject
+
+
+def test_curve_of_a_straight_path_is_the_segment():
+    curve = path_curve([[0, 0, 0], [0, 0, 10], [0, 0, 30]])
+    assert curve.length_mm == pytest.approx(30.0)
+    points, tangents, normals = curve.sample([0.0, 15.0, 30.0])
+    np.testing.assert_allclose(points, [[0, 0, 0], [0, 0, 15], [0, 0, 30]], atol=1e-12)
+    np.testing.assert_allclose(tangents, [[0, 0, 1]] * 3, atol=1e-12)
+    np.testing.assert_allclose(np.sum(normals * tangents, axis=1), 0, atol=1e-12)
+
+
+def test_a_corner_is_rounded_c1_and_barely_shorter():
+    curve = path_curve([[0, 0, 0], [100, 0, 0], [100, 100, 0]], [0, 0, 1])
+    assert 200.0 * (1 - 1e-3) - 1e-9 <= curve.length_mm < 200.0
+    turn = np.einsum("ij,ij->i", curve.tangents[1:], curve.tangents[:-1])
+    assert turn.min() > np.cos(np.radians(6))  # no jump in the tangent (samples every 5 degrees of arc)
+    np.testing.assert_allclose(curve.normals, [[0, 0, 1]] * len(curve.normals), atol=1e-12)  # planar: no twist
+    np.testing.assert_allclose(curve.points[-1], [100, 100, 0])
+
+
+def test_zero_length_and_nan_paths_are_refused():
+    with pytest.raises(MuscleBenchError, match="zero-length"):
+        path_curve([[1, 2, 3], [1, 2, 3]])
+    with pytest.raises(MuscleBenchError, match="finite"):
+        path_curve([[0, 0, 0], [np.nan, 0, 0]])
+
+
+def test_band_volumes_of_a_prism_and_the_push_out_of_a_sphere():
+    ring = np.array([[np.cos(a), np.sin(a), 0.0] for a in np.linspace(0, 2 * np.pi, 4, endpoint=False)]) * 2.0
+    slices = np.stack([ring + [0, 0, z] for z in (0.0, 1.0, 3.0)])  # (S, L, 3), a square prism of area 8
+    grid = np.moveaxis(slices, -1, 0)[None]
+    centres = np.array([[[0, 0, 0.0], [0, 0, 1.0], [0, 0, 3.0]]])
+    np.testing.assert_allclose(band_volumes(grid, centres), [[8.0, 16.0]])
+    sphere = WrapObject("s", "sphere", "b", np.eye(4), {"radius": 5.0})
+    moved, deepest = push_out_of_wraps([[0, 0, 3.0], [0, 0, 9.0]], [(sphere, np.eye(4))])
+    assert deepest == pytest.approx(2.0)
+    np.testing.assert_allclose(moved, [[0, 0, 5.0], [0, 0, 9.0]])
+
+
+@pytest.mark.slow
+def test_arm26_flexion_keeps_lengths_true_volume_and_stays_out_of_the_bones(arm26):
+    from pipeline.skeleton.posing import SkeletonRig
+
+    lib = make_synthetic_library(6, planes=8, points_per_plane=16)
+    rig = SkeletonRig(
+        arm26, attach_library(lib, arm26, dict(zip([m.name for m in lib], arm26.muscles))), lat=12, long=14
+    )
+    rest = None
+    for angle in (0.0, 130.0):
+        frame = rig.frame({"r_elbow_flex": angle})
+        np.testing.assert_allclose(frame.length_mm, frame.opensim_length_mm, rtol=5e-3)
+        volumes = np.array([pose_mesh(p).volume for p in frame.poses.poses])
+        np.testing.assert_allclose(volumes, rig.rest_volume_mm3, rtol=1e-3)
+        rest = volumes if rest is None else rest
+        assert frame.wrap_depth_mm.max() <= 1.0
+        for p, a in zip(frame.poses.poses, rig.attachments):
+            path = frame.skeleton.paths[a.muscle]
+            np.testing.assert_allclose(p.centres[0], path.points[0], atol=1e-6)
+            np.testing.assert_allclose(p.centres[-1], path.points[-1], atol=1e-6)
+    assert frame.as_dict()["coordinates"] == {"r_shoulder_elev": 0.0, "r_elbow_flex": 130.0}
