@@ -1,4 +1,4 @@
-"""``musclebench bench [model|outline|reconstruct|slice|timeline|memory|batch|all]``: the benchmarks.
+"""``musclebench bench [model|outline|reconstruct|slice|timeline|memory|batch|skeleton|all]``: the benchmarks.
 
 Each benchmark is a module of :mod:`app.bench` with ``run(quick=False) -> dict``;
 it measures its baseline in the same run and returns figures and ratios.
@@ -23,6 +23,7 @@ BENCHMARKS = {
     "timeline": "app.bench.timeline",
     "memory": "app.bench.memory",
     "batch": "app.bench.batch",
+    "skeleton": "app.bench.skeleton",
 }
 
 

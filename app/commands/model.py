@@ -15,6 +15,9 @@ import time
 import numpy as np
 
 from app.cli import UsageError, add_json_flag, emit
+from app.commands.skeleton_options import add_skeleton_options
+from app.commands.skeleton_options import model_text as skeleton_model_text
+from app.commands.skeleton_options import run_model as run_skeleton_model
 from pipeline.errors import MuscleBenchError
 from pipeline.io.points import read_library
 from pipeline.io.series import write_series
@@ -33,6 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--long", type=int, default=20, metavar="N", help="slices per muscle (default 20)")
     p.add_argument("--mode", choices=MODES, default="default", help="default or thesis dynamics")
     p.add_argument("--out", metavar="DIR", help="write a .vtp per muscle per frame and model.pvd")
+    add_skeleton_options(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -49,6 +53,10 @@ def _load(library: str):
 def run(args: argparse.Namespace) -> int:
     if args.frames < 1:
         raise UsageError(f"--frames: expected at least 1, got {args.frames}")
+    if args.osim or args.map:
+        out = run_skeleton_model(args)
+        emit(args, out, lambda: skeleton_model_text(out))
+        return 0
     muscles = _load(args.library)
     wireframes = [build_wireframe(m, lat=args.lat, long=args.long) for m in muscles]
     trajectories = [

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from app.cli import UsageError, add_json_flag, emit
+from app.commands.skeleton_options import add_skeleton_options, run_render
 from pipeline.errors import MuscleBenchError
 from pipeline.io.points import read_library
 from pipeline.model.trajectory import spec_help
@@ -49,6 +50,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--long", type=int, default=20, help="LONGITUDINAL resolution (default 20)")
     p.add_argument("--mode", default="default", choices=["default", "thesis"])
     p.add_argument("--fps", type=float, default=30.0, help="nominal frame rate: frame i is at i/fps s (default 30)")
+    add_skeleton_options(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -150,6 +152,8 @@ def run(args: argparse.Namespace) -> int:
     size = parse_size(args.size)
     if args.frames < 2:
         raise UsageError(f"--frames: expected at least 2, got {args.frames}")
+    if args.osim or args.map:
+        return _run_on_skeleton(args, size)
     muscles, broken = read_library(args.library)
     for error in broken:
         print(f"musclebench render: skipping {error}", file=sys.stderr)
@@ -176,6 +180,27 @@ def run(args: argparse.Namespace) -> int:
         lambda: (
             f"{result['frames']} frames in {result['seconds']:.2f} s ({result['fps']:.1f} fps) "
             f"into {args.out}" + "".join(f"\nwarning: {w}" for w in result["warnings"])
+        ),
+    )
+    return 0
+
+
+def _run_on_skeleton(args: argparse.Namespace, size: tuple[int, int]) -> int:
+    """``render --osim``: the bones and the muscles riding them (see :mod:`app.commands.skeleton_options`)."""
+    if Path(sys.argv[0]).name in ("musclebench", "__main__.py") and "render" in sys.argv[1:]:
+        code = _rerun_under_xvfb(size)
+        if code is not None:
+            return code
+    try:
+        result = run_render(args, size)
+    except RuntimeError as exc:
+        raise MuscleBenchError(f"render: cannot open an offscreen window (no DISPLAY and no xvfb-run?): {exc}") from exc
+    emit(
+        args,
+        result,
+        lambda: (
+            f"{result['frames']} frames in {result['seconds']:.2f} s ({result['fps']:.1f} fps) into {args.out}"
+            + "".join(f"\nwarning: {w}" for w in result["warnings"])
         ),
     )
     return 0

@@ -22,13 +22,14 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from pipeline.errors import MuscleBenchError
+from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.model.measures import measure_stack
 from pipeline.model.pose import PoseStack, _extend, _normals_soa, pose_stack, rotation_between, stack_wireframes
+from pipeline.model.trajectory import parse_trajectory
 from pipeline.model.wireframe import build_wireframe
 from pipeline.skeleton.attach import Attachment
 from pipeline.skeleton.model import SkeletonModel, SkeletonPose
@@ -247,15 +248,17 @@ class SkeletonFrame:
     warnings: tuple[str, ...] = ()
 
     def as_dict(self) -> dict:
-        """The frame's coordinates and per-muscle measures, JSON-ready."""
+        """The frame's coordinates and per-muscle measures, JSON-ready:
+        ``volume_mm3`` is the closed surface's, ``slice_volume_mm3`` the sum
+        of slice area times depth."""
         return {
             "coordinates": dict(self.values),
             "muscles": {
                 w.name: {
                     "opensim_length_mm": float(self.opensim_length_mm[m]),
                     "length_mm": float(self.length_mm[m]),
-                    "volume_mm3": float(self.volume_mm3[m]),
-                    "surface_volume_mm3": float(self.surface_volume_mm3[m]),
+                    "volume_mm3": float(self.surface_volume_mm3[m]),
+                    "slice_volume_mm3": float(self.volume_mm3[m]),
                     "wrap_depth_mm": float(self.wrap_depth_mm[m]),
                 }
                 for m, w in enumerate(self.poses.stack.wireframes)
@@ -276,6 +279,10 @@ class SkeletonRig:
         Wireframe resolution.
     mode : {"default", "thesis"}
         The muscle model's mode.
+    fit : bool
+        Push the surfaces out of their wrap objects and keep their closed
+        volume (:meth:`_fit`); off, the slices are only carried onto the
+        curve (a baseline for the benchmark).
     """
 
     def __init__(
@@ -286,12 +293,14 @@ class SkeletonRig:
         lat: int = 20,
         long: int = 20,
         mode: str = "default",
+        fit: bool = True,
     ):
         if not attachments:
             raise MuscleBenchError("skeleton: expected at least one attached muscle, got none")
         self.model = model
         self.attachments = tuple(attachments)
         self.mode = mode
+        self.fit = fit
         self.wireframes = [build_wireframe(a.registered, lat=lat, long=long) for a in self.attachments]
         self.stack = stack_wireframes(self.wireframes)
         self._rest_dir = self.stack.direction
@@ -367,7 +376,10 @@ class SkeletonRig:
         grid = np.einsum("msij,mjsl->misl", carry, straight.grid - np.moveaxis(on_line, -1, 1)[..., None])
         grid += np.moveaxis(points, -1, 1)[..., None]
         centres = np.einsum("msij,msj->msi", carry, straight.centres - on_line) + points
-        grid, depth = self._fit(grid, centres, straight, skeleton)
+        if self.fit:
+            grid, depth = self._fit(grid, centres, straight, skeleton)
+        else:
+            depth = self._depths(grid, skeleton)
         origins, insertions = points[:, 0].copy(), points[:, -1].copy()
         relative = _extend(grid - origins[:, :, None, None])
         poses = dataclasses.replace(
@@ -416,25 +428,17 @@ class SkeletonRig:
         the bulge, the total is the rest volume). Returns the grids and each
         muscle's remaining depth, measured last.
         """
-        wraps = [
-            [
-                (w, skeleton.wraps[w.name])
-                for w in (self.model.wrap_object(n) for n in self.model.muscle_wraps(a.muscle))
-                if w.active
-            ]
-            for a in self.attachments
-        ]
+        wraps = self._wraps(skeleton)
         target = band_volumes(straight.grid, straight.centres)
         target *= (self.rest_volume_mm3 / target.sum(axis=1))[:, None]
         grid = np.array(grid)
         c = np.moveaxis(centres, -1, 1)[..., None]
-        depth = np.zeros(len(self.attachments))
         for round_ in range(FIT_ROUNDS + 1):
             for m, ws in enumerate(wraps):
                 if ws:
                     shape = grid[m].shape
                     flat = np.moveaxis(grid[m], 0, -1).reshape(-1, 3)
-                    flat, depth[m] = push_out_of_wraps(flat, ws)
+                    flat, _ = push_out_of_wraps(flat, ws)
                     grid[m] = np.moveaxis(flat.reshape(shape[1], shape[2], 3), -1, 0)
             if round_ == FIT_ROUNDS:
                 break
@@ -446,7 +450,81 @@ class SkeletonRig:
         for _ in range(2):
             total = np.sqrt(self.rest_volume_mm3 / band_volumes(grid, centres).sum(axis=1))
             grid = c + total[:, None, None, None] * (grid - c)
-        for m, ws in enumerate(wraps):
+        return grid, self._depths(grid, skeleton)
+
+    def _wraps(self, skeleton: SkeletonPose) -> list[list[tuple[WrapObject, np.ndarray]]]:
+        """Each muscle's active wrap objects with their transforms in ``skeleton``."""
+        return [
+            [
+                (w, skeleton.wraps[w.name])
+                for w in (self.model.wrap_object(n) for n in self.model.muscle_wraps(a.muscle))
+                if w.active
+            ]
+            for a in self.attachments
+        ]
+
+    def _depths(self, grid: np.ndarray, skeleton: SkeletonPose) -> np.ndarray:
+        """Each muscle's deepest vertex inside one of its wrap objects (mm)."""
+        depth = np.zeros(len(self.attachments))
+        for m, ws in enumerate(self._wraps(skeleton)):
             vertices = np.moveaxis(grid[m], 0, -1).reshape(-1, 3)
             depth[m] = max((float(wrap_depth(vertices, w, g)[0].max()) for w, g in ws), default=0.0)
-        return grid, depth
+        return depth
+
+
+def build_rig(
+    library: Sequence,
+    model: SkeletonModel,
+    mapping: Mapping[str, str] | None = None,
+    *,
+    reference_values: Mapping[str, float] | None = None,
+    lat: int = 20,
+    long: int = 20,
+    mode: str = "default",
+    fit: bool = True,
+) -> SkeletonRig:
+    """Attach a library to a model (:func:`pipeline.skeleton.attach.attach_library`) and rig it."""
+    from pipeline.skeleton.attach import attach_library
+
+    attachments = attach_library(library, model, mapping, reference_values=reference_values)
+    return SkeletonRig(model, attachments, lat=lat, long=long, mode=mode, fit=fit)
+
+
+def play_skeleton(
+    rig: SkeletonRig,
+    trajectory,
+    frames: int,
+    *,
+    progress: Callable[[str, float], None] | None = None,
+    cancelled: Callable[[], bool] | None = None,
+) -> list[tuple[float, SkeletonFrame]]:
+    """Every frame of a coordinate trajectory posed on ``rig``.
+
+    Parameters
+    ----------
+    rig : SkeletonRig
+    trajectory : Trajectory or str
+        One that drives coordinates (``joint:...`` or a coordinate CSV), or
+        its SPEC string.
+    frames : int
+        Frames from t = 0 to t = 1.
+    progress, cancelled : callable, optional, keyword-only
+        Worker callbacks; cancelling raises :class:`CancelledError`.
+
+    Returns
+    -------
+    list of (t, SkeletonFrame)
+    """
+    if isinstance(trajectory, str):
+        trajectory = parse_trajectory(trajectory, drives="coordinates")
+    if trajectory.drives != "coordinates":
+        raise MuscleBenchError(f"trajectory {trajectory.spec!r}: expected one that drives coordinates")
+    states = trajectory.frames(frames)
+    out = []
+    for k, (t, values) in enumerate(states):
+        if cancelled is not None and cancelled():
+            raise CancelledError("skeleton playback cancelled")
+        out.append((t, rig.frame(values)))
+        if progress is not None:
+            progress(f"frame {k + 1} of {len(states)}", (k + 1) / len(states))
+    return out

@@ -1,0 +1,150 @@
+"""Benchmark of skeleton-driven poses: OpenSim's arm26 across 0 to 130
+degrees of elbow flexion, with six synthetic library muscles attached to
+its six muscles.
+
+Per angle: the line of action's length against OpenSim's path length, the
+true volume (pyvista's volume of each posed closed mesh) against the
+muscle's rest volume (the same measure of the straight muscle at rest
+length), and the depth the surface cuts into the wrap objects of its path.
+The baselines, measured in the same run: the chord between the ends (what a
+straight line of action would be) for the length, and the slices carried
+onto the path without the push-out and volume fit for volume and depth.
+Then the playback of the posed frames with the bones: frames drawn per
+second offscreen (needs a display: run under xvfb-run).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.model.measures import pose_mesh
+from pipeline.model.pose import pose_stack
+from pipeline.model.synthetic_library import make_synthetic_library
+from pipeline.skeleton.model import load_model
+from pipeline.skeleton.posing import build_rig
+
+#: Where the shared real data is looked for: ``shared/data`` beside or above the checkout.
+MODEL = Path("opensim") / "arm26" / "arm26.osim"
+
+
+def find_arm26() -> Path | None:
+    for parent in Path(__file__).resolve().parents:
+        candidate = parent / "shared" / "data" / MODEL
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def arm26_rig(path: Path, *, lat: int = 20, long: int = 20, fit: bool = True):
+    """arm26 with synthetic muscles 1 to 6 on TRIlong, TRIlat, TRImed, BIClong, BICshort and BRA."""
+    model = load_model(path)
+    library = make_synthetic_library(len(model.muscles))
+    return build_rig(library, model, {m.name: o for m, o in zip(library, model.muscles)}, lat=lat, long=long, fit=fit)
+
+
+def rest_volumes(rig) -> np.ndarray:
+    """pyvista's volume of each muscle straight at its rest length."""
+    n = len(rig.wireframes)
+    rest = pose_stack(rig.stack, np.zeros((n, 3)), rig.stack.rest_length[:, None] * rig.stack.direction, mode=rig.mode)
+    return np.array([pose_mesh(p).volume for p in rest.poses])
+
+
+def _playback_fps(played, bones, seconds: float) -> dict:
+    """Frames drawn per second, bones and muscles updated in place each frame."""
+    from app.skeleton_render import frame_view, skeleton_plotter
+
+    plotter, mesh = skeleton_plotter(played[0], bones, size=(800, 600))
+    try:
+        frame_view(plotter, played)
+        plotter.render()
+        count, start = 0, time.perf_counter()
+        while time.perf_counter() - start < seconds:
+            frame = played[count % len(played)]
+            mesh.update(frame.poses)
+            bones.update(frame.skeleton)
+            plotter.ren_win.Render()
+            count += 1
+        elapsed = time.perf_counter() - start
+        muscles_only, start = 0, time.perf_counter()
+        bones_actor = plotter.actors["bones"]
+        bones_actor.SetVisibility(False)
+        while time.perf_counter() - start < seconds:
+            mesh.update(played[muscles_only % len(played)].poses)
+            plotter.ren_win.Render()
+            muscles_only += 1
+        elapsed_muscles = time.perf_counter() - start
+    finally:
+        plotter.close()
+    return {
+        "fps_with_bones": count / elapsed,
+        "baseline_fps_muscles_only": muscles_only / elapsed_muscles,
+        "fps_ratio_with_bones_to_muscles_only": (count / elapsed) / (muscles_only / elapsed_muscles),
+        "bone_triangles": int(bones.surface.n_cells),
+    }
+
+
+def run(quick: bool = False) -> dict:
+    path = find_arm26()
+    if path is None:
+        return {"skipped": "arm26.osim is not in shared/data beside this checkout"}
+    angles = np.linspace(0.0, 130.0, 14 if quick else 131)
+    rig = arm26_rig(path)
+    baseline = arm26_rig(path, fit=False)
+    rest = rest_volumes(rig)
+    rows, played = [], []
+    pose_seconds = 0.0
+    for angle in angles:
+        start = time.perf_counter()
+        frame = rig.frame({"r_elbow_flex": float(angle)})
+        pose_seconds += time.perf_counter() - start
+        played.append(frame)
+        carried = baseline.frame({"r_elbow_flex": float(angle)})
+        volume = np.array([pose_mesh(p).volume for p in frame.poses.poses])
+        carried_volume = np.array([pose_mesh(p).volume for p in carried.poses.poses])
+        chord = np.linalg.norm(frame.poses.insertions - frame.poses.origins, axis=1)
+        rows.append(
+            {
+                "angle_deg": float(angle),
+                "length_error_pct": 100 * np.abs(frame.length_mm / frame.opensim_length_mm - 1),
+                "chord_error_pct": 100 * np.abs(chord / frame.opensim_length_mm - 1),
+                "volume_error_pct": 100 * np.abs(volume / rest - 1),
+                "carried_volume_error_pct": 100 * np.abs(carried_volume / rest - 1),
+                "wrap_depth_mm": frame.wrap_depth_mm,
+                "carried_wrap_depth_mm": carried.wrap_depth_mm,
+            }
+        )
+    names = [f"{a.library} on {a.muscle}" for a in rig.attachments]
+
+    def worst(key: str) -> dict:
+        values = np.array([r[key] for r in rows])
+        return {n: float(v) for n, v in zip(names, values.max(axis=0))}
+
+    out = {
+        "model": str(path),
+        "angles": len(angles),
+        "scales": {n: a.scale for n, a in zip(names, rig.attachments)},
+        "max_length_error_pct": worst("length_error_pct"),
+        "baseline_chord_length_error_pct": worst("chord_error_pct"),
+        "max_volume_error_pct": worst("volume_error_pct"),
+        "baseline_carried_volume_error_pct": worst("carried_volume_error_pct"),
+        "max_wrap_depth_mm": worst("wrap_depth_mm"),
+        "baseline_carried_wrap_depth_mm": worst("carried_wrap_depth_mm"),
+        "pose_ms_per_frame": 1e3 * pose_seconds / len(angles),
+    }
+    out["targets_met"] = {
+        "length_within_0.5pct": max(out["max_length_error_pct"].values()) <= 0.5,
+        "volume_within_0.1pct": max(out["max_volume_error_pct"].values()) <= 0.1,
+        "wrap_depth_at_most_1mm": max(out["max_wrap_depth_mm"].values()) <= 1.0,
+    }
+    try:
+        from pipeline.skeleton.bones import BoneMeshes
+
+        playback = _playback_fps(played, BoneMeshes(rig.model), 1.0 if quick else 3.0)
+        out.update(playback)
+        out["targets_met"]["playback_30fps_with_bones"] = playback["fps_with_bones"] >= 30.0
+    except RuntimeError as exc:  # no display: VTK cannot open a window
+        out["playback"] = f"not measured: {exc}"
+    return out
