@@ -49,6 +49,14 @@ def _perpendicular(v: np.ndarray, axis: np.ndarray) -> np.ndarray:
     return w / np.linalg.norm(w)
 
 
+def _riding(body: np.ndarray, tangent_local: np.ndarray, normal_local: np.ndarray, tangent: np.ndarray) -> np.ndarray:
+    """An end's normal riding its body: the reference end frame turned with
+    the body, then by the smallest rotation taking its tangent onto the
+    path's present ``tangent`` (the twist about the path is the body's)."""
+    swing = rotation_between((body @ tangent_local)[None], tangent[None])[0]
+    return _perpendicular(swing @ body @ normal_local, tangent)
+
+
 @dataclass(frozen=True, eq=False)
 class PathCurve:
     """A muscle path smoothed into a C1 curve, tabulated by arc length.
@@ -323,8 +331,9 @@ class SkeletonRig:
             curve = path_curve(path.points, u0)
             r_o = ref.frames[path.origin_frame][:3, :3]
             r_i = ref.frames[path.insertion_frame][:3, :3]
-            self._origin_local.append(r_o.T @ curve.normals[0])
-            self._insertion_local.append(r_i.T @ curve.normals[-1])
+            # Each end's tangent and normal in its body's frame: the end rides the body.
+            self._origin_local.append((r_o.T @ curve.tangents[0], r_o.T @ curve.normals[0]))
+            self._insertion_local.append((r_i.T @ curve.tangents[-1], r_i.T @ curve.normals[-1]))
 
     @property
     def names(self) -> list[str]:
@@ -336,8 +345,9 @@ class SkeletonRig:
         out = []
         for m, a in enumerate(self.attachments):
             path = skeleton.paths[a.muscle]
-            start = skeleton.frames[path.origin_frame][:3, :3] @ self._origin_local[m]
-            out.append(path_curve(path.points, start))
+            out.append(path_curve(path.points))
+            start = _riding(skeleton.frames[path.origin_frame][:3, :3], *self._origin_local[m], out[-1].tangents[0])
+            out[-1] = path_curve(path.points, start)
         return out
 
     def frame(self, values: Mapping[str, float] | None = None) -> SkeletonFrame:
@@ -359,8 +369,8 @@ class SkeletonRig:
         for m, (a, curve) in enumerate(zip(self.attachments, curves)):
             path = skeleton.paths[a.muscle]
             c, t, n = curve.sample(positions[m])
-            target = skeleton.frames[path.insertion_frame][:3, :3] @ self._insertion_local[m]
-            end_n = _perpendicular(target, curve.tangents[-1])
+            rotation = skeleton.frames[path.insertion_frame][:3, :3]
+            end_n = _riding(rotation, *self._insertion_local[m], curve.tangents[-1])
             twist = np.arctan2(np.cross(curve.normals[-1], end_n) @ curve.tangents[-1], curve.normals[-1] @ end_n)
             angle = twist * positions[m] / curve.length_mm
             b = np.cross(t, n)

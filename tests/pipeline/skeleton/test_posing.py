@@ -5,6 +5,7 @@ import pytest
 
 from pipeline.errors import MuscleBenchError
 from pipeline.model.measures import pose_mesh
+from pipeline.model.pose import rotation_between
 from pipeline.model.synthetic_library import make_synthetic_library
 from pipeline.skeleton.attach import attach_library
 from pipeline.skeleton.posing import band_volumes, path_curve, push_out_of_wraps
@@ -56,9 +57,25 @@ def test_arm26_flexion_keeps_lengths_true_volume_and_stays_out_of_the_bones(arm2
     rig = SkeletonRig(
         arm26, attach_library(lib, arm26, dict(zip([m.name for m in lib], arm26.muscles))), lat=12, long=14
     )
-    rest = None
+    rest, ends = None, {}
     for angle in (0.0, 130.0):
         frame = rig.frame({"r_elbow_flex": angle})
+        for k, (p, a) in enumerate(zip(frame.poses.poses, rig.attachments)):
+            path = frame.skeleton.paths[a.muscle]
+            for end, key in ((0, path.origin_frame), (-1, path.insertion_frame)):
+                # the end plane's tangent and normal in its body's frame
+                body = frame.skeleton.frames[key][:3, :3]
+                tangent, normal = (
+                    body.T @ p.rotations[end] @ rig._rest_dir[k],
+                    body.T @ p.rotations[end] @ rig._rest_normal[k],
+                )
+                if angle == 0.0:
+                    ends[k, end] = tangent, normal
+                else:
+                    # the end rides its body: its frame there is the rest one swung onto the new tangent, no twist
+                    t0, n0 = ends[k, end]
+                    swung = rotation_between(t0[None], tangent[None])[0] @ n0
+                    assert swung @ normal == pytest.approx(1.0, abs=1e-6)
         np.testing.assert_allclose(frame.length_mm, frame.opensim_length_mm, rtol=5e-3)
         volumes = np.array([pose_mesh(p).volume for p in frame.poses.poses])
         np.testing.assert_allclose(volumes, rig.rest_volume_mm3, rtol=1e-3)
