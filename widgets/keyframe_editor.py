@@ -1,4 +1,5 @@
-"""A table editor for the keyframes of a trajectory.
+"""A table editor for the keyframes of a trajectory, and a form for any
+registered trajectory type (:class:`TrajectoryForm`).
 
 One row per keyframe: its time and the origin and insertion positions (mm),
 plus the two patch rotations (x-y-z Euler degrees) when the keyframes have
@@ -19,13 +20,19 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from PySide6.QtCore import Signal
+from PySide6.QtCore import Qt, Signal
 from PySide6.QtWidgets import (
     QAbstractItemView,
+    QCheckBox,
+    QComboBox,
+    QDoubleSpinBox,
+    QFormLayout,
     QHBoxLayout,
     QHeaderView,
     QLabel,
+    QLineEdit,
     QPushButton,
+    QStackedWidget,
     QTableWidget,
     QTableWidgetItem,
     QVBoxLayout,
@@ -35,9 +42,14 @@ from PySide6.QtWidgets import (
 from pipeline.errors import MuscleBenchError
 from pipeline.model.trajectory import (
     POSITION_COLUMNS,
+    REGISTRY,
     ROTATION_COLUMNS,
+    Field,
     Keyframe,
+    Trajectory,
+    build_trajectory,
     read_keyframes_csv,
+    trajectory_types,
     write_keyframes_csv,
 )
 
@@ -230,3 +242,177 @@ class KeyframeEditor(QWidget):
     def save_csv(self, path: str | Path) -> Path:
         """Write the table's keyframes as CSV (atomic)."""
         return write_keyframes_csv(path, self.keyframes())
+
+
+class TrajectoryForm(QWidget):
+    """A form for any registered trajectory type (:data:`pipeline.model.trajectory.REGISTRY`).
+
+    A kind box lists the types (those that drive what :meth:`set_drives`
+    says); the rows below are the chosen type's fields, made from their
+    :class:`~pipeline.model.trajectory.Field` kinds. :meth:`values` gives
+    the typed field values and :meth:`trajectory` builds the trajectory from
+    them, with no SPEC string in between.
+
+    Signals
+    -------
+    kindChanged(str)
+        The chosen type's registry name.
+    browseRequested(str)
+        A file field's "..." button, with the field's name: the owner picks a
+        file and calls :meth:`set_value`.
+    """
+
+    kindChanged = Signal(str)
+    browseRequested = Signal(str)
+
+    def __init__(self, parent: QWidget | None = None, *, drives: str = "ends"):
+        super().__init__(parent)
+        self.kind_box = QComboBox(self)
+        self._stack = QStackedWidget(self)
+        self._editors: dict[str, dict[str, QWidget]] = {}
+        self._coordinates: list[str] = []
+        layout = QFormLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.addRow("Kind", self.kind_box)
+        layout.addRow(self._stack)
+        for kind in REGISTRY.values():
+            page = QWidget(self._stack)
+            form = QFormLayout(page)
+            form.setContentsMargins(0, 0, 0, 0)
+            editors = {}
+            for f in kind.fields:
+                editor, row = self._editor(f, page)
+                editors[f.name] = editor
+                form.addRow(f.label, row)
+            self._editors[kind.name] = editors
+            self._stack.addWidget(page)
+        self.kind_box.currentIndexChanged.connect(self._on_kind_changed)
+        self.set_drives(drives)
+
+    def _editor(self, f: Field, parent: QWidget):
+        if f.kind == "float":
+            spin = QDoubleSpinBox(parent)
+            spin.setDecimals(3)
+            spin.setRange(f.minimum if f.minimum is not None else -1e6, f.maximum if f.maximum is not None else 1e6)
+            spin.setSingleStep(0.05 if (f.maximum or 0) <= 10 else 5.0)
+            spin.setValue(float(f.default))
+            return spin, spin
+        if f.kind == "bool":
+            box = QCheckBox(parent)
+            box.setChecked(bool(f.default))
+            return box, box
+        if f.kind == "coordinate":
+            box = QComboBox(parent)
+            return box, box
+        edit = QLineEdit(",".join(f"{v:g}" for v in f.default) if f.kind == "vec3" else str(f.default), parent)
+        if f.kind != "file":
+            return edit, edit
+        row = QWidget(parent)
+        h = QHBoxLayout(row)
+        h.setContentsMargins(0, 0, 0, 0)
+        browse = QPushButton("...", row)
+        browse.clicked.connect(lambda *_, name=f.name: self.browseRequested.emit(name))
+        h.addWidget(edit, 1)
+        h.addWidget(browse)
+        return edit, row
+
+    # -- kinds ----------------------------------------------------------------
+    def set_drives(self, drives: str) -> None:
+        """List the types that drive ``drives`` ("ends" or "coordinates")."""
+        current = self.kind()
+        self.kind_box.blockSignals(True)
+        self.kind_box.clear()
+        for kind in trajectory_types(drives):
+            self.kind_box.addItem(kind.name, kind.name)
+            self.kind_box.setItemData(self.kind_box.count() - 1, kind.summary, Qt.ItemDataRole.ToolTipRole)
+        index = self.kind_box.findData(current)
+        self.kind_box.setCurrentIndex(max(index, 0))
+        self.kind_box.blockSignals(False)
+        self._on_kind_changed()
+
+    def kind(self) -> str | None:
+        return self.kind_box.currentData()
+
+    def set_kind(self, name: str) -> None:
+        index = self.kind_box.findData(name)
+        if index < 0:
+            raise MuscleBenchError(f"trajectory: expected a kind among {[k for k in self._editors]}, got {name!r}")
+        self.kind_box.setCurrentIndex(index)
+
+    def _on_kind_changed(self, *_):
+        name = self.kind()
+        if name is not None:
+            self._stack.setCurrentIndex(list(self._editors).index(name))
+            self.kindChanged.emit(name)
+
+    def set_coordinates(self, names: list[str]) -> None:
+        """The coordinates a ``coordinate`` field offers (a model's)."""
+        self._coordinates = list(names)
+        for editors in self._editors.values():
+            for name, editor in editors.items():
+                if isinstance(editor, QComboBox):
+                    current = editor.currentText()
+                    editor.clear()
+                    editor.addItems(self._coordinates)
+                    if current in self._coordinates:
+                        editor.setCurrentText(current)
+
+    # -- values -------------------------------------------------------------
+    def editor(self, field: str) -> QWidget:
+        """The current type's editor of ``field``."""
+        return self._editors[self.kind()][field]
+
+    def set_value(self, field: str, value) -> None:
+        """Set a field of the current type."""
+        editor = self.editor(field)
+        if isinstance(editor, QDoubleSpinBox):
+            editor.setValue(float(value))
+        elif isinstance(editor, QCheckBox):
+            editor.setChecked(bool(value))
+        elif isinstance(editor, QComboBox):
+            editor.setCurrentText(str(value))
+        elif isinstance(value, (list, tuple)):
+            editor.setText(",".join(f"{v:g}" for v in value))
+        else:
+            editor.setText(str(value))
+
+    def values(self) -> dict:
+        """The current type's field values, typed.
+
+        Raises
+        ------
+        MuscleBenchError
+            A vector that is not three finite numbers, an empty file or coordinate.
+        """
+        kind = REGISTRY[self.kind()]
+        out = {}
+        for f in kind.fields:
+            editor = self._editors[kind.name][f.name]
+            if isinstance(editor, QDoubleSpinBox):
+                out[f.name] = editor.value()
+            elif isinstance(editor, QCheckBox):
+                out[f.name] = editor.isChecked()
+            elif isinstance(editor, QComboBox):
+                if not editor.currentText():
+                    raise MuscleBenchError(
+                        f"trajectory {kind.name}: expected a {f.label.lower()}, got none (open a model)"
+                    )
+                out[f.name] = editor.currentText()
+            elif f.kind == "vec3":
+                text = editor.text()
+                try:
+                    vector = [float(v) for v in text.split(",")]
+                except ValueError:
+                    vector = []
+                if len(vector) != 3 or not all(math.isfinite(v) for v in vector):
+                    raise MuscleBenchError(f"trajectory {kind.name}: expected {f.label} as x,y,z numbers, got {text!r}")
+                out[f.name] = tuple(vector)
+            else:
+                if not editor.text().strip():
+                    raise MuscleBenchError(f"trajectory {kind.name}: expected a {f.label} file, got none chosen")
+                out[f.name] = editor.text().strip()
+        return out
+
+    def trajectory(self, *, rest_origin=None, rest_insertion=None) -> Trajectory:
+        """The trajectory the form describes (for ends: about the given rest ends)."""
+        return build_trajectory(self.kind(), self.values(), rest_origin=rest_origin, rest_insertion=rest_insertion)
