@@ -79,6 +79,14 @@ class PathCurve:
     def length_mm(self) -> float:
         return float(self.arc[-1])
 
+    def turned_to(self, start_normal: np.ndarray) -> "PathCurve":
+        """The same curve with the frame starting from ``start_normal``: two
+        rotation-minimising frames differ by one turn about the tangent."""
+        n0 = _perpendicular(np.asarray(start_normal, float), self.tangents[0])
+        angle = np.arctan2(np.cross(self.normals[0], n0) @ self.tangents[0], self.normals[0] @ n0)
+        normals = np.cos(angle) * self.normals + np.sin(angle) * np.cross(self.tangents, self.normals)
+        return dataclasses.replace(self, normals=normals)
+
     def sample(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Points, unit tangents and unit normals (perpendicular to the
         tangents) at arc lengths ``s``."""
@@ -345,9 +353,9 @@ class SkeletonRig:
         out = []
         for m, a in enumerate(self.attachments):
             path = skeleton.paths[a.muscle]
-            out.append(path_curve(path.points))
-            start = _riding(skeleton.frames[path.origin_frame][:3, :3], *self._origin_local[m], out[-1].tangents[0])
-            out[-1] = path_curve(path.points, start)
+            curve = path_curve(path.points)
+            start = _riding(skeleton.frames[path.origin_frame][:3, :3], *self._origin_local[m], curve.tangents[0])
+            out.append(curve.turned_to(start))
         return out
 
     def frame(self, values: Mapping[str, float] | None = None) -> SkeletonFrame:
