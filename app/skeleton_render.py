@@ -1,7 +1,7 @@
 """Drawing skeleton-driven frames: the bones with the muscles, offscreen or
 in a Qt plotter, and rendering a played trajectory to PNG frames.
 
-The muscles are drawn with the timeline's actors (:func:`app.commands.render.add_scene_actors`
+The muscles are drawn with the timeline's actors (:func:`widgets.scene_actors.add_scene_actors`
 on a :class:`pipeline.playback.scene.SceneMesh`), the bones as one lit,
 bone-coloured actor on :class:`pipeline.skeleton.bones.BoneMeshes`.
 """
@@ -45,7 +45,8 @@ def skeleton_plotter(frame: SkeletonFrame, bones: BoneMeshes, *, size=(800, 600)
     the bones; returns it with the muscles' :class:`SceneMesh`."""
     import pyvista as pv
 
-    from app.commands.render import BACKGROUND, add_scene_actors, use_headlight
+    from app.commands.render import BACKGROUND, use_headlight
+    from widgets.scene_actors import add_scene_actors
 
     if plotter is None:
         plotter = pv.Plotter(off_screen=True, window_size=list(size))

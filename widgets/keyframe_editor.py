@@ -47,6 +47,7 @@ from pipeline.model.trajectory import (
     Field,
     Keyframe,
     Trajectory,
+    TrajectoryChoice,
     build_trajectory,
     read_keyframes_csv,
     trajectory_types,
@@ -412,6 +413,10 @@ class TrajectoryForm(QWidget):
                     raise MuscleBenchError(f"trajectory {kind.name}: expected a {f.label} file, got none chosen")
                 out[f.name] = editor.text().strip()
         return out
+
+    def choice(self) -> TrajectoryChoice:
+        """The type and values, to build per muscle (:class:`~pipeline.model.trajectory.TrajectoryChoice`)."""
+        return TrajectoryChoice(self.kind(), self.values())
 
     def trajectory(self, *, rest_origin=None, rest_insertion=None) -> Trajectory:
         """The trajectory the form describes (for ends: about the given rest ends)."""

@@ -26,6 +26,7 @@ kind is one module and one :func:`register` call. The built-in kinds:
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
@@ -90,6 +91,34 @@ def build_trajectory(
     return kind.build(Context(rest_origin, rest_insertion), **{**kind.defaults(), **values})
 
 
+@dataclass(frozen=True, eq=False)
+class TrajectoryChoice:
+    """A registered type and its field values, as a form gives them: built
+    for each muscle about its own rest ends (:meth:`build`), with no SPEC
+    string in between.
+
+    Attributes
+    ----------
+    kind : str
+    values : dict
+    """
+
+    kind: str
+    values: dict
+
+    def build(self, *, rest_origin=None, rest_insertion=None) -> Trajectory:
+        return build_trajectory(self.kind, self.values, rest_origin=rest_origin, rest_insertion=rest_insertion)
+
+    @property
+    def drives(self) -> str:
+        return REGISTRY[self.kind].drives
+
+    @property
+    def spec(self) -> str:
+        """The SPEC string it would be written as (for labels)."""
+        return self.build(rest_origin=np.zeros(3), rest_insertion=np.array([0.0, 0.0, -1.0])).spec
+
+
 def parse_trajectory(
     spec: str,
     *,
@@ -150,6 +179,7 @@ __all__ = [
     "REGISTRY",
     "ROTATION_COLUMNS",
     "Trajectory",
+    "TrajectoryChoice",
     "TrajectoryState",
     "TrajectoryType",
     "build_trajectory",

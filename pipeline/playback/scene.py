@@ -39,7 +39,7 @@ from pipeline.model.pose import (
     pose_stack,
     stack_wireframes,
 )
-from pipeline.model.trajectory import parse_trajectory
+from pipeline.model.trajectory import TrajectoryChoice, parse_trajectory
 from pipeline.model.wireframe import Wireframe, build_wireframe
 
 #: A muscle shorter than this (mm) in a frame makes the frame skipped.
@@ -141,10 +141,12 @@ def trajectory_end_paths(spec, wireframe: Wireframe, frames: int) -> EndPaths:
 
     Parameters
     ----------
-    spec : str, Path or Trajectory
+    spec : str, Path, TrajectoryChoice or Trajectory
         A SPEC 11 trajectory (``stretch:A:B``, ``flex:P:A:DEG`` or a
-        keyframe CSV path), parsed about the muscle's rest origin and
-        insertion, or a parsed :class:`pipeline.model.trajectory.Trajectory`.
+        keyframe CSV path) parsed, or a form's
+        :class:`pipeline.model.trajectory.TrajectoryChoice` built, about the
+        muscle's rest origin and insertion; or a
+        :class:`pipeline.model.trajectory.Trajectory` used as it is.
     wireframe : Wireframe
         The muscle (its rest origin and insertion).
     frames : int
@@ -156,6 +158,8 @@ def trajectory_end_paths(spec, wireframe: Wireframe, frames: int) -> EndPaths:
     """
     if isinstance(spec, (str, os.PathLike)):
         traj = parse_trajectory(str(spec), rest_origin=wireframe.origin, rest_insertion=wireframe.insertion)
+    elif isinstance(spec, TrajectoryChoice):
+        traj = spec.build(rest_origin=wireframe.origin, rest_insertion=wireframe.insertion)
     else:
         traj = spec
     return _as_end_paths(traj.frames(frames), frames)

@@ -44,6 +44,7 @@ class TimelineController:
             self._keyframes.clear()
             self.scene = Scene(muscles, params=self._params(), trajectory=DEFAULT_TRAJECTORY) if muscles else None
             self._camera_set = False
+            self.skeleton.set_library([m.name for m in muscles])
             if self.scene is not None:
                 self.trajectory_panel.set_targets(self.scene.muscles)
                 self.trajectory_label.setText(f"all: {DEFAULT_TRAJECTORY}")
@@ -134,9 +135,9 @@ class TimelineController:
             self.plotter.render()
 
     # -- trajectories -------------------------------------------------------
-    def trajectory_spec(self) -> str:
-        """The SPEC 11 trajectory the form describes."""
-        return self.trajectory_panel.spec()
+    def trajectory_choice(self):
+        """The trajectory the form describes, built per muscle about its own rest ends."""
+        return self.trajectory_panel.choice()
 
     def apply_trajectory(self, trajectory, muscle: str | None = None, *, refill_editor: bool = True) -> bool:
         """Give ``muscle`` (None: all) a trajectory spec or Trajectory; True when applied."""
@@ -157,12 +158,15 @@ class TimelineController:
 
     def _on_apply_clicked(self) -> None:
         with error_dialog(self, "Cannot apply the trajectory"):
-            self.apply_trajectory(self.trajectory_spec(), self.trajectory_panel.target())
+            if self.skeleton.model is not None:
+                self.skeleton.apply()
+                return
+            self.apply_trajectory(self.trajectory_choice(), self.trajectory_panel.target())
 
-    def _on_csv_browse_clicked(self) -> None:
+    def _on_csv_browse_clicked(self, field: str) -> None:
         path, _ = QFileDialog.getOpenFileName(self, "Keyframe CSV", "", "CSV files (*.csv)")
         if path:
-            self.csv_edit.setText(path)
+            self.trajectory_form.set_value(field, path)
 
     def _on_edit_keys_clicked(self) -> None:
         self._show_keyframes_of_current()

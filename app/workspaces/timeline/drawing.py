@@ -156,6 +156,9 @@ class TimelineDrawing:
         and shows its warning on the timeline."""
         if self.scene is None or self._closed or self._nothing_checked:
             return
+        if self.skeleton.active:
+            self.skeleton.show_frame(index)
+            return
         if self.prepare_task is not None:
             return
         if not self._mesh_fits():

@@ -1,11 +1,13 @@
 """The timeline's layout: the panels left, the 3D view over the timeline bar
-in the centre, the plots, keyframes and exports in tabs on the right."""
+in the centre, the plots, keyframes, exports and the skeleton (an OpenSim
+model, :class:`app.skeleton_timeline.SkeletonController`) in tabs on the right."""
 
 from __future__ import annotations
 
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QHBoxLayout, QSplitter, QTabWidget, QVBoxLayout, QWidget
 
+from app.skeleton_timeline import SkeletonController
 from app.workspaces.timeline.library_panel import LibraryPanel
 from app.workspaces.timeline.model_panel import ModelPanel
 from app.workspaces.timeline.side_panels import ExportPage, KeyframesPage, PlotsPage
@@ -18,9 +20,7 @@ _SHORTCUTS = {
     "library_panel": ("library_label", "study_button", "open_button", "synthetic_button", "muscle_list",
                       "all_button", "none_button", "broken_label"),
     "model_panel": ("lat_spin", "long_spin", "mode_box", "frames_spin", "wireframe_box", "line_box", "paths_box"),
-    "trajectory_panel": ("target_box", "kind_box", "stretch_a", "stretch_b", "pivot_edit", "axis_edit",
-                         "degrees_spin", "csv_edit", "csv_button", "apply_button", "edit_keys_button",
-                         "trajectory_label"),
+    "trajectory_panel": ("target_box", "trajectory_form", "apply_button", "edit_keys_button", "trajectory_label"),
     "plots_page": ("plots", "slices_edit"),
     "keys_page": ("keyframe_editor", "keyframe_label"),
     "export_page": ("png_button", "movie_button", "vtp_button", "csv_export_button", "progress", "cancel_button",
@@ -73,3 +73,5 @@ def build_layout(ws: QWidget) -> None:
     for panel, names in _SHORTCUTS.items():
         for name in names:
             setattr(ws, name, getattr(getattr(ws, panel), name))
+    ws.skeleton = SkeletonController(ws)
+    ws.side_tabs.addTab(ws.skeleton.box, "Skeleton")

@@ -95,7 +95,7 @@ class TimelineWorkspace(TimelineController, TimelineDrawing, TimelineExports, QW
         self.wireframe_box.toggled.connect(self._on_layers_toggled)
         self.line_box.toggled.connect(self._on_layers_toggled)
         self.paths_box.toggled.connect(self._on_layers_toggled)
-        self.csv_button.clicked.connect(self._on_csv_browse_clicked)
+        self.trajectory_form.browseRequested.connect(self._on_csv_browse_clicked)
         self.apply_button.clicked.connect(self._on_apply_clicked)
         self.edit_keys_button.clicked.connect(self._on_edit_keys_clicked)
         self.bar.frameChanged.connect(self.show_frame)
