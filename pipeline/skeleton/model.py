@@ -18,7 +18,7 @@ import math
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -172,6 +172,11 @@ def _transform(t) -> np.ndarray:
     return out
 
 
+def _vec3(values) -> tuple[float, float, float]:
+    x, y, z = (float(v) for v in values)
+    return x, y, z
+
+
 def _find_mesh(model_path: Path, name: str) -> Path | None:
     for folder in (model_path.parent / "Geometry", model_path.parent):
         candidate = folder / name
@@ -219,10 +224,10 @@ class SkeletonModel:
         bodies = model.getBodySet()
         self.bodies: tuple[str, ...] = tuple(bodies.get(k).getName() for k in range(bodies.getSize()))
         wraps, meshes = [], []
-        self._frames: dict[str, object] = {"/ground": model.getGround()}
+        self._frames: dict[str, Any] = {"/ground": model.getGround()}
         for k in range(bodies.getSize()):
             self._frames[bodies.get(k).getAbsolutePathString()] = bodies.get(k)
-        self._wrap_frames: dict[str, tuple[object, np.ndarray]] = {}
+        self._wrap_frames: dict[str, tuple[Any, np.ndarray]] = {}
         for component in model.getComponentsList():
             wrap = osim.WrapObject.safeDownCast(component)
             if wrap is not None:
@@ -240,7 +245,7 @@ class SkeletonModel:
                         key,
                         _find_mesh(path, mesh.get_mesh_file()),
                         mesh.get_mesh_file(),
-                        tuple(float(v) for v in mesh.get_scale_factors().to_numpy()),
+                        _vec3(mesh.get_scale_factors().to_numpy()),
                     )
                 )
         self.wrap_objects: tuple[WrapObject, ...] = tuple(wraps)
@@ -354,7 +359,7 @@ class SkeletonModel:
             for k, name in enumerate(self.muscles):
                 gp = muscles.get(k).getGeometryPath()
                 current = gp.getCurrentPath(state)
-                points = []
+                points: list[np.ndarray] = []
                 for j in range(current.getSize()):
                     point = current.get(j)
                     wrap_point = osim.PathWrapPoint.safeDownCast(point)

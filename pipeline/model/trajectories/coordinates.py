@@ -48,7 +48,7 @@ def read_coordinate_csv(path: str | Path) -> tuple[list[str], np.ndarray, np.nda
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
         raise FormatError(path, line, f"expected each column once, got {','.join(repeated)} more than once")
-    table = []
+    table: list[list[float]] = []
     for line, row in rows[1:]:
         if len(row) != len(names):
             raise FormatError(path, line, f"expected {len(names)} values, got {len(row)}")
