@@ -9,6 +9,8 @@ length), and the depth the surface cuts into the wrap objects of its path.
 The baselines, measured in the same run: the chord between the ends (what a
 straight line of action would be) for the length, and the slices carried
 onto the path without the push-out and volume fit for volume and depth.
+Without ``--quick``, the same measures every 10 degrees with the six real
+muscle meshes of the shared data (sliced into ``.points``) as the library.
 Then the playback of the posed frames with the bones: frames drawn per
 second offscreen (needs a display: run under xvfb-run).
 """
@@ -38,11 +40,43 @@ def find_arm26() -> Path | None:
     return None
 
 
-def arm26_rig(path: Path, *, lat: int = 20, long: int = 20, fit: bool = True):
-    """arm26 with synthetic muscles 1 to 6 on TRIlong, TRIlat, TRImed, BIClong, BICshort and BRA."""
+def arm26_rig(path: Path, *, lat: int = 20, long: int = 20, fit: bool = True, library=None):
+    """arm26 with library muscles 1 to 6 (default: synthetic) on TRIlong,
+    TRIlat, TRImed, BIClong, BICshort and BRA."""
     model = load_model(path)
-    library = make_synthetic_library(len(model.muscles))
+    library = make_synthetic_library(len(model.muscles)) if library is None else library
     return build_rig(library, model, {m.name: o for m, o in zip(library, model.muscles)}, lat=lat, long=long, fit=fit)
+
+
+def real_library(shared: Path) -> list:
+    """The six real muscle meshes of the shared data sliced into ``.points``
+    muscles (20 planes along z), as ``musclebench slice`` makes them."""
+    import pyvista as pv
+
+    from pipeline.slicing.planes import auto_slice
+
+    meshes = sorted((shared / "real-meshes").glob("*.stl"))
+    return [auto_slice(pv.read(m), 20, axis=(0, 0, 1)).to_muscle(m.stem.split("_")[3]) for m in meshes]
+
+
+def _real_part(path: Path, angles: np.ndarray) -> dict:
+    """The same measures with the real meshes' muscles riding arm26 (leg muscles on an arm: the scale says how far)."""
+    library = real_library(path.parents[2])
+    rig = arm26_rig(path, library=library)
+    rest = rest_volumes(rig)
+    length, volume, depth = [], [], []
+    for angle in angles:
+        frame = rig.frame({"r_elbow_flex": float(angle)})
+        length.append(100 * np.abs(frame.length_mm / frame.opensim_length_mm - 1))
+        volume.append(100 * np.abs(np.array([pose_mesh(p).volume for p in frame.poses.poses]) / rest - 1))
+        depth.append(frame.wrap_depth_mm)
+    names = [f"{a.library} on {a.muscle}" for a in rig.attachments]
+    return {
+        "scales": {n: a.scale for n, a in zip(names, rig.attachments)},
+        "max_length_error_pct": dict(zip(names, np.max(length, axis=0).tolist())),
+        "max_volume_error_pct": dict(zip(names, np.max(volume, axis=0).tolist())),
+        "max_wrap_depth_mm": dict(zip(names, np.max(depth, axis=0).tolist())),
+    }
 
 
 def rest_volumes(rig) -> np.ndarray:
@@ -139,6 +173,8 @@ def run(quick: bool = False) -> dict:
         "volume_within_0.1pct": max(out["max_volume_error_pct"].values()) <= 0.1,
         "wrap_depth_at_most_1mm": max(out["max_wrap_depth_mm"].values()) <= 1.0,
     }
+    if not quick and (path.parents[2] / "real-meshes").is_dir():
+        out["real_meshes"] = _real_part(path, np.linspace(0.0, 130.0, 14))
     try:
         from pipeline.skeleton.bones import BoneMeshes
 

@@ -35,8 +35,10 @@ from pipeline.skeleton.attach import Attachment
 from pipeline.skeleton.model import SkeletonModel, SkeletonPose
 from pipeline.skeleton.wrap import MAX_WRAP_DEPTH_MM, WrapObject, wrap_depth
 
-#: Rounds of pushing out of wrap objects and restoring the volume per frame.
+#: Rounds of pushing out of wrap objects and restoring each band's volume per frame.
 FIT_ROUNDS = 4
+#: Then rounds of pushing out and restoring the total volume (every ring alike).
+FINISH_ROUNDS = 3
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -219,13 +221,26 @@ def band_volumes(grid: np.ndarray, centres: np.ndarray) -> np.ndarray:
     return (side + cap) / 6.0
 
 
-def push_out_of_wraps(vertices: np.ndarray, wraps: Sequence[tuple[WrapObject, np.ndarray]]) -> tuple[np.ndarray, float]:
+def push_out_of_wraps(
+    vertices: np.ndarray,
+    wraps: Sequence[tuple[WrapObject, np.ndarray]],
+    centres: np.ndarray | None = None,
+) -> tuple[np.ndarray, float]:
     """Vertices inside any of ``wraps`` moved onto its surface along its
-    outward normal; returns them and the deepest depth found before."""
+    outward normal; returns them and the deepest depth found before.
+
+    With ``centres`` (for each vertex, its slice's point on the path), a
+    vertex whose path point is itself more than :data:`MAX_WRAP_DEPTH_MM`
+    inside the object stays: OpenSim lets a path cross a wrap object outside
+    its active quadrant (or start inside it), and a slice there cannot be
+    pushed out around the path.
+    """
     out = np.array(vertices, float)
     deepest = 0.0
     for wrap, ground in wraps:
         depth, normal = wrap_depth(out, wrap, ground)
+        if centres is not None:
+            depth[wrap_depth(centres, wrap, ground)[0] > MAX_WRAP_DEPTH_MM] = 0.0
         if depth.size and depth.max() > 0:
             deepest = max(deepest, float(depth.max()))
             out += depth[:, None] * normal
@@ -395,7 +410,7 @@ class SkeletonRig:
         grid += np.moveaxis(points, -1, 1)[..., None]
         centres = np.einsum("msij,msj->msi", carry, straight.centres - on_line) + points
         if self.fit:
-            grid, depth = self._fit(grid, centres, straight, skeleton)
+            grid, depth = self._fit(grid, centres, points, straight, skeleton)
         else:
             depth = self._depths(grid, skeleton)
         origins, insertions = points[:, 0].copy(), points[:, -1].copy()
@@ -431,19 +446,23 @@ class SkeletonRig:
             warnings=tuple(warnings),
         )
 
-    def _fit(self, grid: np.ndarray, centres: np.ndarray, straight: PoseStack, skeleton: SkeletonPose):
+    def _fit(
+        self, grid: np.ndarray, centres: np.ndarray, on_path: np.ndarray, straight: PoseStack, skeleton: SkeletonPose
+    ):
         """Keep the carried surfaces out of their wrap objects and their
         volume the straight pose's.
 
         Vertices inside a wrap object of the muscle's path go onto its
-        surface (the muscle lies on the bone); then each slice's ring is
+        surface (the muscle lies on the bone), unless the path itself runs
+        inside there (``on_path``: each slice's point on the curve, see
+        :func:`push_out_of_wraps`); then each slice's ring is
         scaled about its centre so the volume between slices is the
         straight pose's (mean of the ratios of its two bands), which undoes
         both the volume pressed out at the bone and the chords' shortening
-        of bent bands. :data:`FIT_ROUNDS` rounds, ending with the push out;
-        then every ring is scaled alike so the closed surface holds
-        :attr:`rest_volume_mm3` (the bands keep the model's distribution of
-        the bulge, the total is the rest volume). Returns the grids and each
+        of bent bands; :data:`FIT_ROUNDS` rounds. Then :data:`FINISH_ROUNDS`
+        rounds of the push out and one scale of every ring alike so the
+        closed surface holds :attr:`rest_volume_mm3` (the bands keep the
+        model's distribution of the bulge, the total is the rest volume). Returns the grids and each
         muscle's remaining depth, measured last.
         """
         wraps = self._wraps(skeleton)
@@ -451,23 +470,36 @@ class SkeletonRig:
         target *= (self.rest_volume_mm3 / target.sum(axis=1))[:, None]
         grid = np.array(grid)
         c = np.moveaxis(centres, -1, 1)[..., None]
-        for round_ in range(FIT_ROUNDS + 1):
+        n_lat = grid.shape[-1]
+
+        def push(grid):
             for m, ws in enumerate(wraps):
                 if ws:
                     shape = grid[m].shape
                     flat = np.moveaxis(grid[m], 0, -1).reshape(-1, 3)
-                    flat, _ = push_out_of_wraps(flat, ws)
+                    flat, _ = push_out_of_wraps(flat, ws, np.repeat(on_path[m], n_lat, axis=0))
                     grid[m] = np.moveaxis(flat.reshape(shape[1], shape[2], 3), -1, 0)
-            if round_ == FIT_ROUNDS:
-                break
-            ratio = target / band_volumes(grid, centres)
+            return grid
+
+        def keep_total(grid):
+            volume = band_volumes(grid, centres).sum(axis=1)
+            total = np.sqrt(np.where(volume > 0, self.rest_volume_mm3 / np.where(volume > 0, volume, 1.0), 1.0))
+            return c + total[:, None, None, None] * (grid - c)
+
+        for _ in range(FIT_ROUNDS):
+            grid = push(grid)
+            bands = band_volumes(grid, centres)
+            # A band folded or pressed flat (no volume left) is left as it is;
+            # the others change by at most a factor of two a round.
+            ratio = np.where(bands > 1e-6 * np.abs(target), target / np.where(bands > 0, bands, 1.0), 1.0)
+            ratio = np.clip(ratio, 0.5, 2.0)
             area = np.empty(centres.shape[:2])
             area[:, 0], area[:, -1] = ratio[:, 0], ratio[:, -1]
             area[:, 1:-1] = 0.5 * (ratio[:, :-1] + ratio[:, 1:])
             grid = c + np.sqrt(np.clip(area, 0.0, None))[:, None, :, None] * (grid - c)
-        for _ in range(2):
-            total = np.sqrt(self.rest_volume_mm3 / band_volumes(grid, centres).sum(axis=1))
-            grid = c + total[:, None, None, None] * (grid - c)
+        for _ in range(FINISH_ROUNDS):
+            grid = push(grid)
+            grid = keep_total(grid)
         return grid, self._depths(grid, skeleton)
 
     def _wraps(self, skeleton: SkeletonPose) -> list[list[tuple[WrapObject, np.ndarray]]]:

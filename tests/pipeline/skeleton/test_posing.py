@@ -86,3 +86,29 @@ def test_arm26_flexion_keeps_lengths_true_volume_and_stays_out_of_the_bones(arm2
             np.testing.assert_allclose(p.centres[0], path.points[0], atol=1e-6)
             np.testing.assert_allclose(p.centres[-1], path.points[-1], atol=1e-6)
     assert frame.as_dict()["coordinates"] == {"r_shoulder_elev": 0.0, "r_elbow_flex": 130.0}
+
+
+def test_a_slice_whose_path_runs_inside_the_wrap_is_left_in_place():
+    sphere = WrapObject("s", "sphere", "b", np.eye(4), {"radius": 5.0})
+    vertices = [[0, 0, 3.0], [0, 0, 4.5]]
+    moved, _ = push_out_of_wraps(vertices, [(sphere, np.eye(4))], np.array([[0, 0, 1.0], [0, 0, 4.5]]))
+    # the first vertex's path point is 4 mm inside: it stays; the second's is 0.5 mm inside: pushed out
+    np.testing.assert_allclose(moved, [[0, 0, 3.0], [0, 0, 5.0]])
+
+
+@pytest.mark.slow
+def test_a_thick_real_muscle_over_the_humeral_head_keeps_its_volume_and_stays_out(arm26, shared_data):
+    import pyvista as pv
+
+    from pipeline.skeleton.posing import SkeletonRig
+    from pipeline.slicing.planes import auto_slice
+
+    mesh = pv.read(shared_data / "real-meshes" / "VHF_Left_Muscle_RectusFemoris_smooth.stl")
+    muscle = auto_slice(mesh, 14, axis=(0, 0, 1), tol_mm=0.5).to_muscle("RectusFemoris")
+    rig = SkeletonRig(arm26, attach_library([muscle], arm26, {"RectusFemoris": "BIClong"}), lat=16, long=16)
+    for angle in (0.0, 60.0, 130.0):
+        frame = rig.frame({"r_elbow_flex": angle})
+        assert np.all(np.isfinite(frame.poses.vertices))
+        assert pose_mesh(frame.poses.poses[0]).volume == pytest.approx(rig.rest_volume_mm3[0], rel=1e-3)
+        assert frame.wrap_depth_mm[0] <= 1.0
+        assert frame.length_mm[0] == pytest.approx(frame.opensim_length_mm[0], rel=5e-3)
