@@ -385,13 +385,6 @@ class SkeletonModel:
                 )
         return SkeletonPose(values=full, frames=frames, paths=paths, wraps=wraps)
 
-    def frame_transform(self, pose: SkeletonPose, frame: str) -> np.ndarray:
-        """The transform of frame ``frame`` (a path) in ``pose``, also for
-        frames no mesh hangs on."""
-        if frame in pose.frames:
-            return pose.frames[frame]
-        raise MuscleBenchError(f"{self.path}: expected a frame among {sorted(pose.frames)}, got {frame!r}")
-
 
 def load_model(path: str | Path) -> SkeletonModel:
     """Read an OpenSim ``.osim`` model.
