@@ -1,8 +1,11 @@
 """``musclebench model LIBRARY --trajectory SPEC --frames N``: play a
 trajectory through the muscle model and print each frame's measures.
 
-A stretch or flex SPEC applies to each muscle relative to its own rest line;
-a keyframe CSV gives absolute positions used for every muscle. With
+The frames are the timeline's (:class:`pipeline.playback.scene.Scene`): a
+stretch or flex SPEC applies to each muscle relative to its own rest line; a
+keyframe CSV gives absolute positions used for every muscle. ``length_mm``
+is the arc length of the line of action, ``chord_mm`` the straight
+origin-insertion distance, ``volume_mm3`` the volume of the solid. With
 ``--out DIR`` each muscle's posed surface is written per frame as ``.vtp``
 with one ``model.pvd`` index (one part per muscle).
 """
@@ -12,16 +15,13 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 from app.cli import UsageError, add_json_flag, emit
 from pipeline.errors import MuscleBenchError
 from pipeline.io.points import read_library
 from pipeline.io.series import write_series
 from pipeline.model.measures import measure_stack, pose_mesh
-from pipeline.model.pose import MODES, pose_stack, stack_wireframes
-from pipeline.model.trajectory import parse_trajectory
-from pipeline.model.wireframe import build_wireframe
+from pipeline.model.pose import MODES
+from pipeline.playback.scene import PlaybackParams, Scene
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,7 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--trajectory", required=True, metavar="SPEC", help="stretch:A:B, flex:PX,PY,PZ:AX,AY,AZ:DEG or a keyframe CSV"
     )
-    p.add_argument("--frames", type=int, required=True, metavar="N", help="frames from t=0 to t=1")
+    p.add_argument("--frames", type=int, required=True, metavar="N", help="frames from t=0 to t=1 (>= 2)")
     p.add_argument("--lat", type=int, default=20, metavar="N", help="points per slice (default 20)")
     p.add_argument("--long", type=int, default=20, metavar="N", help="slices per muscle (default 20)")
     p.add_argument("--mode", choices=MODES, default="default", help="default or thesis dynamics")
@@ -49,37 +49,35 @@ def _load(library: str):
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.frames < 1:
-        raise UsageError(f"--frames: expected at least 1, got {args.frames}")
+    if args.frames < 2:
+        raise UsageError(f"--frames: expected at least 2, got {args.frames}")
     muscles = _load(args.library)
-    wireframes = [build_wireframe(m, lat=args.lat, long=args.long) for m in muscles]
-    trajectories = [
-        parse_trajectory(args.trajectory, rest_origin=w.origin, rest_insertion=w.insertion) for w in wireframes
+    scene = Scene(
+        muscles,
+        params=PlaybackParams(lat=args.lat, long=args.long, mode=args.mode, frames=args.frames, fps=args.frames - 1),
+        trajectory=args.trajectory,
+    )
+    names = scene.chosen
+    results = [
+        {"name": n, "rest_length_mm": float(scene.stack.arc_length[k]), "frames": []} for k, n in enumerate(names)
     ]
-    stack = stack_wireframes(wireframes)
-    frames = [tr.frames(args.frames) for tr in trajectories]
-    times = [t for t, _ in frames[0]]
-    results = [{"name": w.name, "rest_length_mm": w.rest_length_mm, "frames": []} for w in wireframes]
-    meshes = []
+    meshes, times = [], []
+    warnings: list[str] = []
     elapsed = 0.0
-    for k, t in enumerate(times):
-        states = [f[k][1] for f in frames]
+    for i in range(args.frames):
         start = time.perf_counter()
-        poses = pose_stack(
-            stack,
-            np.array([s[0] for s in states]),
-            np.array([s[1] for s in states]),
-            origin_rotations=[s[2] for s in states],
-            insertion_rotations=[s[3] for s in states],
-            mode=args.mode,
-        )
-        measures = measure_stack(poses)
+        frame = scene.frame(i)
+        measures = None if frame.skipped else measure_stack(frame.poses)
         elapsed += time.perf_counter() - start
-        for result, m, warnings in zip(results, measures, poses.warnings):
-            result["frames"].append({"t": t, **m.as_dict(), "warnings": list(warnings)})
+        times.append(frame.time_s)
+        warnings.extend(frame.warnings)
+        if measures is None:
+            raise MuscleBenchError(frame.warnings[0])
+        for result, m, own in zip(results, measures, frame.poses.warnings):
+            result["frames"].append({"t": frame.time_s, **m.as_dict(), "warnings": list(own)})
         if args.out:
-            meshes.append([(p.name, pose_mesh(p)) for p in poses.poses])
-    out = {"muscles": results, "ms_per_frame": 1e3 * elapsed / len(times)}
+            meshes.append([(p.name, pose_mesh(p)) for p in frame.poses.poses])
+    out = {"muscles": results, "ms_per_frame": 1e3 * elapsed / args.frames, "warnings": warnings}
     if args.out:
         out["pvd"] = str(write_series(args.out, "model", times, meshes))
 
@@ -87,11 +85,14 @@ def run(args: argparse.Namespace) -> int:
         lines = []
         for r in results:
             vols = [f["volume_mm3"] for f in r["frames"]]
+            lengths = [f["length_mm"] for f in r["frames"]]
             lines.append(
-                f"{r['name']}: rest {r['rest_length_mm']:.1f} mm, volume {min(vols):.1f} to {max(vols):.1f} "
-                f"mm^3 over {len(vols)} frames"
+                f"{r['name']}: rest length {r['rest_length_mm']:.1f} mm (arc), {min(lengths):.1f} to "
+                f"{max(lengths):.1f} mm; volume of the solid {min(vols):.1f} to {max(vols):.1f} mm^3 over "
+                f"{len(vols)} frames"
             )
         lines.append(f"{out['ms_per_frame']:.3f} ms per frame for {len(results)} muscles")
+        lines.extend(f"warning: {w}" for w in warnings)
         if args.out:
             lines.append(f"wrote {out['pvd']}")
         return "\n".join(lines)

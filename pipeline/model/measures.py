@@ -1,12 +1,12 @@
-"""Measures of a posed muscle (SPEC 6): slice areas, depths and volumes,
-total and muscle-only volume, the closed surface's volume, length, line of
-action, mass and inertia; and the posed surface as a mesh.
+"""Measures of a posed muscle (SPEC 6): slice areas and depths, the volume
+of the solid (total and muscle-only), the line of action and its length,
+mass and inertia; and the posed surface as a mesh.
 
-Slice areas are the areas of the slices' fan tessellations projected on the
-slice planes, the measure bulging keeps (radii scale by k, areas by k^2), so
-the discrete volume ``sum(area * depth)`` is kept exactly by a stretch. The
-closed surface is the triangulated grid with a fan cap at each end; its
-volume comes from the divergence theorem.
+The solid is the closed surface: the triangulated grid with a cone cap over
+each end slice (the tip beyond the end plane). Its volume is the sum of its
+slabs' (:func:`pipeline.model.pose.slab_volumes`, by the divergence
+theorem), right for oblique and non-parallel slices; it is what
+``pyvista.PolyData.volume`` gives for :func:`pose_mesh`.
 """
 
 from __future__ import annotations
@@ -23,8 +23,7 @@ from pipeline.model.pose import (
     _cross,
     _extend,
     _fan_vectors,
-    _triple_sum,
-    muscle_area_fraction,
+    _single_stack,
 )
 
 #: Muscle density, g/cm^3 (SPEC 6).
@@ -39,20 +38,24 @@ class Measures:
     Attributes
     ----------
     name : str
-    areas, depths, slice_volumes : (LONG,) ndarray
+    areas, depths : (LONG,) ndarray
+        Slice areas (fans projected on the slice planes) and the length of
+        line each slice owns.
+    slab_volumes : (LONG - 1,) ndarray
+        Volume of the solid between consecutive slices (the end slabs hold
+        the end caps).
     tendon : (LONG,) ndarray
     volume_mm3 : float
-        ``sum(area * depth)``.
+        Volume of the solid: the closed surface with its end caps.
     muscle_volume_mm3 : float
-        ``sum(muscle_area * depth)``: the slice area less its tendon part
-        (``tendon`` of the rest area; rigid in default mode, bulging with the
-        muscle in thesis mode; see
-        :func:`pipeline.model.pose.muscle_area_fraction`). Kept exactly by
-        both modes.
-    surface_volume_mm3 : float
-        Volume inside the closed triangulated surface with its end caps.
+        The same less the tendon part: each slab's tendon share (the mean of
+        its two slices' tendon values) of its rest volume in default mode,
+        where tendon is rigid, or of its posed volume in thesis mode, where
+        tendon bulges with the muscle.
     length_mm : float
-        ``|insertion - origin|``.
+        Arc length of the line of action.
+    chord_mm : float
+        Straight distance from origin to insertion.
     line_of_action : (LONG, 3) ndarray
         Slice centres, origin to insertion.
     density_g_cm3 : float
@@ -61,19 +64,20 @@ class Measures:
     name: str
     areas: np.ndarray
     depths: np.ndarray
-    slice_volumes: np.ndarray
+    slab_volumes: np.ndarray
     tendon: np.ndarray
     volume_mm3: float
     muscle_volume_mm3: float
-    surface_volume_mm3: float
     length_mm: float
+    chord_mm: float
     line_of_action: np.ndarray
     density_g_cm3: float
     _surface: np.ndarray
+    _caps: np.ndarray
 
     @cached_property
     def _moments(self) -> tuple[float, np.ndarray, np.ndarray]:
-        return _mass_moments(self._surface, self.line_of_action)
+        return _mass_moments(self._surface, self._caps)
 
     @property
     def mass_g(self) -> float:
@@ -94,19 +98,20 @@ class Measures:
         """The scalar measures as plain JSON numbers."""
         return {
             "length_mm": self.length_mm,
+            "chord_mm": self.chord_mm,
             "volume_mm3": self.volume_mm3,
             "muscle_volume_mm3": self.muscle_volume_mm3,
-            "surface_volume_mm3": self.surface_volume_mm3,
         }
 
 
-def _surface_triangles(vertices: np.ndarray, centres: np.ndarray) -> np.ndarray:
-    """(T, 3, 3) outward triangles of the closed surface of one grid."""
+def _surface_triangles(vertices: np.ndarray, caps: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) outward triangles of the closed surface of one grid with
+    its cap apexes ``caps`` (2, 3)."""
     p00, p01 = vertices[:-1], np.roll(vertices[:-1], -1, axis=1)
     p10, p11 = vertices[1:], np.roll(vertices[1:], -1, axis=1)
     first, last = vertices[0], vertices[-1]
-    c0 = np.broadcast_to(centres[0], first.shape)
-    c1 = np.broadcast_to(centres[-1], last.shape)
+    c0 = np.broadcast_to(caps[0], first.shape)
+    c1 = np.broadcast_to(caps[-1], last.shape)
     tri = [
         np.stack([p00, p01, p11], axis=-2).reshape(-1, 3, 3),
         np.stack([p00, p11, p10], axis=-2).reshape(-1, 3, 3),
@@ -116,11 +121,11 @@ def _surface_triangles(vertices: np.ndarray, centres: np.ndarray) -> np.ndarray:
     return np.concatenate(tri)
 
 
-def _mass_moments(vertices: np.ndarray, centres: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+def _mass_moments(vertices: np.ndarray, caps: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
     """Volume, centroid and unit-density inertia about the centroid of the
     closed surface, by tetrahedra from a reference point to each triangle."""
-    ref = centres.mean(axis=0)
-    tri = _surface_triangles(vertices - ref, centres - ref)
+    ref = vertices.reshape(-1, 3).mean(axis=0)
+    tri = _surface_triangles(vertices - ref, caps - ref)
     a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
     det = np.einsum("ni,ni->n", a, _cross(b, c))
     volume = det.sum() / 6.0
@@ -138,27 +143,19 @@ def _mass_moments(vertices: np.ndarray, centres: np.ndarray) -> tuple[float, np.
     return float(volume), centroid + ref, inertia
 
 
-def _measure_arrays(ext: np.ndarray, centres_rel: np.ndarray, slice_normals: np.ndarray, depths: np.ndarray):
-    """Areas (M, S), slice volumes (M, S) and closed-surface volumes (M,).
+def _areas(ext: np.ndarray, slice_normals: np.ndarray) -> np.ndarray:
+    """Slice areas (M, S): the fan area vector of each closed loop
+    (``sum(p_i x p_(i+1)) / 2``, whatever the apex) on the slice normal.
+    ``ext`` holds component-first grids padded as
+    :func:`pipeline.model.pose._extend` does."""
+    fan = _fan_vectors(ext[:, :, 1:-1, 1:-1], ext[:, :, 1:-1, 2:])
+    return 0.5 * np.einsum("mcs,msc->ms", fan, slice_normals)
 
-    ``ext`` holds component-first grids relative to each muscle's origin,
-    padded as :func:`pipeline.model.pose._extend` does, ``centres_rel``
-    (M, S, 3) the slice centres relative to it. The fan area vector of a
-    closed loop, ``sum(p_i x p_(i+1)) / 2``, does not depend on the fan's
-    apex, so the origin serves as apex for every slice. The surface volume
-    sums ``det / 6`` over the grid's triangles (two per quad, whose sum is
-    ``p00 . ((p01 - p10) x p11)``) and the two end fans.
-    """
-    ring, ring_next = ext[:, :, 1:-1, 1:-1], ext[:, :, 1:-1, 2:]
-    fan = _fan_vectors(ring, ring_next)
-    areas = 0.5 * np.einsum("mcs,msc->ms", fan, slice_normals)
-    p00, p01 = ext[:, :, 1:-2, 1:-1], ext[:, :, 1:-2, 2:]
-    p10, p11 = ext[:, :, 2:-1, 1:-1], ext[:, :, 2:-1, 2:]
-    side = _triple_sum(p00, p01 - p10, p11)
-    caps = np.einsum("mc,mc->m", centres_rel[:, -1], fan[:, :, -1]) - np.einsum(
-        "mc,mc->m", centres_rel[:, 0], fan[:, :, 0]
-    )
-    return areas, areas * depths, (side + caps) / 6.0
+
+def _muscle_volumes(slabs: np.ndarray, rest_slabs: np.ndarray, slab_tendon: np.ndarray, mode: str) -> np.ndarray:
+    """Muscle-only volume (M,): the solid less each slab's tendon part."""
+    tendon = rest_slabs if mode == "default" else slabs
+    return slabs.sum(axis=1) - (slab_tendon * tendon).sum(axis=1)
 
 
 def _check_density(density_g_cm3: float) -> float:
@@ -171,29 +168,29 @@ def measure_stack(poses: PoseStack, *, density_g_cm3: float = MUSCLE_DENSITY_G_C
     """Measure every muscle of a :class:`~pipeline.model.pose.PoseStack`
     (see :func:`measure`)."""
     density = _check_density(density_g_cm3)
-    tendon = poses.stack.tendon
-    centres_rel = poses.centres - poses.origins[:, None, :]
-    areas, slice_volumes, surface = _measure_arrays(poses.relative, centres_rel, poses.slice_normals, poses.depths)
-    volume = slice_volumes.sum(axis=1)
-    muscle = (muscle_area_fraction(poses.scales, tendon, poses.mode) * slice_volumes).sum(axis=1)
-    length = np.linalg.norm(poses.insertions - poses.origins, axis=1)
-    vertices = poses.vertices
+    stack = poses.stack
+    areas = _areas(poses.relative, poses.slice_normals)
+    muscle = _muscle_volumes(poses.slab_volumes, stack.rest_slab_volumes, stack.slab_tendon, poses.mode)
+    volume = poses.slab_volumes.sum(axis=1)
+    chord = np.linalg.norm(poses.insertions - poses.origins, axis=1)
+    vertices, caps = poses.vertices, poses.cap_points
     return [
         Measures(
             name=w.name,
             areas=areas[m],
             depths=poses.depths[m],
-            slice_volumes=slice_volumes[m],
-            tendon=tendon[m],
+            slab_volumes=poses.slab_volumes[m],
+            tendon=stack.tendon[m],
             volume_mm3=float(volume[m]),
             muscle_volume_mm3=float(muscle[m]),
-            surface_volume_mm3=float(surface[m]),
-            length_mm=float(length[m]),
+            length_mm=float(poses.lengths[m]),
+            chord_mm=float(chord[m]),
             line_of_action=poses.centres[m],
             density_g_cm3=density,
             _surface=vertices[m],
+            _caps=caps[m],
         )
-        for m, w in enumerate(poses.stack.wireframes)
+        for m, w in enumerate(stack.wireframes)
     ]
 
 
@@ -209,9 +206,9 @@ def measure(p: Pose, *, density_g_cm3: float = MUSCLE_DENSITY_G_CM3) -> Measures
     Returns
     -------
     Measures
-        Areas by tessellation, depths, slice volumes, total and muscle-only
-        volume, the closed surface's volume, length, line of action; mass,
-        centre of mass and inertia (computed when first read).
+        Areas by tessellation, depths, slab volumes, the solid's total and
+        muscle-only volume, the line of action, its arc length and chord;
+        mass, centre of mass and inertia (computed when first read).
 
     Examples
     --------
@@ -219,28 +216,31 @@ def measure(p: Pose, *, density_g_cm3: float = MUSCLE_DENSITY_G_CM3) -> Measures
     >>> from pipeline.model.wireframe import build_wireframe
     >>> from pipeline.model.pose import pose
     >>> wf = build_wireframe(make_synthetic_library(1)[0], lat=15, long=15)
-    >>> m = measure(pose(wf, wf.origin, wf.insertion))
-    >>> bool(abs(m.surface_volume_mm3 / m.volume_mm3 - 1) < 0.05)
+    >>> rest = measure(pose(wf, wf.origin, wf.insertion))
+    >>> stretched = measure(pose(wf, wf.origin, wf.origin + 1.3 * (wf.insertion - wf.origin)))
+    >>> bool(abs(stretched.volume_mm3 / rest.volume_mm3 - 1) < 1e-6)
     True
     """
     density = _check_density(density_g_cm3)
+    stack = _single_stack(p.wireframe)
     ext = _extend(np.moveaxis(p.vertices - p.origin, -1, 0)[None])
-    areas, slice_volumes, surface = _measure_arrays(
-        ext, (p.centres - p.origin)[None], p.slice_normals[None], p.depths[None]
-    )
+    areas = _areas(ext, p.slice_normals[None])[0]
+    slabs = np.asarray(p.slab_volumes, float)
+    muscle = _muscle_volumes(slabs[None], stack.rest_slab_volumes, stack.slab_tendon, p.mode)[0]
     return Measures(
         name=p.name,
-        areas=areas[0],
+        areas=areas,
         depths=p.depths,
-        slice_volumes=slice_volumes[0],
+        slab_volumes=slabs,
         tendon=p.tendon,
-        volume_mm3=float(slice_volumes[0].sum()),
-        muscle_volume_mm3=float((muscle_area_fraction(p.scales, p.tendon, p.mode) * slice_volumes[0]).sum()),
-        surface_volume_mm3=float(surface[0]),
+        volume_mm3=float(slabs.sum()),
+        muscle_volume_mm3=float(muscle),
         length_mm=p.length_mm,
+        chord_mm=p.chord_mm,
         line_of_action=p.centres,
         density_g_cm3=density,
         _surface=p.vertices,
+        _caps=p.cap_points,
     )
 
 
@@ -248,8 +248,8 @@ def pose_mesh(p: Pose, *, caps: bool = True):
     """The posed surface as a triangulated :class:`pyvista.PolyData`.
 
     Points are the grid vertices slice by slice (then, with ``caps``, the two
-    end centres); faces are two outward triangles per grid quad plus a fan
-    per end. Point data: ``"Normals"`` (unit, outward; the caps' centres get
+    end caps' apexes); faces are two outward triangles per grid quad plus a
+    cone fan per end. Point data: ``"Normals"`` (unit, outward; the caps' centres get
     the end planes' outward normals), ``"tendon"`` and ``"RGB"`` (uint8,
     the diffuse material).
     """
@@ -270,7 +270,7 @@ def pose_mesh(p: Pose, *, caps: bool = True):
         faces.append(np.stack([np.full(n_lat, c0), np.roll(first, -1), first], axis=-1))
         faces.append(np.stack([np.full(n_lat, c1), last, np.roll(last, -1)], axis=-1))
         ends = p.slice_normals[[0, -1]] * np.array([[-1.0], [1.0]])
-        points = np.vstack([points, p.centres[[0, -1]]])
+        points = np.vstack([points, p.cap_points])
         normals = np.vstack([normals, ends])
         tendon = np.concatenate([tendon, p.tendon[[0, -1]]])
         rgb = np.vstack([rgb, p.rgb[[0, -1], 0]])

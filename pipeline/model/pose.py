@@ -23,9 +23,14 @@ from scipy.spatial.transform import Rotation
 
 from pipeline.errors import MuscleBenchError
 from pipeline.io.points import Plane, PointsMuscle
-from pipeline.model.wireframe import Wireframe, slice_depths
+from pipeline.model.wireframe import Wireframe, open_spline, placement_coefficients, slice_depths
 
 MODES = ("default", "thesis")
+#: Curve samples per slice gap for the arc-length tables of the line of action.
+DENSE = 4
+#: Newton steps at most on the bulge, and the relative volume error they stop at.
+VOLUME_STEPS = 8
+VOLUME_TOL = 1e-9
 
 
 # ---------------------------------------------------------------------------
@@ -214,6 +219,285 @@ def vertex_normals(vertices: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------
+# The line of action and the slabs (default mode)
+
+
+def centre_tangents(centres: np.ndarray) -> np.ndarray:
+    """Unit tangents (M, S, 3) of slice-centre polylines (M, S, 3): central
+    differences inside, one-sided at the ends."""
+    t = np.gradient(centres, axis=1)
+    return t / np.linalg.norm(t, axis=2, keepdims=True)
+
+
+def _dense(values: np.ndarray) -> np.ndarray:
+    """(M, S, ...) -> (M, DENSE (S - 1) + 1, ...): linear in each gap, the
+    given values at every DENSE-th sample."""
+    w = (np.arange(DENSE) / DENSE).reshape((1, 1, DENSE) + (1,) * (values.ndim - 2))
+    a, b = values[:, :-1, None], values[:, 1:, None]
+    inner = (a + w * (b - a)).reshape((values.shape[0], -1) + values.shape[2:])
+    return np.concatenate([inner, values[:, -1:]], axis=1)
+
+
+def _arc_table(curve: np.ndarray) -> np.ndarray:
+    """(M, N) arc length from the first sample of polylines (M, N, 3)."""
+    steps = np.linalg.norm(np.diff(curve, axis=1), axis=2)
+    return np.concatenate([np.zeros((len(curve), 1)), np.cumsum(steps, axis=1)], axis=1)
+
+
+def hermite_curve(
+    origins: np.ndarray, insertions: np.ndarray, t0: np.ndarray, t1: np.ndarray, sigma: np.ndarray
+) -> np.ndarray:
+    """Cubic Hermite curves from origins to insertions leaving along unit
+    tangents ``t0`` and arriving along ``t1`` (all (M, 3)), at parameters
+    ``sigma`` (M, N) in [0, 1]; returns (M, N, 3).
+
+    The tangents' length ``chord * 2 tan(theta / 4) / sin(theta / 2)``
+    (theta the angle between them) makes the curve follow the circular arc
+    that has those end tangents, so a bend spreads evenly over the muscle
+    instead of gathering at the ends.
+    """
+    chord = np.linalg.norm(insertions - origins, axis=1)
+    theta = np.arccos(np.clip(np.sum(t0 * t1, axis=1), -1.0, 1.0))
+    safe = np.where(theta > 1e-6, theta, 1.0)
+    factor = np.where(theta > 1e-6, 2.0 * np.tan(safe / 4.0) / np.sin(safe / 2.0), 1.0)
+    mu = (chord * factor)[:, None, None]
+    s = sigma[..., None]
+    s2, s3 = s * s, s * s * s
+    return (
+        (2 * s3 - 3 * s2 + 1) * origins[:, None]
+        + (s3 - 2 * s2 + s) * mu * t0[:, None]
+        + (-2 * s3 + 3 * s2) * insertions[:, None]
+        + (s3 - s2) * mu * t1[:, None]
+    )
+
+
+def _rodrigues(rotvec: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of rotation vectors (..., 3)."""
+    angle = np.linalg.norm(rotvec, axis=-1)
+    k = np.divide(rotvec, angle[..., None], out=np.zeros_like(rotvec), where=angle[..., None] > 1e-15)
+    kx = np.zeros(rotvec.shape + (3,))
+    kx[..., 0, 1], kx[..., 0, 2] = -k[..., 2], k[..., 1]
+    kx[..., 1, 0], kx[..., 1, 2] = k[..., 2], -k[..., 0]
+    kx[..., 2, 0], kx[..., 2, 1] = -k[..., 1], k[..., 0]
+    s, c = np.sin(angle)[..., None, None], np.cos(angle)[..., None, None]
+    return np.eye(3) + s * kx + (1.0 - c) * (kx @ kx)
+
+
+def slab_volumes(
+    rel: np.ndarray, centres_rel: np.ndarray, normals: np.ndarray, cap_heights: np.ndarray, *, areas: bool = False
+):
+    """Volume of each slab of closed muscle surfaces, (M, S - 1).
+
+    Slab ``k`` is bounded by the strip of quads between slices ``k`` and
+    ``k + 1`` and by the two slices' fans about their centres; the first and
+    last slabs also hold the end caps, cones of ``cap_heights`` (M, 2) over
+    the end slices along their outward normals. The slabs tile the closed
+    surface, so they sum to its volume (divergence theorem, ``det / 6`` per
+    triangle) however the slices tilt.
+
+    Parameters
+    ----------
+    rel : (M, 3, S, L) ndarray
+        Component-first grids relative to any point per muscle.
+    centres_rel : (M, S, 3) ndarray
+        Slice centres relative to the same points.
+    normals : (M, S, 3) ndarray
+        Unit slice normals towards the insertion.
+    cap_heights : (M, 2) ndarray
+    areas : bool, keyword-only
+        Also return the slices' areas (M, S), their fans projected on their
+        normals.
+    """
+    nxt = np.roll(rel, -1, axis=3)
+    fan = _fan_vectors(rel, nxt)
+    p00, p01, p10, p11 = rel[:, :, :-1], nxt[:, :, :-1], rel[:, :, 1:], nxt[:, :, 1:]
+    d = p01 - p10
+    side = np.zeros(p00.shape[0:1] + p00.shape[2:3])
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        side += np.einsum("msl,msl->ms", p00[:, i], d[:, j] * p11[:, k] - d[:, k] * p11[:, j])
+    caps = np.einsum("msc,mcs->ms", centres_rel, fan)
+    volumes = (side + caps[:, 1:] - caps[:, :-1]) / 6.0
+    volumes[:, 0] += cap_heights[:, 0] * np.einsum("mc,mc->m", normals[:, 0], fan[:, :, 0]) / 6.0
+    volumes[:, -1] += cap_heights[:, 1] * np.einsum("mc,mc->m", normals[:, -1], fan[:, :, -1]) / 6.0
+    if areas:
+        return volumes, 0.5 * np.einsum("mcs,msc->ms", fan, normals)
+    return volumes
+
+
+def crossing_slices(rel: np.ndarray, centres_rel: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """(M, S - 1) whether slices ``k`` and ``k + 1`` cross inside the muscle:
+    some vertex of ``k + 1`` not ahead of plane ``k``, or of ``k`` not behind
+    plane ``k + 1`` (grids as :func:`slab_volumes` takes them)."""
+    ahead = np.einsum(
+        "mcsl,msc->msl", rel[:, :, 1:] - np.swapaxes(centres_rel[:, :-1], 1, 2)[..., None], normals[:, :-1]
+    )
+    behind = np.einsum(
+        "mcsl,msc->msl", rel[:, :, :-1] - np.swapaxes(centres_rel[:, 1:], 1, 2)[..., None], normals[:, 1:]
+    )
+    return (ahead.min(axis=2) <= 0.0) | (behind.max(axis=2) >= 0.0)
+
+
+def _along(curve: np.ndarray, arc: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """Points at arc lengths ``targets`` (M, K) along polylines ``curve``
+    (M, N, 3) whose arc tables are ``arc`` (M, N)."""
+    n = arc.shape[1]
+    idx = np.clip(np.sum(arc[:, None, :] <= targets[..., None], axis=2) - 1, 0, n - 2)
+    a0 = np.take_along_axis(arc, idx, axis=1)
+    a1 = np.take_along_axis(arc, idx + 1, axis=1)
+    frac = np.clip((targets - a0) / np.maximum(a1 - a0, 1e-300), 0.0, 1.0)[..., None]
+    p0 = np.take_along_axis(curve, idx[..., None], axis=1)
+    p1 = np.take_along_axis(curve, idx[..., None] + 1, axis=1)
+    return p0 + frac * (p1 - p0)
+
+
+def _path_curves(paths, m: int, origins: np.ndarray, insertions: np.ndarray, n: int, names) -> dict[int, np.ndarray]:
+    """The given centrelines as C1 curves sampled at ``n`` points, by muscle."""
+    if paths is None:
+        return {}
+    paths = list(paths)
+    if len(paths) != m:
+        raise MuscleBenchError(f"pose: expected {m} paths (one per muscle, or None), got {len(paths)}")
+    out = {}
+    for k, path in enumerate(paths):
+        if path is None:
+            continue
+        pts = np.asarray(path, float)
+        if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 2 or not np.all(np.isfinite(pts)):
+            raise MuscleBenchError(
+                f"pose {names[k]!r}: expected a path of at least 2 finite (x, y, z) points, got shape {pts.shape}"
+            )
+        scale = max(1.0, float(np.linalg.norm(insertions[k] - origins[k])))
+        for end, point, what in ((pts[0], origins[k], "origin"), (pts[-1], insertions[k], "insertion")):
+            if np.linalg.norm(end - point) > 1e-6 * scale:
+                raise MuscleBenchError(
+                    f"pose {names[k]!r}: expected the path to run from the origin to the insertion, got its "
+                    f"{what} end at {end.tolist()}, not {point.tolist()}"
+                )
+        chords = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        keep = np.concatenate([[True], chords > 1e-9])
+        pts, chords = pts[keep], chords[chords > 1e-9]
+        if len(pts) < 2:
+            raise MuscleBenchError(
+                f"pose {names[k]!r}: expected a path of some length, got all its points at one place"
+            )
+        knots = np.concatenate([[0.0], np.cumsum(chords)]) / chords.sum()
+        knots[-1] = 1.0
+        out[k] = open_spline(pts, knots, np.linspace(0.0, 1.0, n))
+    return out
+
+
+def _pose_default(stack, o, i, r_o, r_i, paths, out):
+    """Default-mode posing (see :func:`pose_stack`)."""
+    m, n_long, n_lat = len(stack.wireframes), stack.axial.shape[2], stack.axial.shape[3]
+    names = stack.names
+    rot_o = np.stack([np.eye(3) if r is None else r for r in r_o])
+    rot_i = np.stack([np.eye(3) if r is None else r for r in r_i])
+    t0 = np.einsum("mij,mj->mi", rot_o, stack.rest_tangents[:, 0])
+    t1 = np.einsum("mij,mj->mi", rot_i, stack.rest_tangents[:, -1])
+    twist = Rotation.from_matrix(rot_i @ np.swapaxes(rot_o, 1, 2)).as_rotvec()
+    sigma = stack.dense_sigma
+    offsets = np.einsum("mij,mnj->mni", rot_o, stack.dense_offsets)
+    offsets = np.einsum("mnij,mnj->mni", _rodrigues(sigma[..., None] * twist[:, None]), offsets)
+    curve = hermite_curve(o, i, t0, t1, sigma) + offsets
+    given = _path_curves(paths, m, o, i, sigma.shape[1], names)
+    for k, c in given.items():
+        curve[k] = c
+    arc = _arc_table(curve)
+    length = arc[:, -1]
+    warnings: list[list[str]] = [[] for _ in range(m)]
+    targets = stack.arc_placement[:, 0] + stack.arc_placement[:, 1] * length[:, None]
+    folded = np.any(np.diff(targets, axis=1) <= 0, axis=1)
+    for k in np.flatnonzero(folded):
+        warnings[k].append(
+            f"{names[k]}: the tendons ({stack.tendon_length[k]:.2f} mm at rest) do not fit in the new length "
+            f"{length[k]:.2f} mm; every slice was scaled to it"
+        )
+        targets[k] = stack.arc_positions[k] * (length[k] / stack.arc_length[k])
+    centres = _along(curve, arc, targets)
+    tangents = centre_tangents(centres)
+    hermite = np.array([k not in given for k in range(m)])
+    tangents[hermite, 0], tangents[hermite, -1] = t0[hermite], t1[hermite]
+    fractions = targets / length[:, None]
+    base = _rodrigues(fractions[..., None] * twist[:, None]) @ rot_o[:, None]
+    carried = np.einsum("msij,msj->msi", base, stack.rest_tangents)
+    rotations = rotation_between(carried.reshape(-1, 3), tangents.reshape(-1, 3)).reshape(m, n_long, 3, 3) @ base
+    centres_rel = centres - o[:, None, :]
+    axial = np.swapaxes(rotations @ np.swapaxes(stack.axial, 1, 2), 1, 2)
+    radial = np.swapaxes(rotations @ np.swapaxes(stack.radial, 1, 2), 1, 2)
+    axial += np.swapaxes(centres_rel, 1, 2)[..., None]
+    normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
+    depth_ratio = slice_depths(stack.arc_positions) / slice_depths(targets)
+    scales = bulge_scales(depth_ratio, stack.tendon, "default")
+    shape = scales * (1.0 - stack.tendon)
+    target = stack.rest_slab_volumes.sum(axis=1)
+    correction = np.zeros(m)
+    if out is not None and out.stack is stack:
+        ext, grid, normal_grid = out.relative, out.grid, out.normal_grid
+    else:
+        ext = np.empty((m, 3, n_long + 2, n_lat + 2))
+        grid, normal_grid = np.empty(stack.axial.shape), np.empty(stack.axial.shape)
+    inner = ext[:, :, 1:-1, 1:-1]
+    for _ in range(VOLUME_STEPS):
+        factors = scales + correction[:, None] * shape
+        np.multiply(factors[:, None, :, None], radial, out=inner)
+        inner += axial
+        volumes, areas = slab_volumes(inner, centres_rel, normals, stack.cap_heights, areas=True)
+        total = volumes.sum(axis=1)
+        error = np.abs(total / target - 1.0)
+        if error.max() < VOLUME_TOL:
+            break
+        correction += (target - total) / _volume_slope(volumes, areas, factors, shape)
+    scales = factors
+    for k in np.flatnonzero(error > 1e-5):
+        warnings[k].append(f"{names[k]}: volume kept only to {100 * error[k]:.3g}%")
+    crossing = crossing_slices(inner, centres_rel, normals) & ~stack.rest_crossing
+    for k in np.flatnonzero(crossing.any(axis=1)):
+        pairs = np.flatnonzero(crossing[k])
+        warnings[k].append(
+            f"{names[k]}: slices {pairs[0]} and {pairs[0] + 1}"
+            + (f" (and {len(pairs) - 1} more pairs)" if len(pairs) > 1 else "")
+            + " cross inside the muscle: the bend is too tight for its width"
+        )
+    ext[:, :, 0, 1:-1] = inner[:, :, 0]
+    ext[:, :, -1, 1:-1] = inner[:, :, -1]
+    ext[:, :, :, 0] = ext[:, :, :, -2]
+    ext[:, :, :, -1] = ext[:, :, :, 1]
+    np.add(inner, o[:, :, None, None], out=grid)
+    _normals_soa(ext, out=normal_grid)
+    return dict(
+        relative=ext,
+        grid=grid,
+        normal_grid=normal_grid,
+        centres=centres,
+        rotations=rotations,
+        positions=targets,
+        depths=slice_depths(targets),
+        scales=scales,
+        slice_normals=normals,
+        warnings=tuple(tuple(w) for w in warnings),
+        lengths=length,
+        slab_volumes=volumes,
+    )
+
+
+def _volume_slope(volumes: np.ndarray, areas: np.ndarray, scales: np.ndarray, shape: np.ndarray) -> np.ndarray:
+    """Derivative of each muscle's total volume (M,) when the slice factors
+    change as ``shape`` (M, S) per unit.
+
+    A slab's volume goes about as a frustum's, ``h (A0 + A1 + g) / 3`` with
+    ``g = sqrt(A0 A1)``, and a slice's area as its factor squared, so its
+    derivative by the first slice's factor is ``V (2 A0 + g) / ((A0 + A1 +
+    g) s0)``, likewise by the second's.
+    """
+    a0, a1 = np.abs(areas[:, :-1]), np.abs(areas[:, 1:])
+    g = np.sqrt(a0 * a1)
+    total = a0 + a1 + g
+    back = (2 * a0 + g) * shape[:, :-1] / scales[:, :-1]
+    front = (2 * a1 + g) * shape[:, 1:] / scales[:, 1:]
+    return np.sum(volumes * (back + front) / total, axis=1)
+
+
+# ---------------------------------------------------------------------------
 # Stacked wireframes and poses
 
 
@@ -236,6 +520,19 @@ class WireframeStack:
     direction: np.ndarray
     rest_length: np.ndarray
     tendon_length: np.ndarray
+    axial: np.ndarray
+    radial: np.ndarray
+    rest_tangents: np.ndarray
+    sigma: np.ndarray
+    dense_sigma: np.ndarray
+    dense_offsets: np.ndarray
+    arc_positions: np.ndarray
+    arc_length: np.ndarray
+    arc_placement: np.ndarray
+    cap_heights: np.ndarray
+    rest_slab_volumes: np.ndarray
+    slab_tendon: np.ndarray
+    rest_crossing: np.ndarray
 
     @property
     def names(self) -> list[str]:
@@ -266,6 +563,29 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
             for w in wfs
         ]
     )
+    centres = stack("centres")
+    origin = stack("origin")
+    tangents = centre_tangents(centres)
+    rel = stack("vertices") - centres[:, :, None, :]
+    axial = np.sum(rel * tangents[:, :, None, :], axis=-1, keepdims=True) * tangents[:, :, None, :]
+    chords = np.linalg.norm(np.diff(centres, axis=1), axis=2)
+    sigma = np.concatenate([np.zeros((len(wfs), 1)), np.cumsum(chords, axis=1)], axis=1)
+    sigma /= sigma[:, -1:]
+    sigma[:, -1] = 1.0
+    dense_sigma = _dense(sigma)
+    rest_curve = hermite_curve(origin, stack("insertion"), tangents[:, 0], tangents[:, -1], dense_sigma)
+    residual = centres - rest_curve[:, ::DENSE]
+    dense_offsets = _dense(residual)
+    dense_rest = rest_curve + dense_offsets
+    arc = _arc_table(dense_rest)
+    arc_positions = arc[:, ::DENSE].copy()
+    tendon = stack("tendon")
+    arc_placement = np.stack([placement_coefficients(a, t)[0] for a, t in zip(arc_positions, tendon)])
+    normals = np.stack([w.frames[:, 2] for w in wfs])
+    cap_heights = stack("cap_heights")
+    rest_rel = np.ascontiguousarray(np.moveaxis(stack("vertices") - origin[:, None, None, :], -1, 1))
+    centres_rel = centres - origin[:, None, :]
+    slabs = slab_volumes(rest_rel, centres_rel, normals, cap_heights)
     return WireframeStack(
         wireframes=wfs,
         in_plane=np.ascontiguousarray(np.moveaxis(stack("in_plane"), -1, 1)),
@@ -280,6 +600,19 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         direction=np.stack([w.rest_direction for w in wfs]),
         rest_length=np.array([w.rest_length_mm for w in wfs]),
         tendon_length=tendon_length,
+        axial=np.ascontiguousarray(np.moveaxis(axial, -1, 1)),
+        radial=np.ascontiguousarray(np.moveaxis(rel - axial, -1, 1)),
+        rest_tangents=tangents,
+        sigma=sigma,
+        dense_sigma=dense_sigma,
+        dense_offsets=dense_offsets,
+        arc_positions=arc_positions,
+        arc_length=arc[:, -1].copy(),
+        arc_placement=arc_placement,
+        cap_heights=cap_heights,
+        rest_slab_volumes=slabs,
+        slab_tendon=0.5 * (tendon[:, 1:] + tendon[:, :-1]),
+        rest_crossing=crossing_slices(rest_rel, centres_rel, normals),
     )
 
 
@@ -306,7 +639,14 @@ class Pose:
     scales : (LONG,) ndarray
         The bulging factor applied to each slice's radii.
     warnings : tuple of str
-        What the model had to bend (tendons longer than the muscle).
+        What the model had to bend (tendons longer than the muscle, slices
+        that cross).
+    length_mm : float
+        Arc length of the line of action.
+    slab_volumes : (LONG - 1,) ndarray
+        Volume of each slab of the closed surface (see :func:`slab_volumes`).
+    cap_points : (2, 3) ndarray
+        Apexes of the origin and insertion end caps.
     """
 
     wireframe: Wireframe
@@ -321,6 +661,9 @@ class Pose:
     depths: np.ndarray
     scales: np.ndarray
     warnings: tuple[str, ...] = ()
+    length_mm: float = float("nan")
+    slab_volumes: np.ndarray | None = None
+    cap_points: np.ndarray | None = None
 
     @property
     def name(self) -> str:
@@ -332,7 +675,8 @@ class Pose:
         return self.wireframe.tendon
 
     @property
-    def length_mm(self) -> float:
+    def chord_mm(self) -> float:
+        """Straight distance from origin to insertion."""
         return float(np.linalg.norm(self.insertion - self.origin))
 
     @property
@@ -378,6 +722,20 @@ class PoseStack:
     scales: np.ndarray
     slice_normals: np.ndarray
     warnings: tuple[tuple[str, ...], ...]
+    lengths: np.ndarray
+    slab_volumes: np.ndarray
+
+    @property
+    def cap_points(self) -> np.ndarray:
+        """(M, 2, 3) apexes of the origin and insertion end caps."""
+        h = self.stack.cap_heights
+        return np.stack(
+            [
+                self.centres[:, 0] - h[:, :1] * self.slice_normals[:, 0],
+                self.centres[:, -1] + h[:, 1:] * self.slice_normals[:, -1],
+            ],
+            axis=1,
+        )
 
     @property
     def vertices(self) -> np.ndarray:
@@ -407,6 +765,9 @@ class PoseStack:
                 depths=self.depths[m],
                 scales=self.scales[m],
                 warnings=self.warnings[m],
+                length_mm=float(self.lengths[m]),
+                slab_volumes=self.slab_volumes[m],
+                cap_points=self.cap_points[m],
             )
             for m, w in enumerate(self.stack.wireframes)
         ]
@@ -452,9 +813,24 @@ def pose_stack(
     origin_rotations=None,
     insertion_rotations=None,
     mode: str = "default",
+    paths: Sequence[np.ndarray | None] | None = None,
     out: PoseStack | None = None,
 ) -> PoseStack:
     """Pose stacked muscles for new origins and insertions (SPEC 6).
+
+    Default mode: the line of action is a curve from origin to insertion
+    that leaves the origin along the origin slice's (rotated) rest tangent
+    and reaches the insertion along the insertion's (:func:`hermite_curve`,
+    plus the rest line's own bow carried with the ends' rotations), or the
+    given ``paths``. Slices are placed along its arc length by the SPEC 6
+    contraction (tendon keeping its length), turned by the smallest rotation
+    that keeps them on the curve's tangent after the ends' rotations are
+    shared out by arc length, and their radii scaled: first each slice by
+    its change of depth (:func:`bulge_scales`, tendon rigid), then the
+    muscle part of every slice by one factor per muscle, solved by Newton
+    steps so that the closed surface (:func:`slab_volumes`, end caps
+    included) keeps its rest volume. Slices that cross inside the muscle
+    (a bend too tight for its width) give a warning naming the muscle.
 
     Parameters
     ----------
@@ -464,14 +840,21 @@ def pose_stack(
         New ends, mm.
     origin_rotations, insertion_rotations : None, a rotation, or M of them
         Rotation of each attachment patch from its rest orientation, world
-        axes (3x3 matrices or :class:`scipy.spatial.transform.Rotation`; a
-        ``None`` entry: the patch follows the line of action). The end slice
-        ends up rotated by it; the slices between get the rotations
-        distributed by their fraction of length from the origin.
+        axes (3x3 matrices or :class:`scipy.spatial.transform.Rotation`). A
+        ``None`` entry: in default mode the patch keeps its rest orientation
+        (the bone holds it), in thesis mode it follows the line of action.
+        The end slice ends up rotated by it; the slices between get the
+        rotations distributed by their fraction of length from the origin.
     mode : {"default", "thesis"}
-        Thesis: every slice bulges, Euler angles are interpolated. Default:
-        tendon resists bulging in proportion to its tendon value, quaternions
-        are interpolated.
+        Thesis: the thesis' formulas (a straight line of action, every slice
+        bulging by ``sqrt(depth0 / depth)``, Euler angles interpolated).
+        Default: as above.
+    paths : sequence of (P, 3) array_like or None, optional
+        Default mode: one entry per muscle, ``None`` or a polyline in world mm
+        from that muscle's origin to its insertion. The line of action then
+        follows it (a Cardinal spline through its points, C1), slices are
+        placed along its arc length perpendicular to its tangent (as at rest)
+        and the volume is kept as above. Thesis mode rejects paths.
     out : PoseStack, optional
         A previous result of the same stack that the caller is done with: its
         grids are overwritten and reused (as numpy's ``out=``), which spares
@@ -511,6 +894,14 @@ def pose_stack(
             f"pose {stack.wireframes[k].name!r}: expected origin and insertion apart, got both at {o[k].tolist()}"
         )
     direction = line / length[:, None]
+    r_o = _end_rotations(origin_rotations, m, "origin rotation")
+    r_i = _end_rotations(insertion_rotations, m, "insertion rotation")
+    if mode == "default":
+        return PoseStack(
+            stack=stack, mode=mode, origins=o, insertions=i, **_pose_default(stack, o, i, r_o, r_i, paths, out)
+        )
+    if paths is not None and any(p is not None for p in paths):
+        raise MuscleBenchError("pose: expected no paths in thesis mode (its line of action is straight)")
 
     positions = stack.placement[:, 0] + stack.placement[:, 1] * length[:, None]
     warnings: list[tuple[str, ...]] = [()] * m
@@ -538,8 +929,6 @@ def pose_stack(
         grid, normal_grid = np.empty(stack.in_plane.shape), np.empty(stack.in_plane.shape)
     np.multiply(scales[:, None, :, None], stack.in_plane, out=grid)
     grid += stack.off_plane
-    r_o = _end_rotations(origin_rotations, m, "origin rotation")
-    r_i = _end_rotations(insertion_rotations, m, "insertion rotation")
     inner = ext[:, :, 1:-1, 1:-1]
     if all(r is None for r in r_o + r_i):
         rotations = np.broadcast_to(line_rotation[:, None], (m, n_long, 3, 3))
@@ -557,6 +946,8 @@ def pose_stack(
     np.add(inner, o[:, :, None, None], out=grid)
     slice_normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
     _normals_soa(ext, out=normal_grid)
+    arc = np.linalg.norm(np.diff(centres_rel, axis=1), axis=2).sum(axis=1)
+    volumes = slab_volumes(inner, centres_rel, slice_normals, stack.cap_heights)
     poses = PoseStack(
         stack=stack,
         mode=mode,
@@ -572,6 +963,8 @@ def pose_stack(
         scales=scales,
         slice_normals=slice_normals,
         warnings=tuple(warnings),
+        lengths=arc,
+        slab_volumes=volumes,
     )
     return poses
 
@@ -618,11 +1011,13 @@ def pose(
     origin_rotation=None,
     insertion_rotation=None,
     mode: str = "default",
+    path: np.ndarray | None = None,
 ) -> Pose:
     """Pose one muscle for a new origin and insertion (SPEC 6).
 
     See :func:`pose_stack` for the parameters; rotations are single 3x3
-    matrices or :class:`scipy.spatial.transform.Rotation` (or ``None``).
+    matrices or :class:`scipy.spatial.transform.Rotation` (or ``None``),
+    ``path`` one centreline (or ``None``).
 
     Examples
     --------
@@ -630,7 +1025,7 @@ def pose(
     >>> from pipeline.model.wireframe import build_wireframe
     >>> wf = build_wireframe(make_synthetic_library(1)[0], lat=15, long=15)
     >>> p = pose(wf, wf.origin, wf.origin + 1.2 * (wf.insertion - wf.origin))
-    >>> round(p.length_mm / wf.rest_length_mm, 6)
+    >>> round(p.chord_mm / wf.rest_length_mm, 6)
     1.2
     """
     return pose_stack(
@@ -640,6 +1035,7 @@ def pose(
         origin_rotations=None if origin_rotation is None else [origin_rotation],
         insertion_rotations=None if insertion_rotation is None else [insertion_rotation],
         mode=mode,
+        paths=None if path is None else [path],
     ).poses[0]
 
 

@@ -5,10 +5,18 @@ Each measured plane's loop is put in order, oriented counter-clockwise about
 the line of action and started at one reference angle carried from plane to
 plane, so the longitudinal strips do not twist. A closed Cardinal spline
 (alpha 0.5, the thesis' matrix form) through each loop is resampled to LAT
-points at equal distances along its perimeter and scaled so the resampled
-slice keeps the measured polygon's area exactly. An open Cardinal spline
-through the planes, per strip, then gives LONG slices at equal parametric
-length from origin (0) to insertion (1).
+points at equal distances along its perimeter (the ring lies on the spline,
+so it passes through the measured points). An open Cardinal spline through
+the planes, per strip, then gives LONG slices from origin (0) to insertion
+(1): every measured plane is one of them, the others spread over the gaps
+in proportion to their lengths, so the rest surface passes through the
+input loops.
+
+The tips beyond the end planes are end caps: a cone over each end slice
+whose volume is half the end area times the tip length, the tip length
+being :data:`TIP_FRACTION` of the line of action (the slicer's end planes
+sit 5% of the tip-to-tip length inside the tips, and a tip's area falls
+about linearly to zero).
 
 Everything the posing needs that does not depend on the new origin and
 insertion is computed here once: slice centres and frames, the polar form of
@@ -34,6 +42,12 @@ CLOSING_TOL_MM = 1e-6
 TENDON_TOL = 1e-6
 #: Spline samples per segment for the arc-length inversion.
 DENSE_PER_SEGMENT = 64
+#: Length of each tip beyond its end plane, as a fraction of the line of
+#: action through the planes (end planes 5% of the tip-to-tip length inside).
+TIP_FRACTION = 0.05 / 0.9
+#: The end caps' volume is this times the end area times the tip length
+#: (linear fall of the area: a half).
+TIP_SHAPE = 0.5
 
 
 @dataclass(frozen=True)
@@ -102,6 +116,11 @@ class Wireframe:
         Slice positions for a new length ``L`` are ``placement[0] +
         placement[1] * L`` (SPEC 6 contraction, solved once; see
         :func:`placement_coefficients`).
+    cap_heights : (2,) ndarray
+        Height of the end caps' apexes beyond the origin and insertion slices
+        along their outward normals (a cone of this height holds the tip).
+    plane_slices : (P,) ndarray
+        The slice that is each measured plane (empty when LONG < P).
     """
 
     name: str
@@ -120,6 +139,8 @@ class Wireframe:
     offsets: np.ndarray
     placement: np.ndarray
     tendon_runs: tuple[int, int] = field(default=(0, 0))
+    cap_heights: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    plane_slices: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
 
     @property
     def lat(self) -> int:
@@ -337,9 +358,9 @@ def resample_loop(
     A closed Cardinal spline runs through the loop; it is evaluated densely,
     its arc length inverted, and evaluated again exactly at the parameters of
     equal arc length. The first point is where the spline crosses the ray
-    from ``centre`` along ``reference`` (the outermost crossing). The
-    in-plane radii are then scaled so the polygon's area, projected on
-    ``normal``, equals the measured loop's exactly.
+    from ``centre`` along ``reference`` (the outermost crossing). The points
+    lie on the spline, so the resampled ring passes through the measured
+    loop.
 
     Parameters
     ----------
@@ -379,15 +400,11 @@ def resample_loop(
     start_arc = np.interp(start, params, arc)
     targets = np.mod(start_arc + perimeter * np.arange(lat) / lat, perimeter)
     ring = _closed_spline(loop, np.interp(targets, arc, params), alpha)
-    rel = ring - centre
-    h = rel @ normal
-    xy = np.stack([rel @ reference, rel @ side], axis=1)
     loop_xy = np.stack([(loop - centre) @ reference, (loop - centre) @ side], axis=1)
-    area_resampled, area_measured = _shoelace(xy), _shoelace(loop_xy)
-    if area_resampled <= 0 or area_measured <= 0:
+    area_measured = _shoelace(loop_xy)
+    if area_measured <= 0:
         raise MuscleBenchError(f"wireframe: expected a plane loop enclosing an area, got {area_measured:.6g} mm^2")
-    scale = np.sqrt(area_measured / area_resampled)
-    return centre + scale * (xy[:, :1] * reference + xy[:, 1:] * side) + h[:, None] * normal
+    return ring
 
 
 # ---------------------------------------------------------------------------
@@ -480,6 +497,40 @@ def slice_depths(positions: np.ndarray) -> np.ndarray:
 # The wireframe
 
 
+def slice_parameters(knots: np.ndarray, long: int) -> tuple[np.ndarray, np.ndarray]:
+    """Parameters of ``long`` slices that include every knot (measured plane).
+
+    The slices left after the knots are shared among the gaps in proportion
+    to their lengths (largest remainders), spread evenly inside each gap.
+    With fewer slices than knots, the slices are evenly spaced and no plane
+    is kept as a slice.
+
+    Returns
+    -------
+    u : (long,) ndarray
+        Increasing, 0 to 1.
+    plane_slices : (P,) ndarray
+        The slice index of each knot (empty when ``long < P``).
+    """
+    knots = np.asarray(knots, float)
+    p = len(knots)
+    if long < p:
+        return np.linspace(0.0, 1.0, long), np.zeros(0, int)
+    gaps = np.diff(knots)
+    extra = long - p
+    share = extra * gaps / gaps.sum()
+    counts = np.floor(share).astype(int)
+    left = extra - counts.sum()
+    counts[np.argsort(-(share - counts), kind="stable")[:left]] += 1
+    parts, index = [], [0]
+    for g in range(p - 1):
+        inside = knots[g] + gaps[g] * np.arange(1, counts[g] + 1) / (counts[g] + 1)
+        parts += [knots[g : g + 1], inside]
+        index.append(index[-1] + 1 + counts[g])
+    parts.append(knots[-1:])
+    return np.concatenate(parts), np.array(index)
+
+
 def _check_muscle(muscle: PointsMuscle) -> None:
     if len(muscle.planes) < 2:
         raise MuscleBenchError(
@@ -567,7 +618,7 @@ def build_wireframe(muscle: PointsMuscle, *, lat: int = 20, long: int = 20, alph
     )
     knots = np.concatenate([[0.0], np.cumsum(chords)]) / chords.sum()
     knots[-1] = 1.0
-    u = np.linspace(0.0, 1.0, params.long)
+    u, plane_slices = slice_parameters(knots, params.long)
     vertices = open_spline(rings, knots, u, alpha=params.alpha)
     centres = open_spline(centroids, knots, u, alpha=params.alpha)
     vertices[0], vertices[-1] = rings[0], rings[-1]
@@ -593,6 +644,7 @@ def build_wireframe(muscle: PointsMuscle, *, lat: int = 20, long: int = 20, alph
     angles = np.arctan2(local[..., 1], local[..., 0])
     radii = np.hypot(local[..., 0], local[..., 1])
     placement, runs = placement_coefficients(rest_positions, tendon)
+    tip = TIP_FRACTION * float(chords.sum())
     return Wireframe(
         name=muscle.name,
         params=params,
@@ -610,4 +662,6 @@ def build_wireframe(muscle: PointsMuscle, *, lat: int = 20, long: int = 20, alph
         offsets=offsets,
         placement=placement,
         tendon_runs=runs,
+        cap_heights=np.full(2, 3.0 * TIP_SHAPE * tip),
+        plane_slices=plane_slices,
     )

@@ -108,7 +108,7 @@ class EndPaths:
 
     @property
     def lengths(self) -> np.ndarray:
-        """(F,) origin-to-insertion distance per frame."""
+        """(F,) straight origin-to-insertion distance per frame."""
         return np.linalg.norm(self.insertions - self.origins, axis=1)
 
 
@@ -377,8 +377,9 @@ class Scene:
         Returns
         -------
         dict
-            ``times``, ``length_mm``, ``volume_mm3``, ``muscle_volume_mm3``,
-            ``surface_volume_mm3`` ((F,) arrays, NaN on frames where the
+            ``times``, ``length_mm`` (arc length of the line of action),
+            ``chord_mm``, ``volume_mm3`` (the solid), ``muscle_volume_mm3``
+            ((F,) arrays, NaN on frames where the
             muscle cannot be posed), ``skipped`` ((F,) bool) and
             ``area <k>`` for each requested slice.
         """
@@ -389,9 +390,7 @@ class Scene:
         paths = self.end_paths(name)
         f = self._params.frames
         ok = paths.lengths >= MIN_LENGTH_MM
-        out = {
-            key: np.full(f, np.nan) for key in ("length_mm", "volume_mm3", "muscle_volume_mm3", "surface_volume_mm3")
-        }
+        out = {key: np.full(f, np.nan) for key in ("length_mm", "chord_mm", "volume_mm3", "muscle_volume_mm3")}
         areas = np.full((f, wf.long), np.nan)
         rows = np.flatnonzero(ok)
         if len(rows):
@@ -483,7 +482,12 @@ def pose_frame(inputs: FrameInputs, *, out: PoseStack | None = None) -> Frame:
         mode=inputs.mode,
         out=out,
     )
-    return Frame(inputs.index, inputs.time_s, poses, tuple(w for ws in poses.warnings for w in ws))
+    return Frame(
+        inputs.index,
+        inputs.time_s,
+        poses,
+        tuple(f"frame {inputs.index + 1} (t = {inputs.time_s:.2f} s): {w}" for ws in poses.warnings for w in ws),
+    )
 
 
 def _frame_rotations(per_muscle: list[np.ndarray | None], index: int):
@@ -591,8 +595,8 @@ class SceneMesh:
             )
         grid = self.n_long * self.n_lat
         self._points[:, :grid] = poses.vertices.reshape(self.n_muscles, grid, 3)
-        self._points[:, grid] = poses.centres[:, 0]
-        self._points[:, grid + 1] = poses.centres[:, -1]
+        self._points[:, grid] = poses.cap_points[:, 0]
+        self._points[:, grid + 1] = poses.cap_points[:, 1]
         self._normals[:, :grid] = poses.normals.reshape(self.n_muscles, grid, 3)
         self._normals[:, grid] = -poses.slice_normals[:, 0]
         self._normals[:, grid + 1] = poses.slice_normals[:, -1]
@@ -692,9 +696,9 @@ MEASURE_COLUMNS = (
     "time_s",
     "muscle",
     "length_mm",
+    "chord_mm",
     "volume_mm3",
     "muscle_volume_mm3",
-    "surface_volume_mm3",
     "skipped",
 )
 
@@ -719,10 +723,10 @@ def measures_table(
                     "frame": i,
                     "time_s": frame.time_s,
                     "muscle": n,
-                    "length_mm": float(scene.end_paths(n).lengths[i]),
+                    "length_mm": float("nan"),
+                    "chord_mm": float(scene.end_paths(n).lengths[i]),
                     "volume_mm3": float("nan"),
                     "muscle_volume_mm3": float("nan"),
-                    "surface_volume_mm3": float("nan"),
                     "skipped": 1,
                 }
                 for n in scene.chosen

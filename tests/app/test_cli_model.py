@@ -36,20 +36,15 @@ def test_json_shape(library, capsys):
         == 0
     )
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"muscles", "ms_per_frame"}
+    assert set(out) == {"muscles", "ms_per_frame", "warnings"}
     assert [m["name"] for m in out["muscles"]] == [f"synthetic spindle 0{k}" for k in (1, 2, 3)]
     for m in out["muscles"]:
         assert [f["t"] for f in m["frames"]] == [0.0, 0.5, 1.0]
-        assert m["frames"][1]["length_mm"] == pytest.approx(1.2 * m["rest_length_mm"])
-        assert set(m["frames"][0]) == {
-            "t",
-            "length_mm",
-            "volume_mm3",
-            "muscle_volume_mm3",
-            "surface_volume_mm3",
-            "warnings",
-        }
-        assert m["frames"][0]["volume_mm3"] > 0
+        assert m["frames"][1]["length_mm"] == pytest.approx(1.2 * m["rest_length_mm"], rel=1e-3)
+        assert m["frames"][0]["length_mm"] == pytest.approx(0.8 * m["rest_length_mm"], rel=1e-3)
+        assert m["frames"][1]["chord_mm"] < m["frames"][1]["length_mm"]
+        assert set(m["frames"][0]) == {"t", "length_mm", "chord_mm", "volume_mm3", "muscle_volume_mm3", "warnings"}
+        assert m["frames"][1]["volume_mm3"] == pytest.approx(m["frames"][0]["volume_mm3"], rel=1e-6)
 
 
 def test_bad_library_exits_2(tmp_path, capsys):
