@@ -24,8 +24,7 @@ from PySide6.QtWidgets import (
 )
 
 from pipeline.errors import FormatError, MuscleBenchError
-from pipeline.io.points import PointsMuscle, polygon_area_mm2, read_library
-from pipeline.model.wireframe import slice_depths
+from pipeline.io.points import PointsMuscle, read_library
 
 #: Resolution of the rest model used for the volume and the preview.
 PREVIEW_LAT = 24
@@ -44,10 +43,13 @@ class LibraryEntry:
     muscle : PointsMuscle or None
         None for a broken file.
     volume_mm3 : float
-        The rest model's ``sum(area * depth)`` when the model builds, else the
-        planes' own areas times their depths; NaN for a broken file.
+        Volume of the rest model's solid (closed surface with its end caps);
+        NaN when the file is broken or the model does not build.
     volume_source : str
-        ``"model"`` or ``"planes"`` (or ``""``).
+        ``"model"``, or ``""`` when there is no volume.
+    rest_length_mm : float
+        Arc length of the rest model's line of action (NaN when it does not
+        build).
     error : str
         Why the file did not load or the model did not build (empty if fine).
     """
@@ -58,6 +60,7 @@ class LibraryEntry:
     volume_mm3: float = float("nan")
     volume_source: str = ""
     error: str = ""
+    rest_length_mm: float = float("nan")
 
     @property
     def n_planes(self) -> int:
@@ -65,18 +68,11 @@ class LibraryEntry:
 
     @property
     def length_mm(self) -> float:
+        """Arc length of the line of action: the rest model's, else the
+        polyline through the planes' centroids."""
+        if np.isfinite(self.rest_length_mm):
+            return self.rest_length_mm
         return float("nan") if self.muscle is None else self.muscle.length_mm
-
-
-def plane_volume_mm3(muscle: PointsMuscle) -> float:
-    """``sum(area * depth)`` of the measured planes: each plane's polygon area
-    times the length it owns along the line through the centroids (half-way
-    to its neighbours, thesis 4.5)."""
-    if len(muscle.planes) < 2:
-        return 0.0
-    areas = np.array([polygon_area_mm2(p.points) for p in muscle.planes])
-    steps = np.linalg.norm(np.diff(muscle.centroids, axis=0), axis=1)
-    return float((areas * slice_depths(np.r_[0.0, np.cumsum(steps)])).sum())
 
 
 def rest_pose(muscle: PointsMuscle, *, lat: int = PREVIEW_LAT, long: int = PREVIEW_LONG):
@@ -103,9 +99,12 @@ def library_entries(folder: str | Path) -> list[LibraryEntry]:
         try:
             from pipeline.model.measures import measure
 
-            entries.append(LibraryEntry(muscle.name, path, muscle, measure(rest_pose(muscle)).volume_mm3, "model"))
+            rest = measure(rest_pose(muscle))
+            entries.append(
+                LibraryEntry(muscle.name, path, muscle, rest.volume_mm3, "model", rest_length_mm=rest.length_mm)
+            )
         except (MuscleBenchError, ImportError) as exc:
-            entries.append(LibraryEntry(muscle.name, path, muscle, plane_volume_mm3(muscle), "planes", f"model: {exc}"))
+            entries.append(LibraryEntry(muscle.name, path, muscle, error=f"model: {exc}"))
     for exc in errors:
         path = Path(exc.path) if isinstance(exc, FormatError) else folder
         entries.append(LibraryEntry(path.stem, path, None, error=str(exc)))
@@ -194,7 +193,7 @@ class LibraryPanel(QWidget):
                 e.name,
                 "" if broken else str(e.n_planes),
                 "" if broken else f"{e.length_mm:.1f}",
-                "" if broken else f"{e.volume_mm3:.0f}" + ("" if e.volume_source == "model" else " (planes)"),
+                "" if broken or e.volume_source != "model" else f"{e.volume_mm3:.0f}",
                 e.error if broken else ("ok" if not e.error else e.error),
             )
             for col, text in enumerate(values):

@@ -1,7 +1,8 @@
 """Plots of a muscle's measures against time, with a playhead.
 
-Three stacked axes: length; total and muscle-only volume; the cross-section
-areas of chosen slices. The curves of one timeline are drawn once into a
+Three stacked axes: the arc length of the line of action; the volume of the
+solid (closed surface with end caps), total and muscle-only; the
+cross-section areas of chosen slices. The curves of one timeline are drawn once into a
 picture by :func:`render_measure_plots`, a pure function (matplotlib's Agg
 canvas, no Qt) that a worker can run: a full matplotlib draw of the three
 axes takes a third of a second or more, which on the GUI thread would stall
@@ -83,7 +84,9 @@ def render_measure_plots(
     title : str
         What is plotted (the muscle's name).
     length_mm, volume_mm3, muscle_volume_mm3 : (F,) ndarray
-        Per frame; NaN where a frame was skipped.
+        Per frame (arc length; volumes of the solid, see
+        :class:`pipeline.model.measures.Measures`); NaN where a frame was
+        skipped.
     areas_mm2 : dict of str to (F,) ndarray
         Cross-section area curves, by label (``"slice 3"``).
     skipped : (F,) bool ndarray, optional
@@ -149,8 +152,8 @@ def render_measure_plots(
             )
     if len(times):
         length_axes.set_xlim(times[0], times[-1] if times[-1] > times[0] else times[0] + 1.0)
-    length_axes.set_ylabel("length (mm)")
-    volume_axes.set_ylabel("volume (cm³)")
+    length_axes.set_ylabel("arc length (mm)")
+    volume_axes.set_ylabel("solid volume (cm³)")
     area_axes.set_ylabel("area (mm²)")
     area_axes.set_xlabel("time (s)")
     length_axes.set_title(title, fontsize=9)

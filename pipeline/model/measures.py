@@ -280,3 +280,15 @@ def pose_mesh(p: Pose, *, caps: bool = True):
     mesh.point_data["tendon"] = tendon
     mesh.point_data["RGB"] = rgb
     return mesh
+
+
+def self_intersecting_faces(mesh) -> int:
+    """How many triangles of a mesh cross another triangle of it (pymeshlab's
+    per-face self-intersection test): 0 for a surface that does not fold."""
+    import pymeshlab
+
+    faces = np.asarray(mesh.faces).reshape(-1, 4)[:, 1:]
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(mesh.points, float), face_matrix=faces.astype(np.int32)))
+    ms.apply_filter("compute_selection_by_self_intersections_per_face")
+    return int(ms.current_mesh().selected_face_number())

@@ -5,8 +5,8 @@ Each measured plane's loop is put in order, oriented counter-clockwise about
 the line of action and started at one reference angle carried from plane to
 plane, so the longitudinal strips do not twist. A closed Cardinal spline
 (alpha 0.5, the thesis' matrix form) through each loop is resampled to LAT
-points at equal distances along its perimeter (the ring lies on the spline,
-so it passes through the measured points). An open Cardinal spline through
+points at equal distances along its perimeter and scaled so the resampled
+slice keeps the measured polygon's area exactly. An open Cardinal spline through
 the planes, per strip, then gives LONG slices from origin (0) to insertion
 (1): every measured plane is one of them, the others spread over the gaps
 in proportion to their lengths, so the rest surface passes through the
@@ -358,9 +358,10 @@ def resample_loop(
     A closed Cardinal spline runs through the loop; it is evaluated densely,
     its arc length inverted, and evaluated again exactly at the parameters of
     equal arc length. The first point is where the spline crosses the ray
-    from ``centre`` along ``reference`` (the outermost crossing). The points
-    lie on the spline, so the resampled ring passes through the measured
-    loop.
+    from ``centre`` along ``reference`` (the outermost crossing). The
+    in-plane radii are then scaled so the polygon's area, projected on
+    ``normal``, equals the measured loop's exactly: the ring's edges then
+    straddle the measured loop instead of cutting inside it.
 
     Parameters
     ----------
@@ -400,11 +401,15 @@ def resample_loop(
     start_arc = np.interp(start, params, arc)
     targets = np.mod(start_arc + perimeter * np.arange(lat) / lat, perimeter)
     ring = _closed_spline(loop, np.interp(targets, arc, params), alpha)
+    rel = ring - centre
+    h = rel @ normal
+    xy = np.stack([rel @ reference, rel @ side], axis=1)
     loop_xy = np.stack([(loop - centre) @ reference, (loop - centre) @ side], axis=1)
-    area_measured = _shoelace(loop_xy)
-    if area_measured <= 0:
+    area_resampled, area_measured = _shoelace(xy), _shoelace(loop_xy)
+    if area_resampled <= 0 or area_measured <= 0:
         raise MuscleBenchError(f"wireframe: expected a plane loop enclosing an area, got {area_measured:.6g} mm^2")
-    return ring
+    scale = np.sqrt(area_measured / area_resampled)
+    return centre + scale * (xy[:, :1] * reference + xy[:, 1:] * side) + h[:, None] * normal
 
 
 # ---------------------------------------------------------------------------

@@ -7,9 +7,11 @@ import pyvista as pv
 
 from pipeline.errors import MuscleBenchError
 from pipeline.io.points import PointsMuscle, write_points
+from pipeline.model.measures import pose_mesh
+from pipeline.model.wireframe import TIP_FRACTION, TIP_SHAPE
 from pipeline.slicing.planes import slice_mesh
 from widgets.area_plot import AreaPlot
-from widgets.library_panel import LibraryPanel, library_entries, plane_volume_mm3
+from widgets.library_panel import LibraryPanel, library_entries, rest_pose
 from widgets.mesh_view import MeshView, loops_polydata
 from widgets.plane_widget import PlaneWidget
 
@@ -99,6 +101,10 @@ def _cylinder_muscle(name: str, radius: float = 5.0, length: float = 40.0, plane
     )
 
 
+def rest_mesh(muscle):
+    return pose_mesh(rest_pose(muscle))
+
+
 def test_library_lists_muscles_and_broken_files(qtbot, tmp_path):
     write_points(tmp_path / "cylinder.points", _cylinder_muscle("cylinder"))
     (tmp_path / "broken.points").write_text("numplanes 1\ntendon 0\noffset\n1 2 x\n")
@@ -107,10 +113,12 @@ def test_library_lists_muscles_and_broken_files(qtbot, tmp_path):
     broken, cyl = entries
     assert broken.muscle is None and "broken.points:4" in broken.error
     assert cyl.n_planes == 9 and cyl.length_mm == pytest.approx(38.0, abs=1e-6)
-    # 9 planes spanning 38 mm of a radius-5 cylinder: pi r^2 * 38
-    assert plane_volume_mm3(cyl.muscle) == pytest.approx(np.pi * 25 * 38, rel=0.01)
+    # 9 planes spanning 38 mm of a radius-5 cylinder, and a tip beyond each end
+    # plane holding half the end area times TIP_FRACTION of the length
+    tips = 2 * TIP_SHAPE * np.pi * 25 * TIP_FRACTION * 38
     assert cyl.volume_source == "model"
-    assert cyl.volume_mm3 == pytest.approx(np.pi * 25 * 38, rel=0.02)
+    assert cyl.volume_mm3 == pytest.approx(np.pi * 25 * 38 + tips, rel=0.005)
+    assert abs(rest_mesh(cyl.muscle).volume) == pytest.approx(cyl.volume_mm3, rel=1e-9)
 
     panel = LibraryPanel()
     qtbot.addWidget(panel)
@@ -121,7 +129,8 @@ def test_library_lists_muscles_and_broken_files(qtbot, tmp_path):
     panel.show_model("cylinder")
     model = panel.preview.layer_data("model")
     assert "RGB" in model.point_data
-    np.testing.assert_allclose(model.bounds[4:], (-19, 19), atol=0.05)
+    apex = 19 + 3 * TIP_SHAPE * TIP_FRACTION * 38  # the end caps beyond the end planes
+    np.testing.assert_allclose(model.bounds[4:], (-apex, apex), atol=0.05)
     with pytest.raises(MuscleBenchError, match="broken.points"):
         panel.show_model("broken")
     panel.close_panel()

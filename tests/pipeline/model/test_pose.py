@@ -44,26 +44,57 @@ def test_rest_pose_reproduces_rest_wireframe(wireframes, mode):
         assert np.abs(q.vertices - wf.vertices).max() < 1e-9
 
 
-def test_discrete_volume_kept_over_stretches_thesis_mode(wireframes):
+def test_thesis_mode_keeps_its_discrete_volume_over_stretches(wireframes):
+    """Thesis 4.5: sum(area * depth) is what the thesis' bulge keeps."""
     stack = stack_wireframes(wireframes)
-    rest = np.array(
-        [
-            m.volume_mm3
-            for m in measure_stack(pose_stack(stack, stack.origin, [w.insertion for w in wireframes], mode="thesis"))
-        ]
-    )
+
+    def discrete(insertions):
+        poses = pose_stack(stack, stack.origin, insertions, mode="thesis")
+        return np.array([np.sum(m.areas * m.depths) for m in measure_stack(poses)])
+
+    rest = discrete([w.insertion for w in wireframes])
     for f in (0.5, 0.8, 1.2, 1.5):
-        ins = np.array([_stretched(w, f)[1] for w in wireframes])
-        vols = np.array([m.volume_mm3 for m in measure_stack(pose_stack(stack, stack.origin, ins, mode="thesis"))])
+        vols = discrete(np.array([_stretched(w, f)[1] for w in wireframes]))
         assert np.abs(vols / rest - 1).max() < 1e-9
 
 
-def test_closed_surface_volume_within_one_percent(wireframes):
-    for wf in wireframes:
-        rest = measure(pose(wf, wf.origin, wf.insertion, mode="thesis")).surface_volume_mm3
-        for f in (0.7, 1.3):
-            vol = measure(pose(wf, *_stretched(wf, f), mode="thesis")).surface_volume_mm3
-            assert abs(vol / rest - 1) < 0.01
+def _flexed(wf, degrees, *, near="insertion"):
+    """Origin, insertion and insertion rotation of a flex by ``degrees`` about
+    an axis across the line through a pivot a tenth of the length from an end."""
+    line = wf.insertion - wf.origin
+    axis = np.cross(line, np.eye(3)[np.argmin(np.abs(line))])
+    axis /= np.linalg.norm(axis)
+    pivot = wf.insertion - 0.1 * line if near == "insertion" else wf.origin + 0.1 * line
+    r = Rotation.from_rotvec(np.radians(degrees) * axis).as_matrix()
+    return wf.origin, pivot + r @ (wf.insertion - pivot), r
+
+
+def _mesh_volume(p):
+    return abs(pose_mesh(p).volume)
+
+
+def test_default_mode_keeps_the_solid_volume_in_every_pose(wireframes):
+    """The written surface's own volume (pyvista), total and muscle-only."""
+    for wf in wireframes[:4]:
+        rest = pose(wf, wf.origin, wf.insertion)
+        v0, m0 = _mesh_volume(rest), measure(rest).muscle_volume_mm3
+        poses = [pose(wf, *_stretched(wf, f)) for f in (0.6, 1.4)]
+        for near in ("origin", "insertion"):
+            for deg in (60, 120):
+                o, i, r = _flexed(wf, deg, near=near)
+                poses.append(pose(wf, o, i, insertion_rotation=r))
+        poses.append(pose(wf, wf.origin, wf.insertion, origin_rotation=rz(60), insertion_rotation=rz(-60)))
+        for p in poses:
+            assert _mesh_volume(p) == pytest.approx(v0, rel=1e-6), (wf.name, p.warnings)
+            assert measure(p).muscle_volume_mm3 == pytest.approx(m0, rel=1e-6)
+
+
+def test_thesis_mode_loses_volume_in_flexion(wireframes):
+    wf = wireframes[0]
+    o, i, r = _flexed(wf, 90)
+    thesis = _mesh_volume(pose(wf, o, i, insertion_rotation=r, mode="thesis"))
+    rest = _mesh_volume(pose(wf, wf.origin, wf.insertion, mode="thesis"))
+    assert thesis < 0.97 * rest
 
 
 def test_surface_volume_matches_pyvista_and_mass(wireframes):
@@ -72,20 +103,23 @@ def test_surface_volume_matches_pyvista_and_mass(wireframes):
     m = measure(p, density_g_cm3=1.0)
     mesh = pose_mesh(p)
     assert mesh.n_open_edges == 0
-    assert m.surface_volume_mm3 == pytest.approx(mesh.volume, rel=1e-9)
-    assert m.mass_g == pytest.approx(m.surface_volume_mm3 * 1e-3, rel=1e-12)
-    weights = m.slice_volumes / m.slice_volumes.sum()
-    assert np.linalg.norm(m.centre_of_mass - weights @ m.line_of_action) < 0.01 * p.length_mm
+    assert m.volume_mm3 == pytest.approx(mesh.volume, rel=1e-9)
+    assert m.volume_mm3 == pytest.approx(m.slab_volumes.sum(), rel=1e-12)
+    assert m.mass_g == pytest.approx(m.volume_mm3 * 1e-3, rel=1e-12)
+    weights = m.slab_volumes / m.slab_volumes.sum()
+    mids = 0.5 * (m.line_of_action[1:] + m.line_of_action[:-1])
+    assert np.linalg.norm(m.centre_of_mass - weights @ mids) < 0.01 * p.length_mm
     assert np.all(np.linalg.eigvalsh(m.inertia_g_mm2) > 0)
 
 
-@pytest.mark.parametrize("mode", ["default", "thesis"])
-def test_muscle_only_volume_kept(wireframes, mode):
-    for wf in wireframes:
-        rest = measure(pose(wf, wf.origin, wf.insertion, mode=mode)).muscle_volume_mm3
-        for f in (0.5, 0.7, 1.3, 1.5):
-            vol = measure(pose(wf, *_stretched(wf, f), mode=mode)).muscle_volume_mm3
-            assert vol == pytest.approx(rest, rel=1e-9)
+def test_length_is_the_arc_of_the_line_of_action(wireframes):
+    wf = wireframes[0]
+    o, i, r = _flexed(wf, 90)
+    p = pose(wf, o, i, insertion_rotation=r)
+    arc = np.linalg.norm(np.diff(p.centres, axis=0), axis=1).sum()
+    assert p.length_mm == pytest.approx(arc, rel=2e-3)
+    assert p.chord_mm == pytest.approx(np.linalg.norm(i - o))
+    assert p.length_mm > p.chord_mm * 1.02  # the bent line is longer than its chord
 
 
 def test_pure_tendon_keeps_geometry_and_spacing_in_default_mode(wireframes):
@@ -108,7 +142,8 @@ def test_tendons_longer_than_the_muscle_warn_and_scale(wireframes):
     p = pose(wf, *_stretched(wf, 0.05))
     assert p.warnings and "do not fit" in p.warnings[0]
     assert np.all(np.diff(p.positions) > 0)
-    assert p.positions[-1] == pytest.approx(0.05 * wf.rest_length_mm)
+    assert p.positions[-1] == pytest.approx(p.length_mm)
+    assert p.chord_mm == pytest.approx(0.05 * wf.rest_length_mm)
 
 
 def _z_muscle():
@@ -117,41 +152,39 @@ def _z_muscle():
     return build_wireframe(m, lat=16, long=11)
 
 
-def test_euler_and_slerp_agree_for_twist_about_the_line():
+def test_ends_keep_their_orientation_unless_rotated():
     wf = _z_muscle()
-    axis = wf.rest_direction
-    ro = Rotation.from_rotvec(axis * np.radians(10)).as_matrix()
-    ri = Rotation.from_rotvec(axis * np.radians(60)).as_matrix()
-    a = pose(wf, wf.origin, wf.insertion, origin_rotation=ro, insertion_rotation=ri, mode="thesis")
-    b = pose(wf, wf.origin, wf.insertion, origin_rotation=ro, insertion_rotation=ri, mode="default")
-    # Euler angles of a twist about a general axis are not linear in the
-    # angle, so the two agree only at the ends and near the line's axis;
-    # about a world axis they agree everywhere:
-    assert np.abs(a.vertices[[0, -1]] - b.vertices[[0, -1]]).max() < 1e-9
-    a = pose(wf, wf.origin, wf.insertion, origin_rotation=rz(10), insertion_rotation=rz(60), mode="thesis")
-    b = pose(wf, wf.origin, wf.insertion, origin_rotation=rz(10), insertion_rotation=rz(60), mode="default")
-    assert np.abs(a.rotations - b.rotations).max() < 1e-12
+    o, i, r = _flexed(wf, 60)
+    p = pose(wf, o, i, insertion_rotation=r)
+    np.testing.assert_allclose(p.rotations[0], np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(p.rotations[-1], r, atol=1e-12)
+    q = pose(wf, *_stretched(wf, 1.3))
+    np.testing.assert_allclose(q.rotations[[0, -1]], np.stack([np.eye(3)] * 2), atol=1e-12)
+    ro, ri = rz(10), rz(60)
+    t = pose(wf, wf.origin, wf.insertion, origin_rotation=ro, insertion_rotation=ri)
+    np.testing.assert_allclose(t.rotations[0], ro, atol=1e-12)
+    np.testing.assert_allclose(t.rotations[-1], ri, atol=1e-12)
 
 
 def test_slerp_takes_the_short_way_across_180_degrees_where_euler_jumps():
     wf = _z_muscle()
     ro, ri = rz(170), rz(-170)
-    slerp = pose(wf, wf.origin, wf.insertion, origin_rotation=ro, insertion_rotation=ri)
     euler = pose(wf, wf.origin, wf.insertion, origin_rotation=ro, insertion_rotation=ri, mode="thesis")
-    f = slerp.positions / slerp.length_mm
+    twist = [Rotation.from_rotvec(np.radians(d) * wf.rest_direction).as_matrix() for d in (170, -170)]
+    slerp = pose(wf, wf.origin, wf.insertion, origin_rotation=twist[0], insertion_rotation=twist[1])
+    f = euler.positions / euler.chord_mm
     mid = int(np.argmin(np.abs(f - 0.5)))
-    angle_slerp = Rotation.from_matrix(slerp.rotations[mid]).as_euler("xyz", degrees=True)[2]
     angle_euler = Rotation.from_matrix(euler.rotations[mid]).as_euler("xyz", degrees=True)[2]
-    # slerp: 170 -> 180 -> -170 (20 degrees in all); Euler: 170 -> 0 -> -170 (340)
-    assert abs((angle_slerp - (170 + 20 * f[mid]) + 180) % 360 - 180) < 1e-6
+    # Euler: 170 -> 0 -> -170 (340 degrees); the default takes 20 degrees in all
     assert abs(angle_euler - (170 - 340 * f[mid])) < 1e-6
-    steps = np.degrees(
-        [
-            np.arccos(np.clip((np.trace(a.T @ b) - 1) / 2, -1, 1))
-            for a, b in zip(slerp.rotations[:-1], slerp.rotations[1:])
-        ]
-    )
-    assert steps.max() < 5.0
+
+    def steps(rotations):
+        return np.degrees(
+            [np.arccos(np.clip((np.trace(a.T @ b) - 1) / 2, -1, 1)) for a, b in zip(rotations[:-1], rotations[1:])]
+        )
+
+    assert steps(slerp.rotations).sum() < 30.0
+    assert steps(euler.rotations).sum() > 300.0
 
 
 def test_normals_point_outward_everywhere(wireframes):

@@ -98,12 +98,14 @@ def test_zero_length_frame_is_skipped_with_a_warning(tmp_path):
 
 def test_muscle_series_keeps_volume_and_matches_frames():
     scene = small_scene(trajectory="stretch:1:0.6")
-    name = scene.chosen[0]  # no tendon: every slice bulges, volume is kept exactly
+    name = scene.chosen[0]
     series = scene.muscle_series(name, slices=[0, 3])
-    np.testing.assert_allclose(series["volume_mm3"], series["volume_mm3"][0], rtol=1e-9)
+    np.testing.assert_allclose(series["volume_mm3"], series["volume_mm3"][0], rtol=1e-6)
     frame = scene.frame(2)
     k = scene.chosen.index(name)
-    assert series["length_mm"][2] == pytest.approx(np.linalg.norm(frame.poses.insertions[k] - frame.poses.origins[k]))
+    assert series["volume_mm3"][2] == pytest.approx(abs(pose_mesh(frame.poses.poses[k]).volume), rel=1e-9)
+    assert series["length_mm"][2] == pytest.approx(frame.poses.lengths[k])
+    assert series["chord_mm"][2] == pytest.approx(np.linalg.norm(frame.poses.insertions[k] - frame.poses.origins[k]))
     assert series["area 3"][2] > series["area 3"][0]  # shortening bulges the belly
 
 
@@ -253,8 +255,12 @@ def test_measures_csv_has_a_row_per_frame_and_muscle(tmp_path):
     assert len(rows) == 3 * 3
     for r in rows:
         k = int(r["frame"])
-        assert float(r["length_mm"]) == pytest.approx(scene.end_paths(r["muscle"]).lengths[k], rel=1e-6)
+        assert float(r["chord_mm"]) == pytest.approx(scene.end_paths(r["muscle"]).lengths[k], rel=1e-6)
+        assert float(r["length_mm"]) >= float(r["chord_mm"]) - 1e-6
         assert r["skipped"] == "0"
+    series = {n: scene.muscle_series(n) for n in scene.chosen}
+    for r in rows:
+        assert float(r["volume_mm3"]) == pytest.approx(series[r["muscle"]]["volume_mm3"][int(r["frame"])], rel=1e-6)
 
 
 def test_export_stops_when_cancelled(tmp_path):
