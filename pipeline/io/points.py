@@ -108,6 +108,37 @@ def polygon_area_mm2(points: np.ndarray) -> float:
     return float(np.linalg.norm(vector_area))
 
 
+def crossing_planes(muscle: PointsMuscle) -> list[tuple[int, int]]:
+    """Consecutive planes that cross each other inside the muscle.
+
+    Each plane's normal is taken towards the next plane's centroid; planes
+    ``i`` and ``i + 1`` cross when a point of ``i + 1`` is not ahead of plane
+    ``i`` or a point of ``i`` is not behind plane ``i + 1``. The solid
+    between such planes folds over, so its volume and any model built on it
+    are wrong there.
+
+    Returns
+    -------
+    list of (int, int)
+        The crossing pairs, origin first.
+    """
+    pairs = []
+    planes = muscle.planes
+    for i in range(len(planes) - 1):
+        a, b = planes[i], planes[i + 1]
+        ca, cb = np.asarray(a.centroid, float), np.asarray(b.centroid, float)
+        na, nb = a.normal, b.normal
+        if na @ (cb - ca) < 0:
+            na = -na
+        if nb @ (cb - ca) < 0:
+            nb = -nb
+        ahead = (np.asarray(b.points, float) - ca) @ na
+        behind = (np.asarray(a.points, float) - cb) @ nb
+        if ahead.min() <= 0.0 or behind.max() >= 0.0:
+            pairs.append((i, i + 1))
+    return pairs
+
+
 # ---------------------------------------------------------------------------
 # Reader
 

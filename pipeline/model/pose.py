@@ -28,6 +28,8 @@ from pipeline.model.wireframe import Wireframe, open_spline, placement_coefficie
 MODES = ("default", "thesis")
 #: Curve samples per slice gap for the arc-length tables of the line of action.
 DENSE = 4
+#: Longest Hermite handle of the line of action, in chords.
+MAX_HANDLE = 3.0
 #: Newton steps at most on the bulge, and the relative volume error they stop at.
 VOLUME_STEPS = 8
 VOLUME_TOL = 1e-9
@@ -251,23 +253,30 @@ def hermite_curve(
     tangents ``t0`` and arriving along ``t1`` (all (M, 3)), at parameters
     ``sigma`` (M, N) in [0, 1]; returns (M, N, 3).
 
-    The tangents' length ``chord * 2 tan(theta / 4) / sin(theta / 2)``
-    (theta the angle between them) makes the curve follow the circular arc
-    that has those end tangents, so a bend spreads evenly over the muscle
-    instead of gathering at the ends.
+    Each end's tangent has the length ``chord / cos(alpha / 2)^2``, alpha
+    the angle between that end's tangent and the chord (at most
+    :data:`MAX_HANDLE` chords): the handle of the circular arc that leaves
+    that end along its tangent and reaches the other end. When both ends
+    make one angle with the chord the curve follows that arc, so a bend
+    spreads over the muscle instead of gathering at the ends.
     """
-    chord = np.linalg.norm(insertions - origins, axis=1)
-    theta = np.arccos(np.clip(np.sum(t0 * t1, axis=1), -1.0, 1.0))
-    safe = np.where(theta > 1e-6, theta, 1.0)
-    factor = np.where(theta > 1e-6, 2.0 * np.tan(safe / 4.0) / np.sin(safe / 2.0), 1.0)
-    mu = (chord * factor)[:, None, None]
+    line = insertions - origins
+    chord = np.linalg.norm(line, axis=1)
+    direction = line / chord[:, None]
+
+    def handle(t):
+        cos_alpha = np.clip(np.sum(t * direction, axis=1), -1.0, 1.0)
+        half = 0.5 * (1.0 + cos_alpha)
+        return (chord * np.minimum(1.0 / np.maximum(half, 1e-12), MAX_HANDLE))[:, None, None]
+
+    mu0, mu1 = handle(t0), handle(t1)
     s = sigma[..., None]
     s2, s3 = s * s, s * s * s
     return (
         (2 * s3 - 3 * s2 + 1) * origins[:, None]
-        + (s3 - 2 * s2 + s) * mu * t0[:, None]
+        + (s3 - 2 * s2 + s) * mu0 * t0[:, None]
         + (-2 * s3 + 3 * s2) * insertions[:, None]
-        + (s3 - s2) * mu * t1[:, None]
+        + (s3 - s2) * mu1 * t1[:, None]
     )
 
 
@@ -417,6 +426,9 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     tangents = centre_tangents(centres)
     hermite = np.array([k not in given for k in range(m)])
     tangents[hermite, 0], tangents[hermite, -1] = t0[hermite], t1[hermite]
+    for k in given:
+        ends = curve[k, [1, -1]] - curve[k, [0, -2]]
+        tangents[k, [0, -1]] = ends / np.linalg.norm(ends, axis=1, keepdims=True)
     fractions = targets / length[:, None]
     base = _rodrigues(fractions[..., None] * twist[:, None]) @ rot_o[:, None]
     carried = np.einsum("msij,msj->msi", base, stack.rest_tangents)

@@ -151,3 +151,59 @@ def write_synthetic_library(
 ) -> list[Path]:
     """Write :func:`make_synthetic_library` as ``folder/<name>.points`` files."""
     return write_library(folder, make_synthetic_library(n, seed=seed, planes=planes, points_per_plane=points_per_plane))
+
+
+def make_oblique_muscle(
+    name: str = "synthetic oblique teres",
+    *,
+    planes: int = 9,
+    length: float = 70.0,
+    radii: tuple[float, float] = (9.0, 6.0),
+    tilts_deg: tuple[float, float] = (5.0, 60.0),
+    points_per_plane: int = 60,
+) -> PointsMuscle:
+    """A tapered elliptic spindle along z cut by planes tilted more and more
+    off its axis, like the thesis' teres minor file (planes 5 to 73 degrees
+    off the line of action); the default tilts stop at 60 degrees, where
+    consecutive planes no longer cross inside the muscle.
+
+    Plane ``k`` passes through the axis at ``z = -k * length / (planes - 1)``
+    and is tilted by ``tilts_deg[0]`` to ``tilts_deg[1]`` about x. Its points
+    are where the plane meets the spindle, whose semi-axes are ``radii``
+    times ``0.35 + 0.65 sin(pi u)^0.8`` at fraction ``u`` of the length
+    (found by fixed-point iteration on each ray from the axis point).
+    """
+    if planes < 2 or points_per_plane < 3:
+        raise MuscleBenchError(
+            f"synthetic library: expected at least 2 planes and 3 points per plane, got {planes} and {points_per_plane}"
+        )
+    result = []
+    tilts = np.radians(np.linspace(tilts_deg[0], tilts_deg[1], planes))
+    theta = 2 * np.pi * np.arange(points_per_plane) / points_per_plane
+    for k, tilt in enumerate(tilts):
+        centre = np.array([0.0, 0.0, -k * length / (planes - 1)])
+        normal = np.array([0.0, np.sin(tilt), -np.cos(tilt)])
+        e1 = np.array([1.0, 0.0, 0.0])
+        e2 = np.cross(normal, e1)
+        direction = np.cos(theta)[:, None] * e1 + np.sin(theta)[:, None] * e2
+        rho = np.full(points_per_plane, radii[1])
+        for _ in range(200):
+            p = centre + rho[:, None] * direction
+            u = np.clip(-p[:, 2] / length, 0.0, 1.0)
+            scale = 0.35 + 0.65 * np.sin(np.pi * u) ** 0.8
+            level = np.hypot(p[:, 0] / (radii[0] * scale), p[:, 1] / (radii[1] * scale))
+            rho = rho / level**0.5
+        ring = centre + rho[:, None] * direction
+        points = np.vstack([ring, ring[:1]])
+        matrix = np.eye(4)
+        matrix[0, :3], matrix[1, :3], matrix[2, :3] = e1, e2, normal
+        result.append(
+            Plane(
+                points=points,
+                offset=points.mean(axis=0),
+                matrix=matrix,
+                centroid=_polygon_centroid(ring, normal),
+                tendon=0.0,
+            )
+        )
+    return PointsMuscle(name=name, planes=result)
