@@ -30,6 +30,9 @@ MODES = ("default", "thesis")
 DENSE = 4
 #: Longest Hermite handle of the line of action, in chords.
 MAX_HANDLE = 3.0
+#: How much further than the slices reach two consecutive slice planes must
+#: meet (see :func:`fan_limited`).
+FAN_MARGIN = 1.5
 #: Newton steps at most on the bulge, and the relative volume error they stop at.
 VOLUME_STEPS = 8
 VOLUME_TOL = 1e-9
@@ -292,8 +295,22 @@ def _rodrigues(rotvec: np.ndarray) -> np.ndarray:
     return np.eye(3) + s * kx + (1.0 - c) * (kx @ kx)
 
 
+def _rotate(rotvec: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Vectors ``v`` (..., 3) turned by rotation vectors (..., 3) (Rodrigues)."""
+    angle = np.linalg.norm(rotvec, axis=-1, keepdims=True)
+    k = np.divide(rotvec, angle, out=np.zeros_like(rotvec), where=angle > 1e-15)
+    c, s = np.cos(angle), np.sin(angle)
+    return v * c + _cross(k, v) * s + k * (np.sum(k * v, axis=-1, keepdims=True) * (1.0 - c))
+
+
 def slab_volumes(
-    rel: np.ndarray, centres_rel: np.ndarray, normals: np.ndarray, cap_heights: np.ndarray, *, areas: bool = False
+    rel: np.ndarray,
+    centres_rel: np.ndarray,
+    normals: np.ndarray,
+    cap_heights: np.ndarray,
+    *,
+    areas: bool = False,
+    nxt: np.ndarray | None = None,
 ):
     """Volume of each slab of closed muscle surfaces, (M, S - 1).
 
@@ -316,8 +333,12 @@ def slab_volumes(
     areas : bool, keyword-only
         Also return the slices' areas (M, S), their fans projected on their
         normals.
+    nxt : (M, 3, S, L) ndarray, optional, keyword-only
+        ``rel`` with every slice's vertices shifted by one (vertex ``l + 1``
+        at ``l``), when the caller has it (a padded grid's view).
     """
-    nxt = np.roll(rel, -1, axis=3)
+    if nxt is None:
+        nxt = np.roll(rel, -1, axis=3)
     fan = _fan_vectors(rel, nxt)
     p00, p01, p10, p11 = rel[:, :, :-1], nxt[:, :, :-1], rel[:, :, 1:], nxt[:, :, 1:]
     d = p01 - p10
@@ -357,6 +378,64 @@ def _along(curve: np.ndarray, arc: np.ndarray, targets: np.ndarray) -> np.ndarra
     p0 = np.take_along_axis(curve, idx[..., None], axis=1)
     p1 = np.take_along_axis(curve, idx[..., None] + 1, axis=1)
     return p0 + frac * (p1 - p0)
+
+
+def _angles_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angles (radians) between unit vectors, by the robust atan2 form."""
+    return np.arctan2(np.linalg.norm(_cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+
+
+def fan_limited(
+    rotations: np.ndarray, centres: np.ndarray, rest_normals: np.ndarray, rest_fan: np.ndarray, radial: np.ndarray
+) -> np.ndarray:
+    """Slice rotations (M, S, 3, 3) whose consecutive planes do not meet
+    inside the muscle where the line of action bends tightly.
+
+    When a slice plane turns by ``phi`` towards direction ``b`` from one
+    slice to the next, a gap ``g`` further on, the two planes meet at about
+    ``g / phi`` from the line on the ``b`` side; the slices reach ``w`` that
+    way (the furthest of their posed vertices, from ``radial`` (M, 3, S, L),
+    offsets from the centres before turning), so they stay apart while
+    ``phi`` is under ``2 arcsin(g / (2 m w))``, ``m`` being :data:`FAN_MARGIN` (or their rest angle, if
+    larger). Where the perpendicular slices of a bend turn faster than that,
+    the slices take the orientations the perpendicular ones have a little
+    earlier or later along the sequence: the turn is shared out, in
+    proportion to the room left, over the gaps that have some (in proportion
+    to the room itself when there is not enough), and the end slices keep
+    theirs. Muscles whose bends need none of this are returned unchanged.
+    """
+    normals = np.einsum("msij,msj->msi", rotations, rest_normals)
+    n0, n1 = normals[:, :-1], normals[:, 1:]
+    phi = _angles_between(n0, n1)
+    towards = n1 - np.sum(n1 * n0, axis=2, keepdims=True) * n0
+    towards /= np.maximum(np.linalg.norm(towards, axis=2, keepdims=True), 1e-15)
+    posed = np.einsum("msij,mjsl->msil", rotations, radial)
+    reach = np.maximum(
+        np.einsum("msil,msi->msl", posed[:, :-1], towards).max(axis=2),
+        np.einsum("msil,msi->msl", posed[:, 1:], towards).max(axis=2),
+    )
+    gap = np.linalg.norm(np.diff(centres, axis=1), axis=2)
+    room = np.maximum(rest_fan, 2.0 * np.arcsin(np.minimum(1.0, gap / (FAN_MARGIN * 2.0 * np.maximum(reach, 1e-9)))))
+    tight = np.any(phi > room, axis=1)
+    if not np.any(tight):
+        return rotations
+    out = rotations.copy()
+    for k in np.flatnonzero(tight):
+        total = phi[k].sum()
+        if room[k].sum() <= total:
+            turn = room[k] * (total / room[k].sum())
+        else:
+            turn = np.minimum(phi[k], room[k])
+            slack = room[k] - turn
+            turn = turn + slack * ((total - turn.sum()) / slack.sum())
+        wanted = np.concatenate([[0.0], np.cumsum(turn)])
+        have = np.concatenate([[0.0], np.cumsum(phi[k])])
+        j = np.clip(np.searchsorted(have, wanted, side="right") - 1, 0, len(phi[k]) - 1)
+        f = np.clip((wanted - have[j]) / np.maximum(phi[k][j], 1e-15), 0.0, 1.0)
+        step = Rotation.from_matrix(np.swapaxes(rotations[k, :-1], 1, 2) @ rotations[k, 1:]).as_rotvec()
+        out[k] = rotations[k, j] @ _rodrigues(f[:, None] * step[j])
+        out[k, 0], out[k, -1] = rotations[k, 0], rotations[k, -1]
+    return out
 
 
 def _path_curves(paths, m: int, origins: np.ndarray, insertions: np.ndarray, n: int, names) -> dict[int, np.ndarray]:
@@ -405,8 +484,7 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     t1 = np.einsum("mij,mj->mi", rot_i, stack.rest_tangents[:, -1])
     twist = Rotation.from_matrix(rot_i @ np.swapaxes(rot_o, 1, 2)).as_rotvec()
     sigma = stack.dense_sigma
-    offsets = np.einsum("mij,mnj->mni", rot_o, stack.dense_offsets)
-    offsets = np.einsum("mnij,mnj->mni", _rodrigues(sigma[..., None] * twist[:, None]), offsets)
+    offsets = _rotate(sigma[..., None] * twist[:, None], np.einsum("mij,mnj->mni", rot_o, stack.dense_offsets))
     curve = hermite_curve(o, i, t0, t1, sigma) + offsets
     given = _path_curves(paths, m, o, i, sigma.shape[1], names)
     for k, c in given.items():
@@ -433,16 +511,20 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     base = _rodrigues(fractions[..., None] * twist[:, None]) @ rot_o[:, None]
     carried = np.einsum("msij,msj->msi", base, stack.rest_tangents)
     rotations = rotation_between(carried.reshape(-1, 3), tangents.reshape(-1, 3)).reshape(m, n_long, 3, 3) @ base
+    depth_ratio = slice_depths(stack.arc_positions) / slice_depths(targets)
+    scales = bulge_scales(depth_ratio, stack.tendon, "default")
+    rotations = fan_limited(
+        rotations, centres, stack.rest_normals, stack.rest_fan, stack.radial * scales[:, None, :, None]
+    )
     centres_rel = centres - o[:, None, :]
     axial = np.swapaxes(rotations @ np.swapaxes(stack.axial, 1, 2), 1, 2)
     radial = np.swapaxes(rotations @ np.swapaxes(stack.radial, 1, 2), 1, 2)
     axial += np.swapaxes(centres_rel, 1, 2)[..., None]
     normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
-    depth_ratio = slice_depths(stack.arc_positions) / slice_depths(targets)
-    scales = bulge_scales(depth_ratio, stack.tendon, "default")
     shape = scales * (1.0 - stack.tendon)
     target = stack.rest_slab_volumes.sum(axis=1)
-    correction = np.zeros(m)
+    warm = out is not None and out.stack is stack and out.mode == "default"
+    correction = out.bulge_correction.copy() if warm else np.zeros(m)
     if out is not None and out.stack is stack:
         ext, grid, normal_grid = out.relative, out.grid, out.normal_grid
     else:
@@ -453,7 +535,10 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
         factors = scales + correction[:, None] * shape
         np.multiply(factors[:, None, :, None], radial, out=inner)
         inner += axial
-        volumes, areas = slab_volumes(inner, centres_rel, normals, stack.cap_heights, areas=True)
+        ext[:, :, 1:-1, -1] = inner[:, :, :, 0]
+        volumes, areas = slab_volumes(
+            inner, centres_rel, normals, stack.cap_heights, areas=True, nxt=ext[:, :, 1:-1, 2:]
+        )
         total = volumes.sum(axis=1)
         error = np.abs(total / target - 1.0)
         if error.max() < VOLUME_TOL:
@@ -489,6 +574,7 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
         warnings=tuple(tuple(w) for w in warnings),
         lengths=length,
         slab_volumes=volumes,
+        bulge_correction=correction,
     )
 
 
@@ -545,6 +631,7 @@ class WireframeStack:
     rest_slab_volumes: np.ndarray
     slab_tendon: np.ndarray
     rest_crossing: np.ndarray
+    rest_fan: np.ndarray
 
     @property
     def names(self) -> list[str]:
@@ -625,6 +712,7 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         rest_slab_volumes=slabs,
         slab_tendon=0.5 * (tendon[:, 1:] + tendon[:, :-1]),
         rest_crossing=crossing_slices(rest_rel, centres_rel, normals),
+        rest_fan=_angles_between(normals[:, :-1], normals[:, 1:]),
     )
 
 
@@ -736,6 +824,7 @@ class PoseStack:
     warnings: tuple[tuple[str, ...], ...]
     lengths: np.ndarray
     slab_volumes: np.ndarray
+    bulge_correction: np.ndarray | None = None
 
     @property
     def cap_points(self) -> np.ndarray:
