@@ -204,7 +204,7 @@ def slicing_accuracy(
     boundary = np.array([np.linalg.norm(s.centroid - boundary_mean(s.points)) for s in result.slices])
     convex = np.array([is_convex(s.points, s.normal, s.area_mm2, tol=convex_tol) for s in result.slices])
     wireframe = build_wireframe(result.to_muscle(name), lat=lat, long=long)
-    model_volume = measure(pose(wireframe, wireframe.origin, wireframe.insertion)).surface_volume_mm3
+    model_volume = measure(pose(wireframe, wireframe.origin, wireframe.insertion)).volume_mm3
     return {
         "muscle": name,
         "triangles": int(surface.n_cells),

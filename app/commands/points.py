@@ -6,7 +6,7 @@ import argparse
 
 from app.cli import add_json_flag, emit
 from pipeline.errors import FormatError, MuscleBenchError
-from pipeline.io.points import PointsMuscle, polygon_area_mm2, read_points
+from pipeline.io.points import PointsMuscle, crossing_planes, polygon_area_mm2, read_points
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -35,6 +35,7 @@ def describe_muscle(muscle: PointsMuscle) -> dict:
             for plane in muscle.planes
         ],
         "length_mm": muscle.length_mm,
+        "crossing_planes": [list(pair) for pair in crossing_planes(muscle)],
     }
 
 
@@ -46,6 +47,8 @@ def _table(files: list[dict]) -> str:
         for i, p in enumerate(f["planes"]):
             c = " ".join(f"{v:9.3f}" for v in p["centroid"])
             out.append(f"  {i:>5} {p['tendon']:>7.3f} {p['points']:>6} {p['area_mm2']:>10.2f}   {c}")
+        for i, j in f["crossing_planes"]:
+            out.append(f"  warning: planes {i} and {j} cross inside the muscle (the solid between them folds)")
     return "\n".join(out)
 
 

@@ -154,15 +154,6 @@ def _fan_vectors(ring: np.ndarray, ring_next: np.ndarray) -> np.ndarray:
     return out
 
 
-def _triple_sum(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """``sum over s, l of a . (b x c)`` per muscle, (M,), by reductions."""
-    total = np.zeros(a.shape[0])
-    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        total += np.einsum("msl,msl,msl->m", a[:, i], b[:, j], c[:, k])
-        total -= np.einsum("msl,msl,msl->m", a[:, i], b[:, k], c[:, j])
-    return total
-
-
 def _extend(grid: np.ndarray) -> np.ndarray:
     """Component-first grids (M, 3, S, L) padded by one slice at each end
     (clamped: a copy of the end slice) and one vertex each side (wrapped)."""
@@ -1085,18 +1076,6 @@ def bulge_scales(depth_ratio: np.ndarray, tendon: np.ndarray, mode: str) -> np.n
     if mode == "thesis":
         return np.sqrt(depth_ratio)
     return np.sqrt(tendon + (1.0 - tendon) * depth_ratio)
-
-
-def muscle_area_fraction(scales: np.ndarray, tendon: np.ndarray, mode: str) -> np.ndarray:
-    """Fraction of each posed slice's area that is muscle.
-
-    The tendon part is ``t`` of the rest area: rigid in default mode (so
-    ``t / scale**2`` of the posed area) and bulging with the rest in thesis
-    mode (``t`` of the posed area).
-    """
-    if mode == "thesis":
-        return 1.0 - tendon
-    return 1.0 - tendon / scales**2
 
 
 @lru_cache(maxsize=64)

@@ -1,13 +1,16 @@
 """Default mode bends instead of folding: oblique planes, curved lines of
 action, given centrelines, crossing slices, the rest surface through the input."""
 
+import json
+
 import numpy as np
 import pytest
 import pyvista as pv
 from scipy.spatial.transform import Rotation
 
+from app.cli import main
 from pipeline.errors import MuscleBenchError
-from pipeline.io.points import Plane, PointsMuscle, crossing_planes
+from pipeline.io.points import Plane, PointsMuscle, crossing_planes, write_points
 from pipeline.model.measures import measure, pose_mesh, self_intersecting_faces
 from pipeline.model.pose import pose, pose_stack, stack_wireframes
 from pipeline.model.synthetic_library import make_oblique_muscle, make_synthetic_library
@@ -130,3 +133,13 @@ def test_crossing_input_planes_are_reported():
     pairs = crossing_planes(muscle)
     assert pairs and all(j == i + 1 for i, j in pairs)
     assert crossing_planes(make_oblique_muscle()) == []
+
+
+def test_points_info_reports_crossing_planes(tmp_path, capsys):
+    path = write_points(tmp_path / "steep.points", make_oblique_muscle("steep", tilts_deg=(5.0, 80.0)))
+    assert main(["points", "info", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "cross inside the muscle" in out
+    assert main(["points", "info", str(path), "--json"]) == 0
+    pairs = json.loads(capsys.readouterr().out)["files"][0]["crossing_planes"]
+    assert pairs == [list(p) for p in crossing_planes(make_oblique_muscle("steep", tilts_deg=(5.0, 80.0)))]
