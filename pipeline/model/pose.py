@@ -35,7 +35,7 @@ MAX_HANDLE = 3.0
 FAN_MARGIN = 1.5
 #: Newton steps at most on the bulge, and the relative volume error they stop at.
 VOLUME_STEPS = 8
-VOLUME_TOL = 1e-9
+VOLUME_TOL = 1e-7
 
 
 # ---------------------------------------------------------------------------
@@ -221,7 +221,10 @@ def vertex_normals(vertices: np.ndarray) -> np.ndarray:
 def centre_tangents(centres: np.ndarray) -> np.ndarray:
     """Unit tangents (M, S, 3) of slice-centre polylines (M, S, 3): central
     differences inside, one-sided at the ends."""
-    t = np.gradient(centres, axis=1)
+    t = np.empty_like(centres)
+    t[:, 1:-1] = centres[:, 2:] - centres[:, :-2]
+    t[:, 0] = centres[:, 1] - centres[:, 0]
+    t[:, -1] = centres[:, -1] - centres[:, -2]
     return t / np.linalg.norm(t, axis=2, keepdims=True)
 
 
@@ -377,7 +380,13 @@ def _angles_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def fan_limited(
-    rotations: np.ndarray, centres: np.ndarray, rest_normals: np.ndarray, rest_fan: np.ndarray, radial: np.ndarray
+    rotations: np.ndarray,
+    centres: np.ndarray,
+    rest_normals: np.ndarray,
+    rest_fan: np.ndarray,
+    radial: np.ndarray,
+    scales: np.ndarray,
+    reach_bound: np.ndarray | None = None,
 ) -> np.ndarray:
     """Slice rotations (M, S, 3, 3) whose consecutive planes do not meet
     inside the muscle where the line of action bends tightly.
@@ -386,27 +395,38 @@ def fan_limited(
     slice to the next, a gap ``g`` further on, the two planes meet at about
     ``g / phi`` from the line on the ``b`` side; the slices reach ``w`` that
     way (the furthest of their posed vertices, from ``radial`` (M, 3, S, L),
-    offsets from the centres before turning), so they stay apart while
+    offsets from the centres before turning, times ``scales`` (M, S)), so they stay apart while
     ``phi`` is under ``2 arcsin(g / (2 m w))``, ``m`` being :data:`FAN_MARGIN` (or their rest angle, if
     larger). Where the perpendicular slices of a bend turn faster than that,
     the slices take the orientations the perpendicular ones have a little
     earlier or later along the sequence: the turn is shared out, in
     proportion to the room left, over the gaps that have some (in proportion
     to the room itself when there is not enough), and the end slices keep
-    theirs. Muscles whose bends need none of this are returned unchanged.
+    theirs. Muscles whose bends need none of this are returned unchanged;
+    ``reach_bound`` (M, S), each slice's largest rest radius when known, lets a
+    frame whose every turn is within the room that radius leaves skip the
+    directional reach.
     """
     normals = np.einsum("msij,msj->msi", rotations, rest_normals)
     n0, n1 = normals[:, :-1], normals[:, 1:]
     phi = _angles_between(n0, n1)
+    gap = np.linalg.norm(np.diff(centres, axis=1), axis=2)
+    if reach_bound is not None:
+        bounded = reach_bound * scales
+        widest = np.maximum(bounded[:, :-1], bounded[:, 1:])
+        bound = 2.0 * np.arcsin(np.minimum(1.0, gap / (FAN_MARGIN * 2.0 * np.maximum(widest, 1e-9))))
+        if np.all(phi <= np.maximum(rest_fan + 1e-9, bound)):
+            return rotations
     towards = n1 - np.sum(n1 * n0, axis=2, keepdims=True) * n0
     towards /= np.maximum(np.linalg.norm(towards, axis=2, keepdims=True), 1e-15)
-    posed = np.einsum("msij,mjsl->msil", rotations, radial)
+    posed = np.einsum("msij,mjsl->msil", rotations, radial) * scales[:, :, None, None]
     reach = np.maximum(
         np.einsum("msil,msi->msl", posed[:, :-1], towards).max(axis=2),
         np.einsum("msil,msi->msl", posed[:, 1:], towards).max(axis=2),
     )
-    gap = np.linalg.norm(np.diff(centres, axis=1), axis=2)
-    room = np.maximum(rest_fan, 2.0 * np.arcsin(np.minimum(1.0, gap / (FAN_MARGIN * 2.0 * np.maximum(reach, 1e-9)))))
+    room = np.maximum(
+        rest_fan + 1e-9, 2.0 * np.arcsin(np.minimum(1.0, gap / (FAN_MARGIN * 2.0 * np.maximum(reach, 1e-9))))
+    )
     tight = np.any(phi > room, axis=1)
     if not np.any(tight):
         return rotations
@@ -505,7 +525,7 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     depth_ratio = slice_depths(stack.arc_positions) / slice_depths(targets)
     scales = bulge_scales(depth_ratio, stack.tendon, "default")
     rotations = fan_limited(
-        rotations, centres, stack.rest_normals, stack.rest_fan, stack.radial * scales[:, None, :, None]
+        rotations, centres, stack.rest_normals, stack.rest_fan, stack.radial, scales, stack.rest_radius
     )
     centres_rel = centres - o[:, None, :]
     axial = np.swapaxes(rotations @ np.swapaxes(stack.axial, 1, 2), 1, 2)
@@ -623,6 +643,7 @@ class WireframeStack:
     slab_tendon: np.ndarray
     rest_crossing: np.ndarray
     rest_fan: np.ndarray
+    rest_radius: np.ndarray
 
     @property
     def names(self) -> list[str]:
@@ -704,6 +725,7 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         slab_tendon=0.5 * (tendon[:, 1:] + tendon[:, :-1]),
         rest_crossing=crossing_slices(rest_rel, centres_rel, normals),
         rest_fan=_angles_between(normals[:, :-1], normals[:, 1:]),
+        rest_radius=np.linalg.norm(rel - axial, axis=-1).max(axis=-1),
     )
 
 

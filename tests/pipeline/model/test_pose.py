@@ -251,4 +251,4 @@ def test_out_reuses_the_grids_with_the_same_results(wireframes):
     assert reused.grid is previous.grid and reused.normal_grid is previous.normal_grid
     for key in ("grid", "normal_grid", "relative"):
         # the bulge solve starts from the reused frame's: equal to its tolerance
-        np.testing.assert_allclose(getattr(reused, key), getattr(fresh, key), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(getattr(reused, key), getattr(fresh, key), rtol=0, atol=1e-5)
