@@ -534,8 +534,7 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
     shape = scales * (1.0 - stack.tendon)
     target = stack.rest_slab_volumes.sum(axis=1)
-    warm = out is not None and out.stack is stack and out.mode == "default"
-    correction = out.bulge_correction.copy() if warm else np.zeros(m)
+    correction = np.zeros(m)
     if out is not None and out.stack is stack:
         ext, grid, normal_grid = out.relative, out.grid, out.normal_grid
     else:
@@ -585,7 +584,6 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
         warnings=tuple(tuple(w) for w in warnings),
         lengths=length,
         slab_volumes=volumes,
-        bulge_correction=correction,
     )
 
 
@@ -614,7 +612,18 @@ def _volume_slope(volumes: np.ndarray, areas: np.ndarray, scales: np.ndarray, sh
 class WireframeStack:
     """Wireframes of one resolution stacked on a leading muscle axis (M),
     holding only what posing reads. Grids are component-first, (M, 3, S, L),
-    so every coordinate of a muscle is one contiguous block."""
+    so every coordinate of a muscle is one contiguous block.
+
+    Default mode reads: each vertex's offset from its slice centre split
+    along the rest line's tangent (``axial``) and across it (``radial``,
+    what bulging scales), the rest tangents, the slices' parameters on the
+    rest line (``sigma``) and the line's bow off its rest Hermite curve at
+    :data:`DENSE` samples per gap (``dense_offsets``), the slices' arc
+    positions and the line's arc length, the contraction solved in arc
+    length (``arc_placement``), the end caps' heights, every slab's rest
+    volume and tendon share, which slice pairs already cross at rest, the
+    rest angles between consecutive slices and each slice's largest radius.
+    """
 
     wireframes: tuple[Wireframe, ...]
     in_plane: np.ndarray
@@ -819,7 +828,12 @@ class Pose:
 class PoseStack:
     """Poses of stacked muscles. Grids are component-first (M, 3, S, L);
     ``relative`` is the grid relative to each muscle's new origin, padded as
-    :func:`_extend` does (what normals and measures read)."""
+    :func:`_extend` does (what normals and measures read). ``positions``
+    are arc lengths along the line of action in default mode (distances
+    along the straight line in thesis mode), ``lengths`` (M,) the line's arc
+    lengths and ``slab_volumes`` (M, S - 1) the closed surfaces' slabs
+    (:func:`slab_volumes`).
+    """
 
     stack: WireframeStack
     mode: str
@@ -837,7 +851,6 @@ class PoseStack:
     warnings: tuple[tuple[str, ...], ...]
     lengths: np.ndarray
     slab_volumes: np.ndarray
-    bulge_correction: np.ndarray | None = None
 
     @property
     def cap_points(self) -> np.ndarray:

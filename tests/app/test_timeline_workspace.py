@@ -212,8 +212,8 @@ def test_zero_length_frame_shows_a_warning_on_the_timeline(workspace, tmp_path):
     ws.bar.seek(10)  # exactly the middle keyframe: origin meets insertion
     assert ws.last_frame.skipped
     assert "skipped" in ws.bar.warning_label.text() and name in ws.bar.warning_label.text()
-    ws.bar.seek(9)
-    assert ws.bar.warning_label.text() == ""
+    ws.bar.seek(9)  # a tenth of its length: posed (its slices may crowd, with a warning of their own)
+    assert "skipped" not in ws.bar.warning_label.text()
     assert drawn.shape == surface_points(ws).shape
 
 

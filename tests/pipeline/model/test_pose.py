@@ -239,7 +239,7 @@ def test_points_file_loads_poses_and_writes_back(tmp_path):
     assert again.rest_length_mm == pytest.approx(p.length_mm, rel=1e-6)
 
 
-def test_out_reuses_the_grids_with_the_same_results(wireframes):
+def test_out_reuses_the_grids_with_identical_results(wireframes):
     from pipeline.model.pose import pose_stack, stack_wireframes
 
     stack = stack_wireframes(wireframes)
@@ -250,5 +250,4 @@ def test_out_reuses_the_grids_with_the_same_results(wireframes):
     reused = pose_stack(stack, origins, ends[1.2], out=previous)
     assert reused.grid is previous.grid and reused.normal_grid is previous.normal_grid
     for key in ("grid", "normal_grid", "relative"):
-        # the bulge solve starts from the reused frame's: equal to its tolerance
-        np.testing.assert_allclose(getattr(reused, key), getattr(fresh, key), rtol=0, atol=1e-5)
+        np.testing.assert_array_equal(getattr(reused, key), getattr(fresh, key))
