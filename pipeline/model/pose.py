@@ -387,6 +387,7 @@ def fan_limited(
     radial: np.ndarray,
     scales: np.ndarray,
     reach_bound: np.ndarray | None = None,
+    axial: np.ndarray | None = None,
 ) -> np.ndarray:
     """Slice rotations (M, S, 3, 3) whose consecutive planes do not meet
     inside the muscle where the line of action bends tightly.
@@ -395,7 +396,8 @@ def fan_limited(
     slice to the next, a gap ``g`` further on, the two planes meet at about
     ``g / phi`` from the line on the ``b`` side; the slices reach ``w`` that
     way (the furthest of their posed vertices, from ``radial`` (M, 3, S, L),
-    offsets from the centres before turning, times ``scales`` (M, S)), so they stay apart while
+    offsets from the centres across the line before turning, times
+    ``scales`` (M, S), plus ``axial``, the offsets along it), so they stay apart while
     ``phi`` is under ``2 arcsin(g / (2 m w))``, ``m`` being :data:`FAN_MARGIN` (or their rest angle, if
     larger). Where the perpendicular slices of a bend turn faster than that,
     the slices take the orientations the perpendicular ones have a little
@@ -403,7 +405,7 @@ def fan_limited(
     proportion to the room left, over the gaps that have some (in proportion
     to the room itself when there is not enough), and the end slices keep
     theirs. Muscles whose bends need none of this are returned unchanged;
-    ``reach_bound`` (M, S), each slice's largest rest radius when known, lets a
+    ``reach_bound`` (M, S), a bound on each slice's reach when known, lets a
     frame whose every turn is within the room that radius leaves skip the
     directional reach.
     """
@@ -412,14 +414,17 @@ def fan_limited(
     phi = _angles_between(n0, n1)
     gap = np.linalg.norm(np.diff(centres, axis=1), axis=2)
     if reach_bound is not None:
-        bounded = reach_bound * scales
+        bounded = reach_bound
         widest = np.maximum(bounded[:, :-1], bounded[:, 1:])
         bound = 2.0 * np.arcsin(np.minimum(1.0, gap / (FAN_MARGIN * 2.0 * np.maximum(widest, 1e-9))))
         if np.all(phi <= np.maximum(rest_fan + 1e-9, bound)):
             return rotations
     towards = n1 - np.sum(n1 * n0, axis=2, keepdims=True) * n0
     towards /= np.maximum(np.linalg.norm(towards, axis=2, keepdims=True), 1e-15)
-    posed = np.einsum("msij,mjsl->msil", rotations, radial) * scales[:, :, None, None]
+    offsets = radial * scales[:, None, :, None]
+    if axial is not None:
+        offsets = offsets + axial
+    posed = np.einsum("msij,mjsl->msil", rotations, offsets)
     reach = np.maximum(
         np.einsum("msil,msi->msl", posed[:, :-1], towards).max(axis=2),
         np.einsum("msil,msi->msl", posed[:, 1:], towards).max(axis=2),
@@ -525,7 +530,14 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     depth_ratio = slice_depths(stack.arc_positions) / slice_depths(targets)
     scales = bulge_scales(depth_ratio, stack.tendon, "default")
     rotations = fan_limited(
-        rotations, centres, stack.rest_normals, stack.rest_fan, stack.radial, scales, stack.rest_radius
+        rotations,
+        centres,
+        stack.rest_normals,
+        stack.rest_fan,
+        stack.radial,
+        scales,
+        stack.rest_radius * np.maximum(scales, 1.0),
+        stack.axial,
     )
     centres_rel = centres - o[:, None, :]
     axial = np.swapaxes(rotations @ np.swapaxes(stack.axial, 1, 2), 1, 2)
@@ -734,7 +746,7 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         slab_tendon=0.5 * (tendon[:, 1:] + tendon[:, :-1]),
         rest_crossing=crossing_slices(rest_rel, centres_rel, normals),
         rest_fan=_angles_between(normals[:, :-1], normals[:, 1:]),
-        rest_radius=np.linalg.norm(rel - axial, axis=-1).max(axis=-1),
+        rest_radius=np.linalg.norm(rel, axis=-1).max(axis=-1),
     )
 
 
