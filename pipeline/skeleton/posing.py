@@ -261,8 +261,8 @@ class SkeletonFrame:
         The attached muscles posed along their paths, in attachment order.
     opensim_length_mm, length_mm : (M,) ndarray
         OpenSim's path length; the arc length of the line of action.
-    volume_mm3, surface_volume_mm3 : (M,) ndarray
-        Sum of slice area times depth; the closed surface's volume.
+    volume_mm3 : (M,) ndarray
+        The volume of the solid (the closed surface with its end caps).
     wrap_depth_mm : (M,) ndarray
         The deepest any surface vertex lies inside a wrap object of its path (0: none).
     warnings : tuple of str
@@ -274,22 +274,18 @@ class SkeletonFrame:
     opensim_length_mm: np.ndarray
     length_mm: np.ndarray
     volume_mm3: np.ndarray
-    surface_volume_mm3: np.ndarray
     wrap_depth_mm: np.ndarray
     warnings: tuple[str, ...] = ()
 
     def as_dict(self) -> dict:
-        """The frame's coordinates and per-muscle measures, JSON-ready:
-        ``volume_mm3`` is the closed surface's, ``slice_volume_mm3`` the sum
-        of slice area times depth."""
+        """The frame's coordinates and per-muscle measures, JSON-ready."""
         return {
             "coordinates": dict(self.values),
             "muscles": {
                 w.name: {
                     "opensim_length_mm": float(self.opensim_length_mm[m]),
                     "length_mm": float(self.length_mm[m]),
-                    "volume_mm3": float(self.surface_volume_mm3[m]),
-                    "slice_volume_mm3": float(self.volume_mm3[m]),
+                    "volume_mm3": float(self.volume_mm3[m]),
                     "wrap_depth_mm": float(self.wrap_depth_mm[m]),
                 }
                 for m, w in enumerate(self.poses.stack.wireframes)
@@ -441,7 +437,6 @@ class SkeletonRig:
             opensim_length_mm=np.array([skeleton.paths[a.muscle].length_mm for a in self.attachments]),
             length_mm=lengths,
             volume_mm3=np.array([mm.volume_mm3 for mm in measures]),
-            surface_volume_mm3=np.array([mm.surface_volume_mm3 for mm in measures]),
             wrap_depth_mm=depth,
             warnings=tuple(warnings),
         )
