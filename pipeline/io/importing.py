@@ -8,11 +8,12 @@ same and update the pixel size and slice spacing accordingly.
 from __future__ import annotations
 
 import shutil
+import struct
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
+from PIL import Image, UnidentifiedImageError
 
 from pipeline.errors import FormatError, MuscleBenchError
 from pipeline.io.images import (
@@ -89,11 +90,20 @@ def find_sources(src: str | Path, *, raw: bool) -> list[Path]:
 
 
 def _image_size(path: Path) -> tuple[int, int]:
+    """The (width, height) of image ``path``, checked to be whole.
+
+    PIL's ``verify`` reads every chunk of a PNG without decoding its pixels,
+    so a truncated file is caught at import rather than when it is shown.
+    """
     try:
         with Image.open(path) as im:
-            return im.size
-    except (OSError, ValueError):  # not a format PIL reads: let the loader decide
-        return tuple(load_image(path).shape[1::-1])
+            size = im.size
+            im.verify()
+        return size
+    except (OSError, ValueError, SyntaxError, struct.error) as exc:
+        if isinstance(exc, UnidentifiedImageError):  # not a format PIL reads: let the loader decide
+            return tuple(load_image(path).shape[1::-1])
+        raise FormatError(path, None, f"a damaged or incomplete image ({exc})") from None
 
 
 def import_study(
@@ -113,6 +123,29 @@ def import_study(
     if is_raw and params.raw is None:
         raise MuscleBenchError(f"{src}: raw RGB files need their size: give --raw WIDTHxHEIGHT[:planar|:interleaved]")
     files = find_sources(src, raw=is_raw)[:: params.every]
+    made_out, made_images = not out.exists(), not (out / "images").exists()
+    copied: list[Path] = []
+    try:
+        image_files, shape = _copy_images(files, out, params, is_raw, copied)
+        study = _new_study(out, src, name, params, is_raw, image_files, shape)
+    except BaseException:
+        _remove_import(out, made_out, made_images, copied)
+        raise
+    return study
+
+
+def _remove_import(out: Path, made_out: bool, made_images: bool, copied: list[Path]) -> None:
+    """Take away what a failed import wrote: the folders it made, else the files it copied."""
+    if made_out:
+        shutil.rmtree(out, ignore_errors=True)
+        return
+    for path in copied:
+        path.unlink(missing_ok=True)
+    if made_images:
+        shutil.rmtree(out / "images", ignore_errors=True)
+
+
+def _copy_images(files: list[Path], out: Path, params: ImportParams, is_raw: bool, copied: list[Path]):
     (out / "images").mkdir(parents=True, exist_ok=True)
 
     image_files: list[str] = []
@@ -133,10 +166,12 @@ def import_study(
             image = load_raw_rgb(path, params.raw) if is_raw else load_image(path)
             image = image[::2, ::2]
             rel = f"images/slice_{k:04d}.png"
+            copied.append(out / rel)
             save_png(out / rel, image)
             size = (image.shape[1], image.shape[0])
         else:
             rel = f"images/{k:04d}_{path.name}"
+            copied.append(out / rel)
             shutil.copyfile(path, out / rel)
         if shape is None:
             shape = (size[1], size[0])
@@ -146,6 +181,10 @@ def import_study(
             )
         image_files.append(rel)
 
+    return image_files, shape
+
+
+def _new_study(out, src, name, params, is_raw, image_files, shape) -> Study:
     study = Study(
         root=out,
         name=name or src.stem,
