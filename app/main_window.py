@@ -8,7 +8,7 @@ import os
 import sys
 from pathlib import Path
 
-from PySide6.QtCore import QByteArray, QSettings
+from PySide6.QtCore import QByteArray, QSettings, Qt
 from PySide6.QtGui import QAction, QKeySequence
 from PySide6.QtWidgets import (
     QApplication,
@@ -22,12 +22,17 @@ from PySide6.QtWidgets import (
 
 from app.document import StudyDocument
 from app.errors import error_dialog
+from app.shortcuts import shortcut, show_shortcuts
 from app.workspaces import WORKSPACES
 from pipeline.io.study import Study, is_study
 
 ORGANISATION = "MuscleBench"
 APPLICATION = "MuscleBench"
 MAX_RECENT = 8
+#: The smallest window: it fits a 1366x768 laptop screen with a panel and a title bar.
+MINIMUM_SIZE = (1024, 640)
+#: Redo's keys: the one the README names and the one other programs use.
+REDO_KEYS = ("Ctrl+Shift+Z", "Ctrl+Y")
 
 
 def data_dir() -> Path:
@@ -56,6 +61,25 @@ def settings() -> QSettings:
     return QSettings(ORGANISATION, APPLICATION)
 
 
+def recent_studies(s: QSettings | None = None) -> list[str]:
+    """The remembered study folders, most recent first.
+
+    QSettings gives a one-entry list back as a plain string (INI files
+    keep no type), so a string is one entry, not a sequence of characters.
+    """
+    value = (s or settings()).value("recent_studies")
+    if value is None:
+        return []
+    if isinstance(value, str):
+        value = [value]
+    return [str(v) for v in value if v]
+
+
+def uses_slices(ws: QWidget) -> bool:
+    """True when workspace ``ws`` shows one slice of the stack at a time."""
+    return any(c.__name__ == "SlicesWorkspace" for c in type(ws).__mro__)
+
+
 class MainWindow(QMainWindow):
     """The workbench: File menu, one tab per workspace, a status bar that
     tells what is under the cursor."""
@@ -67,6 +91,7 @@ class MainWindow(QMainWindow):
         self.workspaces: list[QWidget] = []
         self.tabs = QTabWidget(self)
         self.tabs.setDocumentMode(True)
+        self.tabs.currentChanged.connect(self._on_tabs_current_changed)
         self.setCentralWidget(self.tabs)
         self.cursor_label = QLabel(self)
         self.statusBar().addPermanentWidget(self.cursor_label)
@@ -94,8 +119,16 @@ class MainWindow(QMainWindow):
         self._add_action(file_menu, "&Quit", self.close, QKeySequence.StandardKey.Quit)
 
         self.edit_menu = self.menuBar().addMenu("&Edit")
+        self.slice_menu = self.menuBar().addMenu("&Slice")
+        self.slice_actions = [
+            self._add_action(
+                self.slice_menu, "&Previous slice", lambda: self._step_slice(-1), shortcut("previous_slice")
+            ),
+            self._add_action(self.slice_menu, "&Next slice", lambda: self._step_slice(1), shortcut("next_slice")),
+        ]
         self.workspace_menus: list = []
         self.help_menu = self.menuBar().addMenu("&Help")
+        self._add_action(self.help_menu, "&Keyboard shortcuts", lambda: show_shortcuts(self), shortcut("shortcuts"))
         self._add_action(self.help_menu, "&About MuscleBench", self._on_about_triggered)
 
     def _add_action(self, menu, text, slot, shortcut=None) -> QAction:
@@ -108,35 +141,61 @@ class MainWindow(QMainWindow):
 
     # -- study ------------------------------------------------------------
     def set_study(self, study: Study) -> None:
-        """Show ``study`` in every workspace and remember it."""
+        """Show ``study`` in every workspace and remember it.
+
+        The new workspaces are built before the old ones close, so a study
+        that cannot be shown (a slice image that does not decode) raises
+        and leaves the current study open as it was.
+        """
+        document = StudyDocument(study, self)
+        built: list[QWidget] = []
+        try:
+            for module_name, class_name in WORKSPACES:
+                cls = getattr(importlib.import_module(module_name), class_name)
+                built.append(cls(document, self.tabs))
+        except BaseException:
+            for ws in built:
+                if hasattr(ws, "close_workspace"):
+                    ws.close_workspace()
+                ws.deleteLater()
+            document.deleteLater()
+            raise
+
         for ws in self.workspaces:
             if hasattr(ws, "close_workspace"):
                 ws.close_workspace()
+        self.tabs.blockSignals(True)
         self.tabs.clear()
+        self.tabs.blockSignals(False)
+        for ws in self.workspaces:
+            ws.deleteLater()
         for menu in self.workspace_menus:
             self.menuBar().removeAction(menu.menuAction())
         self.workspace_menus = []
         self.edit_menu.clear()
-        self.workspaces = []
+        if self.document is not None:
+            self.document.deleteLater()
+        self.document = document
+        self.workspaces = built
 
-        self.document = StudyDocument(study, self)
-        undo = self.document.undo_stack.createUndoAction(self, "&Undo")
+        undo = document.undo_stack.createUndoAction(document, "&Undo")
         undo.setShortcut(QKeySequence.StandardKey.Undo)
-        redo = self.document.undo_stack.createRedoAction(self, "&Redo")
-        redo.setShortcuts([QKeySequence("Ctrl+Shift+Z"), QKeySequence.StandardKey.Redo])
+        redo = document.undo_stack.createRedoAction(document, "&Redo")
+        redo.setShortcuts([QKeySequence(k) for k in REDO_KEYS])
         self.edit_menu.addActions([undo, redo])
-        self.document.message.connect(lambda text: self.statusBar().showMessage(text, 8000))
+        document.message.connect(lambda text: self.statusBar().showMessage(text, 8000))
 
-        for module_name, class_name in WORKSPACES:
-            cls = getattr(importlib.import_module(module_name), class_name)
-            ws = cls(self.document, self.tabs)
-            self.workspaces.append(ws)
-            self.tabs.addTab(ws, getattr(ws, "title", class_name))
+        for ws in built:
+            ws.setFocusPolicy(Qt.FocusPolicy.ClickFocus)
+            if uses_slices(ws):
+                ws.setFocusProxy(ws.view)
+            self.tabs.addTab(ws, getattr(ws, "title", type(ws).__name__))
             if hasattr(ws, "statusText"):
                 ws.statusText.connect(lambda text, ws=ws: self._on_workspace_status(ws, text))
             for menu in getattr(ws, "menus", lambda: [])():
                 self.menuBar().insertMenu(self.help_menu.menuAction(), menu)
                 self.workspace_menus.append(menu)
+        self._on_tabs_current_changed(self.tabs.currentIndex())
         synthetic = "  [synthetic]" if study.synthetic else ""
         self.setWindowTitle(f"{study.name}{synthetic} - MuscleBench")
         self.statusBar().showMessage(
@@ -145,6 +204,28 @@ class MainWindow(QMainWindow):
             10000,
         )
         self._remember(study.root)
+
+    def _on_tabs_current_changed(self, index: int) -> None:
+        ws = self.tabs.widget(index)
+        on = ws is not None and uses_slices(ws)
+        for action in self.slice_actions:
+            action.setEnabled(on)
+        if ws is not None:
+            ws.setFocus(Qt.FocusReason.OtherFocusReason)
+
+    def _step_slice(self, step: int) -> None:
+        if self.document is not None:
+            self.document.step_slice(step)
+
+    def keyPressEvent(self, event) -> None:
+        """Up and Down step the slices wherever in a slice workspace no widget took them."""
+        ws = self.tabs.currentWidget()
+        step = {Qt.Key.Key_Up: -1, Qt.Key.Key_Down: 1}.get(event.key())
+        if step is not None and ws is not None and uses_slices(ws) and not event.modifiers():
+            self._step_slice(step)
+            event.accept()
+            return
+        super().keyPressEvent(event)
 
     def _on_workspace_status(self, ws: QWidget, text: str) -> None:
         if self.tabs.currentWidget() is ws:
@@ -165,13 +246,13 @@ class MainWindow(QMainWindow):
     def _remember(self, root: Path) -> None:
         s = settings()
         root = str(Path(root).resolve())
-        recent = [r for r in (s.value("recent_studies") or []) if r != root]
+        recent = [r for r in recent_studies(s) if r != root]
         s.setValue("recent_studies", [root, *recent][:MAX_RECENT])
         s.setValue("last_study", root)
 
     def _fill_recent_menu(self) -> None:
         self.recent_menu.clear()
-        for root in settings().value("recent_studies") or []:
+        for root in recent_studies():
             action = self.recent_menu.addAction(root)
             action.triggered.connect(lambda _=False, r=root: self.open_study(r))
         if self.recent_menu.isEmpty():

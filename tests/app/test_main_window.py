@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from PySide6.QtCore import QPoint, Qt
+from PySide6.QtGui import QKeySequence
 
 from app.main_window import MainWindow
 from widgets.qt_image import qimage_to_rgb
@@ -149,3 +150,185 @@ def test_start_up_objects_are_frozen_out_of_full_collections():
         assert gc.get_freeze_count() > max(before, 1000)
     finally:
         gc.unfreeze()
+
+
+# -- everyday use: keys, focus, recent studies, failed opens -------------------------------------
+
+
+@pytest.fixture
+def active_window(qtbot, gradient_study):
+    """The window on the gradient study, active, nothing clicked yet (as right after start-up)."""
+    w = MainWindow(gradient_study)
+    qtbot.addWidget(w)
+    w.resize(1200, 700)
+    w.show()
+    qtbot.waitExposed(w)
+    w.windowHandle().requestActivate()
+    qtbot.waitUntil(w.isActiveWindow)
+    return w
+
+
+def press(qtbot, key, modifier=Qt.KeyboardModifier.NoModifier):
+    """Press ``key`` where the keyboard focus is, as a user's key press goes."""
+    from PySide6.QtWidgets import QApplication
+
+    target = QApplication.focusWidget()
+    assert target is not None, "no widget has the keyboard focus"
+    qtbot.keyClick(target, key, modifier)
+
+
+def square(x0=40, y0=30, side=40):
+    from pipeline.io.outlines import Region, SliceOutline
+
+    ring = np.array([[x0, y0], [x0 + side, y0], [x0 + side, y0 + side], [x0, y0 + side]], float)
+    return SliceOutline([Region(ring)])
+
+
+def saved_slices(study, muscle):
+    import json
+
+    from pipeline.io.outlines import outlines_path
+
+    path = outlines_path(study, muscle)
+    return sorted(json.loads(path.read_text())["slices"]) if path.exists() else []
+
+
+def test_redo_answers_ctrl_shift_z_and_ctrl_y(active_window, qtbot):
+    w = active_window
+    ws = w.workspace("SliceEditorWorkspace")
+    w.document.set_muscle("square")
+    assert ws.commit(1, square(), "test square")
+    study = w.document.study
+    for redo in (
+        (Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier),
+        (Qt.Key.Key_Y, Qt.KeyboardModifier.ControlModifier),
+    ):
+        press(qtbot, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+        assert ws.current_outline(1) is None and saved_slices(study, "square") == []
+        press(qtbot, *redo)
+        assert ws.current_outline(1) == square() and saved_slices(study, "square") == ["1"]
+
+
+def test_slice_keys_work_from_start_up_and_from_any_widget_of_the_workspace(active_window, qtbot):
+    w = active_window
+    ws = w.workspace("SliceEditorWorkspace")
+    assert w.document.current_slice == 0
+    press(qtbot, Qt.Key.Key_PageDown)  # nothing clicked yet
+    assert w.document.current_slice == 1
+    press(qtbot, Qt.Key.Key_Down)
+    assert w.document.current_slice == 2
+    press(qtbot, Qt.Key.Key_V)
+    assert ws.tool == "vertex"
+
+    # a click in the muscle table: PgDown steps the slice, the muscle stays
+    table = ws.catalogue.table
+    muscle = w.document.current_muscle
+    rect = table.visualItemRect(table.item(3, 0))
+    qtbot.mouseClick(table.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
+    muscle = w.document.current_muscle
+    assert muscle == table.item(3, 0).text()
+    press(qtbot, Qt.Key.Key_PageUp)
+    assert w.document.current_slice == 1 and w.document.current_muscle == muscle
+
+    # a click on the slice strip, then Ctrl+Delete deletes that slice's outline
+    assert ws.commit(2, square(), "test square")
+    from widgets.slice_strip import SliceThumbnail
+
+    thumb = next(t for t in ws.strip.findChildren(SliceThumbnail) if t.k == 2 and t.isVisible())
+    qtbot.mouseClick(thumb, Qt.MouseButton.LeftButton)
+    assert w.document.current_slice == 2
+    press(qtbot, Qt.Key.Key_Delete, Qt.KeyboardModifier.ControlModifier)
+    assert ws.current_outline(2) is None and "2" not in saved_slices(w.document.study, muscle)
+
+
+def test_no_seed_is_dropped_by_the_first_click_for_focus(active_window, qtbot):
+    """The view has the focus from start-up, so keys need no click on the image first."""
+    from PySide6.QtWidgets import QApplication
+
+    ws = active_window.workspace("SliceEditorWorkspace")
+    assert QApplication.focusWidget() is ws.view
+    press(qtbot, Qt.Key.Key_PageDown)
+    assert active_window.document.current_slice == 1 and active_window.document.undo_stack.count() == 0
+
+
+def test_the_shortcuts_sheet_lists_every_key_of_every_tab_once_per_tab(active_window, qtbot):
+    from PySide6.QtGui import QAction, QShortcut
+    from PySide6.QtWidgets import QApplication
+
+    from app.shortcuts import EVERYWHERE, SHORTCUTS, ShortcutsDialog, place
+
+    w = active_window
+    listed: dict[str, set[str]] = {}
+    for _, keys, group, _ in SHORTCUTS:
+        text = QKeySequence(keys).toString()
+        assert text not in listed.get(place(group), set()), f"{keys} means two things in {place(group)}"
+        listed.setdefault(place(group), set()).add(text)
+    everywhere = listed.pop(EVERYWHERE)
+    for tab_keys in listed.values():
+        assert not tab_keys & everywhere
+    tab_place = {w.tabs.tabText(i): f"{w.tabs.tabText(i)} tab" for i in range(w.tabs.count())}
+    tab_place["Outline"] = "Outline tab"
+    for i in range(w.tabs.count()):
+        ws = w.tabs.widget(i)
+        mine = listed.get(tab_place[w.tabs.tabText(i)], set()) | everywhere
+        keys = [k for a in ws.findChildren(QAction) for k in a.shortcuts()]
+        keys += [k for s in ws.findChildren(QShortcut) for k in s.keys()]
+        keys += [k for m in getattr(ws, "menus", list)() for a in m.actions() for k in a.shortcuts()]
+        assert keys or i > 0
+        for key in keys:
+            if not key.isEmpty():
+                assert key.toString() in mine, f"{key.toString()} of the {w.tabs.tabText(i)} tab is not on the sheet"
+    for action in w.findChildren(QAction):
+        for key in action.shortcuts():
+            if action.parent() is w or action.parent() is w.document:
+                assert key.toString() in everywhere, key.toString()
+    press(qtbot, Qt.Key.Key_F1)
+    qtbot.waitUntil(
+        lambda: any(isinstance(d, ShortcutsDialog) for d in QApplication.topLevelWidgets() if d.isVisible())
+    )
+    sheet = next(d for d in QApplication.topLevelWidgets() if isinstance(d, ShortcutsDialog) and d.isVisible())
+    rows = {(sheet.table.item(r, 0).text(), sheet.table.item(r, 1).text()) for r in range(sheet.table.rowCount())}
+    assert ("A", "Slice planes tab") in rows and ("A", "Outline tab: view") in rows
+    assert ("Del", "Slice planes tab") in rows and ("Shift+N", "Slice planes tab") in rows
+    sheet.close()
+
+
+def test_recent_studies_with_one_entry_is_one_study(active_window, qtbot, tmp_path):
+    from app.main_window import recent_studies, settings
+
+    root = str(active_window.document.study.root.resolve())
+    s = settings()
+    s.setValue("recent_studies", root)  # what QSettings gives back for a one-entry list
+    s.sync()
+    assert recent_studies() == [root]
+    active_window._fill_recent_menu()
+    assert [a.text() for a in active_window.recent_menu.actions()] == [root]
+
+
+def _truncated_study(tmp_path, gradient_study):
+    import shutil
+
+    bad = tmp_path / "truncated"
+    shutil.copytree(gradient_study.root, bad)
+    image = bad / gradient_study.image_files[0]
+    data = image.read_bytes()
+    image.write_bytes(data[: len(data) // 2])
+    return bad
+
+
+def test_a_study_whose_image_does_not_decode_leaves_the_current_one_open(active_window, tmp_path, qtbot):
+    import app.errors
+
+    w = active_window
+    before = w.document
+    title = w.windowTitle()
+    bad = _truncated_study(tmp_path, w.document.study)
+    assert w.open_study(bad) is False
+    assert "0000" in app.errors.last_error or "slice" in app.errors.last_error
+    assert w.document is before and w.windowTitle() == title
+    assert w.tabs.count() == 4 and all(w.tabs.widget(i) in w.workspaces for i in range(4))
+    press(qtbot, Qt.Key.Key_PageDown)
+    assert w.document.current_slice == 1
+    from app.main_window import recent_studies
+
+    assert str(bad.resolve()) not in recent_studies()

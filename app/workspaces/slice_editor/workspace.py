@@ -42,7 +42,7 @@ from PySide6.QtWidgets import QMenu, QWidget
 
 from app.document import StudyDocument
 from app.outline_commands import OutlineStore
-from app.shortcuts import SHORTCUTS, shortcut, show_shortcuts
+from app.shortcuts import SHORTCUTS, shortcut
 from app.workspaces.slice_editor.browser import SlicesWorkspace
 from app.workspaces.slice_editor.controller import SliceEditorController
 from app.workspaces.slice_editor.layout import build_layout
@@ -72,7 +72,6 @@ class SliceEditorWorkspace(SliceEditorController, OutlineJobs, SlicesWorkspace):
         self._rough_task = None
         self._long_task = None
         self._pending_cut: np.ndarray | None = None
-        self._help_action: QAction | None = None
         self.messages: list[str] = []
 
         build_layout(self)
@@ -104,7 +103,6 @@ class SliceEditorWorkspace(SliceEditorController, OutlineJobs, SlicesWorkspace):
         self._on_document_muscle_changed(document.current_muscle)
         self.set_step(0)
         self.set_tool("seed")
-        self._install_help_action()
 
     def _make_action(self, name: str, text: str, slot, *, checkable: bool = False) -> QAction:
         action = QAction(text, self)
@@ -123,15 +121,6 @@ class SliceEditorWorkspace(SliceEditorController, OutlineJobs, SlicesWorkspace):
         """List a propagation's or interpolation's per-slice reports (slice, status, area, message)."""
         self.refine_panel.report_box.show_reports(title, reports)
 
-    def _install_help_action(self) -> None:
-        help_menu = getattr(self.window(), "help_menu", None)
-        if help_menu is None:
-            return
-        self._help_action = QAction("&Keyboard shortcuts", self.window())
-        self._help_action.setShortcut(QKeySequence("F1"))
-        self._help_action.triggered.connect(lambda: show_shortcuts(self.window()))
-        help_menu.insertAction(help_menu.actions()[0] if help_menu.actions() else None, self._help_action)
-
     def menus(self) -> list[QMenu]:
         menu = QMenu("&Outline", self)
         for action in self.tool_actions.values():
@@ -142,13 +131,8 @@ class SliceEditorWorkspace(SliceEditorController, OutlineJobs, SlicesWorkspace):
         return [menu]
 
     def close_workspace(self) -> None:
-        """Stop background work and take the Help entry away (the study is changing)."""
+        """Save the notes being typed and stop background work (the study is changing)."""
         self.catalogue.flush_notes()
         for task in (self._rough_task, self._long_task):
             if task is not None:
                 task.cancel()
-        if self._help_action is not None:
-            help_menu = getattr(self.window(), "help_menu", None)
-            if help_menu is not None:
-                help_menu.removeAction(self._help_action)
-            self._help_action = None
