@@ -79,12 +79,40 @@ def build_parser() -> argparse.ArgumentParser:
     """Build the parser of every sub-command."""
     parser = _Parser(
         prog="musclebench",
-        description="Turn colour cryosection photographs into measured, dynamic muscle models.",
+        description=(
+            "Turn colour cryosection photographs into measured, dynamic muscle models. "
+            "'musclebench COMMAND --help' describes each command with an example. Slices are "
+            "counted from 0 on the command line, as in the study's files (the workbench shows them from 1)."
+        ),
     )
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(f"app.commands.{name}").register(sub)
     return parser
+
+
+def add_command(
+    sub: argparse._SubParsersAction, name: str, *, help: str, description: str, examples: Sequence[str]
+) -> argparse.ArgumentParser:
+    """Add sub-command ``name``: ``help`` in the list of commands, ``description``
+    and ``examples`` (whole command lines) in its own ``--help``."""
+    lines = "\n".join(f"  {e}" for e in examples)
+    return sub.add_parser(
+        name,
+        help=help,
+        description=description,
+        epilog=f"example{'s' if len(examples) > 1 else ''}:\n{lines}",
+        formatter_class=_Formatter,
+    )
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Wraps the description as prose and keeps the examples' lines as written."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if text.startswith("example"):
+            return super()._fill_text(text, width, indent)
+        return argparse.HelpFormatter._fill_text(self, text, width, indent)
 
 
 def add_json_flag(parser: argparse.ArgumentParser) -> None:

@@ -80,6 +80,15 @@ def uses_slices(ws: QWidget) -> bool:
     return any(c.__name__ == "SlicesWorkspace" for c in type(ws).__mro__)
 
 
+class _PendingTab(QWidget):
+    """A tab whose workspace is built when the tab is first opened."""
+
+    def __init__(self, module_name: str, class_name: str, parent: QWidget | None = None):
+        super().__init__(parent)
+        self.module_name = module_name
+        self.class_name = class_name
+
+
 class MainWindow(QMainWindow):
     """The workbench: File menu, one tab per workspace, a status bar that
     tells what is under the cursor."""
@@ -141,34 +150,29 @@ class MainWindow(QMainWindow):
 
     # -- study ------------------------------------------------------------
     def set_study(self, study: Study) -> None:
-        """Show ``study`` in every workspace and remember it.
+        """Show ``study`` and remember it.
 
-        The new workspaces are built before the old ones close, so a study
-        that cannot be shown (a slice image that does not decode) raises
-        and leaves the current study open as it was.
+        The first tab's workspace is built at once, the others when their
+        tab is first opened (so start-up imports no 3D library). It is
+        built before the old study closes, so a study that cannot be shown
+        (a slice image that does not decode) raises and leaves the current
+        study open as it was.
         """
         document = StudyDocument(study, self)
-        built: list[QWidget] = []
         try:
-            for module_name, class_name in WORKSPACES:
-                cls = getattr(importlib.import_module(module_name), class_name)
-                built.append(cls(document, self.tabs))
+            first = self._make_workspace(document, *WORKSPACES[0][:2])
         except BaseException:
-            for ws in built:
-                if hasattr(ws, "close_workspace"):
-                    ws.close_workspace()
-                ws.deleteLater()
             document.deleteLater()
             raise
 
         for ws in self.workspaces:
             if hasattr(ws, "close_workspace"):
                 ws.close_workspace()
+        pages = [self.tabs.widget(i) for i in range(self.tabs.count())]
         self.tabs.blockSignals(True)
         self.tabs.clear()
-        self.tabs.blockSignals(False)
-        for ws in self.workspaces:
-            ws.deleteLater()
+        for page in pages:
+            page.deleteLater()
         for menu in self.workspace_menus:
             self.menuBar().removeAction(menu.menuAction())
         self.workspace_menus = []
@@ -176,7 +180,7 @@ class MainWindow(QMainWindow):
         if self.document is not None:
             self.document.deleteLater()
         self.document = document
-        self.workspaces = built
+        self.workspaces = []
 
         undo = document.undo_stack.createUndoAction(document, "&Undo")
         undo.setShortcut(QKeySequence.StandardKey.Undo)
@@ -185,17 +189,12 @@ class MainWindow(QMainWindow):
         self.edit_menu.addActions([undo, redo])
         document.message.connect(lambda text: self.statusBar().showMessage(text, 8000))
 
-        for ws in built:
-            ws.setFocusPolicy(Qt.FocusPolicy.ClickFocus)
-            if uses_slices(ws):
-                ws.setFocusProxy(ws.view)
-            self.tabs.addTab(ws, getattr(ws, "title", type(ws).__name__))
-            if hasattr(ws, "statusText"):
-                ws.statusText.connect(lambda text, ws=ws: self._on_workspace_status(ws, text))
-            for menu in getattr(ws, "menus", lambda: [])():
-                self.menuBar().insertMenu(self.help_menu.menuAction(), menu)
-                self.workspace_menus.append(menu)
-        self._on_tabs_current_changed(self.tabs.currentIndex())
+        for module_name, class_name, title in WORKSPACES:
+            self.tabs.addTab(_PendingTab(module_name, class_name, self.tabs), title)
+        self._install_workspace(0, first)
+        self.tabs.setCurrentIndex(0)
+        self.tabs.blockSignals(False)
+        self._on_tabs_current_changed(0)
         synthetic = "  [synthetic]" if study.synthetic else ""
         self.setWindowTitle(f"{study.name}{synthetic} - MuscleBench")
         self.statusBar().showMessage(
@@ -205,8 +204,44 @@ class MainWindow(QMainWindow):
         )
         self._remember(study.root)
 
+    def _make_workspace(self, document: StudyDocument, module_name: str, class_name: str) -> QWidget:
+        cls = getattr(importlib.import_module(module_name), class_name)
+        return cls(document, self.tabs)
+
+    def _install_workspace(self, index: int, ws: QWidget) -> None:
+        """Put the built workspace ``ws`` in tab ``index`` in place of its placeholder."""
+        page = self.tabs.widget(index)
+        title = self.tabs.tabText(index)
+        blocked = self.tabs.blockSignals(True)
+        current = self.tabs.currentIndex()
+        self.tabs.removeTab(index)
+        self.tabs.insertTab(index, ws, title)
+        self.tabs.setCurrentIndex(current)
+        self.tabs.blockSignals(blocked)
+        page.deleteLater()
+        ws.setFocusPolicy(Qt.FocusPolicy.ClickFocus)
+        if uses_slices(ws):
+            ws.setFocusProxy(ws.view)
+        if hasattr(ws, "statusText"):
+            ws.statusText.connect(lambda text, ws=ws: self._on_workspace_status(ws, text))
+        for menu in getattr(ws, "menus", lambda: [])():
+            self.menuBar().insertMenu(self.help_menu.menuAction(), menu)
+            self.workspace_menus.append(menu)
+        self.workspaces = [w for i in range(self.tabs.count()) if not isinstance(w := self.tabs.widget(i), _PendingTab)]
+
+    def build_tab(self, index: int) -> QWidget | None:
+        """The workspace of tab ``index``, built now if it was not; None when it cannot be built."""
+        page = self.tabs.widget(index)
+        if not isinstance(page, _PendingTab):
+            return page
+        ws = None
+        with error_dialog(self, f"Cannot open the {self.tabs.tabText(index)} tab", wait_cursor=True):
+            ws = self._make_workspace(self.document, page.module_name, page.class_name)
+            self._install_workspace(index, ws)
+        return ws
+
     def _on_tabs_current_changed(self, index: int) -> None:
-        ws = self.tabs.widget(index)
+        ws = self.build_tab(index) if index >= 0 else None
         on = ws is not None and uses_slices(ws)
         for action in self.slice_actions:
             action.setEnabled(on)
@@ -240,8 +275,15 @@ class MainWindow(QMainWindow):
         return opened
 
     def workspace(self, cls_name: str) -> QWidget | None:
-        """The open workspace of class ``cls_name``, if any."""
-        return next((w for w in self.workspaces if cls_name in (c.__name__ for c in type(w).__mro__)), None)
+        """The workspace of class ``cls_name`` (or a subclass), built now if its tab was not opened yet."""
+        found = next((w for w in self.workspaces if cls_name in (c.__name__ for c in type(w).__mro__)), None)
+        if found is not None:
+            return found
+        for i in range(self.tabs.count()):
+            page = self.tabs.widget(i)
+            if isinstance(page, _PendingTab) and page.class_name == cls_name:
+                return self.build_tab(i)
+        return None
 
     def _remember(self, root: Path) -> None:
         s = settings()

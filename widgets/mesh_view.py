@@ -19,7 +19,6 @@ import pyvista as pv
 from PySide6.QtCore import QTimer, Signal
 from PySide6.QtGui import QGuiApplication
 from PySide6.QtWidgets import QVBoxLayout, QWidget
-from pyvistaqt import QtInteractor
 
 from pipeline.errors import MuscleBenchError
 from widgets.native_plotter import NativePlotter
@@ -126,6 +125,8 @@ class MeshView(QWidget):
         if native_window:
             self.plotter = NativePlotter(self, multi_samples=multi_samples)
         else:
+            from pyvistaqt import QtInteractor  # only where VTK cannot draw into a native window
+
             self.plotter = QtInteractor(self, auto_update=False, multi_samples=multi_samples)
         self.plotter.set_background(BACKGROUND_BOTTOM, top=BACKGROUND_TOP if gradient_background else None)
         if lighting == "light kit":

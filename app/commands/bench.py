@@ -1,4 +1,4 @@
-"""``musclebench bench [model|outline|reconstruct|slice|timeline|memory|batch|skeleton|all]``: the benchmarks.
+"""``musclebench bench [model|outline|reconstruct|slice|timeline|memory|batch|skeleton|startup|all]``: the benchmarks.
 
 Each benchmark is a module of :mod:`app.bench` with ``run(quick=False) -> dict``;
 it measures its baseline in the same run and returns figures and ratios.
@@ -12,7 +12,7 @@ import argparse
 import importlib
 import json
 
-from app.cli import add_json_flag, emit
+from app.cli import add_command, add_json_flag, emit
 
 #: Benchmark name -> module of :mod:`app.bench`.
 BENCHMARKS = {
@@ -24,11 +24,21 @@ BENCHMARKS = {
     "memory": "app.bench.memory",
     "batch": "app.bench.batch",
     "skeleton": "app.bench.skeleton",
+    "startup": "app.bench.startup",
 }
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("bench", help="run benchmarks and print their figures")
+    p = add_command(
+        sub,
+        "bench",
+        help="run benchmarks and print their figures",
+        description=(
+            "Run one benchmark (or all) and print its figures; each measures its baseline in the same run and "
+            "reports the ratios."
+        ),
+        examples=["musclebench bench startup --json", "musclebench bench all --quick"],
+    )
     p.add_argument("name", nargs="?", default="all", choices=[*BENCHMARKS, "all"])
     p.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
     p.add_argument("--markdown", metavar="PATH", help="also write the figures as a Markdown page to PATH")

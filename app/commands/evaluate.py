@@ -4,14 +4,23 @@ from __future__ import annotations
 
 import argparse
 
-from app.cli import UsageError, add_json_flag, emit
+from app.cli import UsageError, add_command, add_json_flag, emit
 from pipeline.io.outlines import list_outlined_muscles
 from pipeline.io.study import Study
 from pipeline.phantom.evaluate import evaluate_muscle
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("evaluate", help="Dice and contour distance of outlines against a phantom's truth")
+    p = add_command(
+        sub,
+        "evaluate",
+        help="Dice and contour distance of outlines against a phantom's truth",
+        description=(
+            "Measure the outlines of MUSCLE (default: every outlined muscle) of a phantom study against its "
+            "truth labels: Dice per slice and in 3D, and the mean contour distance in mm."
+        ),
+        examples=["musclebench evaluate /tmp/ph biceps --json"],
+    )
     p.add_argument("study")
     p.add_argument("muscle", nargs="?")
     add_json_flag(p)

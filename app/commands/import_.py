@@ -4,13 +4,26 @@ from __future__ import annotations
 
 import argparse
 
-from app.cli import add_json_flag, emit
+from app.cli import add_command, add_json_flag, emit
 from pipeline.io.images import RawLayout
 from pipeline.io.importing import ImportParams, import_study
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("import", help="import a folder of images (or raw RGB frames) as a study")
+    p = add_command(
+        sub,
+        "import",
+        help="import a folder of images (or raw RGB frames) as a study",
+        description=(
+            "Make the new study OUT from the images of SRC (PNG, TIFF or JPEG in name order, or raw 24-bit RGB "
+            "frames with --raw). --shrink and --every reduce the stack the thesis' way and update the pixel size "
+            "and slice spacing. A damaged image fails the import, naming it, and leaves nothing behind."
+        ),
+        examples=[
+            "musclebench import ~/vhf/arm /tmp/arm --pixel 0.33 --spacing 1",
+            "musclebench import ~/vhm/raw /tmp/vhm --raw 2048x1216:planar --shrink --every 4",
+        ],
+    )
     p.add_argument("src", help="a folder of images in name order, a single image, or raw files")
     p.add_argument("out", help="the new study folder")
     p.add_argument("--shrink", action="store_true", help="keep every 2nd pixel in x and y (as the thesis)")

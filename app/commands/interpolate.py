@@ -4,14 +4,23 @@ from __future__ import annotations
 
 import argparse
 
-from app.cli import add_json_flag, emit
+from app.cli import add_command, add_json_flag, emit
 from pipeline.io.outlines import load_outlines, save_outlines
 from pipeline.io.study import Study
 from pipeline.outline.propagate import interpolate_outlines
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("interpolate", help="interpolate a muscle's outline between its outlined slices")
+    p = add_command(
+        sub,
+        "interpolate",
+        help="interpolate a muscle's outline between its outlined slices",
+        description=(
+            "Fill the slices between MUSCLE's edited or propagated outlines from their signed distance fields, "
+            "as the slice editor's I does; slices a user edited are kept."
+        ),
+        examples=["musclebench interpolate /tmp/ph biceps --json"],
+    )
     p.add_argument("study")
     p.add_argument("muscle")
     add_json_flag(p)

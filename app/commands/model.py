@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from app.cli import UsageError, add_json_flag, emit
+from app.cli import UsageError, add_command, add_json_flag, emit
 from app.commands.skeleton_options import add_skeleton_options
 from app.commands.skeleton_options import model_text as skeleton_model_text
 from app.commands.skeleton_options import run_model as run_skeleton_model
@@ -29,7 +29,17 @@ from pipeline.playback.scene import PlaybackParams, Scene
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("model", help="pose a .points library over a trajectory and measure it")
+    p = add_command(
+        sub,
+        "model",
+        help="pose a .points library over a trajectory and measure it",
+        description=(
+            "Pose every muscle of LIBRARY over --frames frames of the trajectory SPEC with the thesis' dynamic "
+            "model (constant volume; in the default mode the tendon keeps its shape) and report length and "
+            "volume per frame; --out writes a .vtp per muscle per frame and a .pvd index for ParaView."
+        ),
+        examples=["musclebench model /tmp/ph/points --trajectory stretch:1:0.7 --frames 30 --out /tmp/ph/model --json"],
+    )
     p.add_argument("library", metavar="LIBRARY", help="a .points file or a folder of them")
     p.add_argument("--trajectory", required=True, metavar="SPEC", help=spec_help())
     p.add_argument("--frames", type=int, required=True, metavar="N", help="frames from t=0 to t=1 (>= 2)")

@@ -4,16 +4,21 @@
 with the study's threshold (default: Lab distance from the seed's
 neighbourhood), the thesis' RGB box with ``--lo/--hi``, or a Lab distance
 with ``--lab``; ``--mask FILE.png`` also writes the filled outline as an 8-bit
-mask. ``--from-truth`` fills every slice from a phantom's labels.
+mask. ``--tendon K:X,Y`` samples the muscle's tendon colour as the slice
+editor's Tendon colour click (K) does and keeps it with the muscle in
+``study.json``, so this outline and every later ``propagate`` take the
+tendon in. ``--from-truth`` fills every slice from a phantom's labels.
+Slices are counted from 0, as in the outline files.
 """
 
 from __future__ import annotations
 
 import argparse
+import inspect
 
 import numpy as np
 
-from app.cli import UsageError, add_json_flag, emit
+from app.cli import UsageError, add_command, add_json_flag, emit
 from pipeline.io.images import save_png
 from pipeline.io.outlines import (
     MuscleOutlines,
@@ -23,8 +28,9 @@ from pipeline.io.outlines import (
     save_outlines,
 )
 from pipeline.io.study import Study
+from pipeline.outline.annotations import load_tendon_colour
 from pipeline.outline.raster import outline_from_mask, rasterize
-from pipeline.outline.threshold import LabThreshold, RGBBoxThreshold, study_threshold
+from pipeline.outline.threshold import LabThreshold, RGBBoxThreshold, sample_tendon_colour, study_threshold
 
 
 def _triple(text: str, flag: str) -> tuple[int, int, int]:
@@ -45,12 +51,46 @@ def parse_seed(text: str) -> tuple[float, float]:
     return x, y
 
 
+def parse_tendon(text: str) -> tuple[int, tuple[float, float]]:
+    """``K:X,Y`` -> (slice, (x, y))."""
+    k, sep, xy = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        k = int(k)
+        x, y = (float(v) for v in xy.split(","))
+    except ValueError:
+        raise UsageError(f"--tendon: expected K:X,Y (a slice and a pixel on its light tendon), got {text!r}") from None
+    return k, (x, y)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("outline", help="outline a muscle on a slice from a seed click (or from the phantom's truth)")
+    p = add_command(
+        sub,
+        "outline",
+        help="outline a muscle on a slice from a seed click (or from the phantom's truth)",
+        description=(
+            "Outline MUSCLE on slice K from a seed click at pixel X,Y, as the slice editor's Seed tool does: a ray "
+            "runs anterior from the seed to the first pixel outside the colour threshold and the border is "
+            "followed until it closes; the outline is saved in outlines/MUSCLE.json. --tendon samples the light "
+            "tendon's colour as the Tendon colour click (K) does and keeps it with the muscle, so this outline "
+            "and every later 'propagate' take the tendon in. Slices are counted from 0, pixels are X = column, "
+            "Y = row."
+        ),
+        examples=[
+            "musclebench outline /tmp/ph biceps --slice 19 --seed 203,131 --tendon 33:205,133",
+            "musclebench outline /tmp/ph biceps --from-truth --json",
+        ],
+    )
     p.add_argument("study")
     p.add_argument("muscle")
-    p.add_argument("--slice", type=int, help="slice index K")
+    p.add_argument("--slice", type=int, help="slice index K (from 0)")
     p.add_argument("--seed", help="X,Y pixel inside the muscle")
+    p.add_argument(
+        "--tendon",
+        metavar="K:X,Y",
+        help="slice K and pixel X,Y on the muscle's light tendon: its colour is kept with the muscle",
+    )
     p.add_argument("--lo", help="RGB box low R,G,B (the thesis box is 0,0,0 to 50,50,50)")
     p.add_argument("--hi", help="RGB box high R,G,B")
     p.add_argument("--lab", type=float, help="Lab distance from the seed's neighbourhood colour")
@@ -95,6 +135,31 @@ def _from_truth(args, study: Study) -> dict:
     return _report(study, outlines, sorted(slices))
 
 
+def _sample_tendon(study: Study, muscle: str, text: str, image, seed, threshold):
+    """Sample, check and keep the tendon colour of ``--tendon K:X,Y`` (the slice editor's K click).
+
+    The sample is compared with the muscle around the seed on ``image``
+    (without a seed, with its outline on the nearest outlined slice).
+    """
+    from pipeline.outline.annotations import check_tendon_sample, muscle_lightness, save_tendon_colour
+    from pipeline.outline.refine import mark_tendon_lightness
+
+    k, (x, y) = parse_tendon(text)
+    if not 0 <= k < study.n_slices:
+        raise UsageError(f"--tendon: slice {k} is not in the study (slices 0 to {study.n_slices - 1})")
+    tendon = sample_tendon_colour(study.image(k), (x, y), prefilter=threshold.prefilter)
+    if seed is not None:
+        muscle_l = muscle_lightness(image, None, seed)
+    else:
+        slices = load_outlines(study, muscle).slices
+        near = min(slices, key=lambda j: abs(j - k), default=None)
+        muscle_l = muscle_lightness(study.image(near), slices[near]) if near is not None else None
+    default = inspect.signature(mark_tendon_lightness).parameters["min_lightness"].default
+    check_tendon_sample(tendon, muscle_l, where=f"on slice {k} at ({x:g}, {y:g})", min_lightness=default)
+    save_tendon_colour(study, muscle, tendon, {"slice": k, "x": int(round(x)), "y": int(round(y))})
+    return tendon
+
+
 def run(args: argparse.Namespace) -> int:
     from pipeline.outline.rough import RoughOutlineParams, rough_outline
 
@@ -103,8 +168,13 @@ def run(args: argparse.Namespace) -> int:
         result = _from_truth(args, study)
         emit(args, result, f"{args.muscle}: {len(result['slices'])} slices filled from the truth")
         return 0
+    if args.tendon and args.slice is None and args.seed is None:
+        tendon = _sample_tendon(study, args.muscle, args.tendon, None, None, study_threshold(study))
+        result = {"muscle": args.muscle, "tendon_colour": list(tendon.mean_lab), "slices": []}
+        emit(args, result, f"{args.muscle}: tendon colour L* {tendon.mean_lab[0]:.0f} kept in study.json")
+        return 0
     if args.slice is None or args.seed is None:
-        raise UsageError("outline needs --slice K and --seed X,Y (or --from-truth)")
+        raise UsageError("outline needs --slice K and --seed X,Y (or --tendon K:X,Y alone, or --from-truth)")
     if (args.lo is None) != (args.hi is None):
         raise UsageError("--lo and --hi go together")
     if args.lo is not None and args.lab is not None:
@@ -116,7 +186,11 @@ def run(args: argparse.Namespace) -> int:
     else:
         threshold = study_threshold(study)
     image = study.image(args.slice)
-    found = rough_outline(image, parse_seed(args.seed), params=RoughOutlineParams(threshold=threshold))
+    seed = parse_seed(args.seed)
+    tendon = _sample_tendon(study, args.muscle, args.tendon, image, seed, threshold) if args.tendon else None
+    if tendon is None:
+        tendon = load_tendon_colour(study, args.muscle)[0]
+    found = rough_outline(image, seed, params=RoughOutlineParams(threshold=threshold), tendon=tendon)
     outlines = load_outlines(study, args.muscle)
     edit = OutlineEdit(args.muscle, args.slice, outlines.slices.get(args.slice), found.outline, "rough outline")
     outlines = commit_edit(study, outlines, edit)
@@ -124,6 +198,7 @@ def run(args: argparse.Namespace) -> int:
         save_png(args.mask, rasterize(found.outline, study.shape).astype(np.uint8) * 255)
     result = _report(study, outlines, [args.slice])
     result["start"] = list(found.start)
+    result["tendon_colour"] = list(tendon.mean_lab) if tendon is not None else None
     s = result["slices"][0]
     emit(args, result, f"{args.muscle} slice {args.slice}: {s['area_mm2']:.1f} mm2, {s['points']} points")
     return 0

@@ -4,12 +4,21 @@ from __future__ import annotations
 
 import argparse
 
-from app.cli import add_json_flag, emit
+from app.cli import add_command, add_json_flag, emit
 from pipeline.phantom.generate import load_truth, make_phantom_study, phantom_summary
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("phantom", help="generate the synthetic upper-arm phantom study with its ground truth")
+    p = add_command(
+        sub,
+        "phantom",
+        help="generate the synthetic upper-arm phantom study with its ground truth",
+        description=(
+            "Write a synthetic transverse stack through an upper arm into the new study folder OUT, with its "
+            "ground truth (labels, tendon, each muscle's exact surface) in OUT/truth, reproducibly from --seed."
+        ),
+        examples=["musclebench phantom /tmp/ph", "musclebench phantom /tmp/small --slices 16 --size 200 --json"],
+    )
     p.add_argument("out", metavar="OUT", help="folder of the new study")
     p.add_argument("--seed", type=int, default=0, help="seed of the anatomy, textures and noise (default 0)")
     p.add_argument("--slices", type=int, default=40, help="number of slices over 156 mm (default 40: 4 mm apart)")

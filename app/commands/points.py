@@ -4,13 +4,19 @@ from __future__ import annotations
 
 import argparse
 
-from app.cli import add_json_flag, emit
+from app.cli import add_command, add_json_flag, emit
 from pipeline.errors import FormatError, MuscleBenchError
 from pipeline.io.points import PointsMuscle, crossing_planes, polygon_area_mm2, read_points
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("points", help="inspect .points files")
+    p = add_command(
+        sub,
+        "points",
+        help="inspect .points files",
+        description="Read .points files (the muscle library) and report what they hold.",
+        examples=["musclebench points info /tmp/ph/points/biceps.points"],
+    )
     actions = p.add_subparsers(dest="action", required=True, metavar="ACTION")
     info = actions.add_parser("info", help="planes, points, areas and length of each file")
     info.add_argument("files", nargs="+", metavar="FILE", help=".points files")

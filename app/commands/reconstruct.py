@@ -11,20 +11,43 @@ from __future__ import annotations
 import argparse
 import sys
 
-from app.cli import UsageError, add_json_flag, emit
+from app.cli import UsageError, add_command, add_json_flag, emit
 from pipeline.surface.decimation import DECIMATION_METHODS
 from pipeline.surface.extract import SURFACE_METHODS
 from pipeline.surface.smoothing import SMOOTHING_METHODS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("reconstruct", help="build a muscle's surface meshes from its outlines")
+    from pipeline.surface.reconstruct import ReconstructParams
+
+    default = ReconstructParams()
+    p = add_command(
+        sub,
+        "reconstruct",
+        help="build a muscle's surface meshes from its outlines",
+        description=(
+            "Build MUSCLE's raw, smoothed, high and low resolution surfaces from its outlines (or the phantom's "
+            "truth) and write them, with the label volume as .nrrd and .seg.nrrd, to the study's meshes/ folder, "
+            f"all or nothing. The default chain: the {default.surface.method} surface, {default.smoothing.method} "
+            f"smoothing and {default.low.method} decimation to {default.high.tolerance_mm:g} mm (high) and "
+            f"{default.low.tolerance_mm:g} mm (low); --thesis runs the thesis' chain instead."
+        ),
+        examples=[
+            "musclebench reconstruct /tmp/ph biceps --json",
+            "musclebench reconstruct /tmp/ph biceps --thesis --export stl",
+        ],
+    )
     p.add_argument("study")
     p.add_argument("muscle")
-    p.add_argument("--surface", choices=SURFACE_METHODS, help="surface method (default: flying-edges)")
-    p.add_argument("--smooth", choices=SMOOTHING_METHODS, help="smoothing (default: thesis patch fit)")
-    p.add_argument("--tolerance", type=float, metavar="MM", help="low-resolution decimation tolerance (default 0.25)")
-    p.add_argument("--decimate", choices=DECIMATION_METHODS, help="decimation (default: quadric)")
+    p.add_argument("--surface", choices=SURFACE_METHODS, help=f"surface method (default: {default.surface.method})")
+    p.add_argument("--smooth", choices=SMOOTHING_METHODS, help=f"smoothing (default: {default.smoothing.method})")
+    p.add_argument(
+        "--tolerance",
+        type=float,
+        metavar="MM",
+        help=f"low-resolution decimation tolerance (default {default.low.tolerance_mm:g})",
+    )
+    p.add_argument("--decimate", choices=DECIMATION_METHODS, help=f"decimation (default: {default.low.method})")
     p.add_argument(
         "--interpolate", type=int, metavar="N", help="odd slices per slice spacing by shape-based interpolation"
     )

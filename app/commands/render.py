@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from app.cli import UsageError, add_json_flag, emit
+from app.cli import UsageError, add_command, add_json_flag, emit
 from app.commands.skeleton_options import add_skeleton_options, run_render
 from pipeline.errors import MuscleBenchError
 from pipeline.io.points import read_library
@@ -40,7 +40,16 @@ BACKGROUND = ((0.07, 0.07, 0.09), (0.20, 0.21, 0.24))
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("render", help="render a library's playback offscreen as PNG frames")
+    p = add_command(
+        sub,
+        "render",
+        help="render a library's playback offscreen as PNG frames",
+        description=(
+            "Pose LIBRARY over the trajectory SPEC as 'model' does and render each frame offscreen into "
+            "DIR/frame_0000.png, ..."
+        ),
+        examples=["musclebench render /tmp/ph/points --trajectory stretch:1:0.7 --frames 30 --out /tmp/ph/frames"],
+    )
     p.add_argument("library", metavar="LIBRARY", help="a .points file or a folder of them")
     p.add_argument("--trajectory", required=True, metavar="SPEC", help=spec_help())
     p.add_argument("--frames", type=int, required=True, metavar="N", help="frames to render (>= 2)")

@@ -14,14 +14,27 @@ from pathlib import Path
 
 import numpy as np
 
-from app.cli import UsageError, add_json_flag, emit
+from app.cli import UsageError, add_command, add_json_flag, emit
 from pipeline.errors import MuscleBenchError
 from pipeline.io.points import write_points
 from pipeline.slicing.planes import auto_slice, tendon_fractions
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("slice", help="slice a closed muscle surface into a .points file")
+    p = add_command(
+        sub,
+        "slice",
+        help="slice a closed muscle surface into a .points file",
+        description=(
+            "Cut the closed surface MESH with --planes planes perpendicular to a refined centreline, from the "
+            "origin end to the insertion, and write them as the .points file OUT. With --study, each slice's "
+            "tendon value comes from the muscle's outlines (or the phantom's truth)."
+        ),
+        examples=[
+            "musclebench slice /tmp/ph/meshes/biceps_low.vtp /tmp/ph/points/biceps.points --planes 12 "
+            "--study /tmp/ph --json"
+        ],
+    )
     p.add_argument("mesh", help="a closed surface pyvista reads (.vtp, .stl, .ply, .obj, ...)")
     p.add_argument("out", help="the .points file to write; its name is the muscle's")
     p.add_argument("--planes", type=int, required=True, metavar="N", help="number of planes (>= 2)")

@@ -59,3 +59,66 @@ def test_outline_bench_says_why_the_drag_benchmark_did_not_run(monkeypatch):
     assert set(note) == {"drag_note"} and "xvfb-run" in note["drag_note"]
     monkeypatch.setenv("DISPLAY", ":99")
     assert outline.has_display()
+
+
+def _cli_seed_and_propagate(study, seed, tendon_args, capsys):
+    k = seed["slice"]
+    assert (
+        main(
+            [
+                "outline",
+                str(study.root),
+                "biceps",
+                "--slice",
+                str(k),
+                "--seed",
+                f"{seed['x']},{seed['y']}",
+                *tendon_args,
+            ]
+        )
+        == 0
+    )
+    for stop in (study.n_slices - 1, 0):
+        assert main(["propagate", str(study.root), "biceps", "--from", str(k), "--to", str(stop), "--json"]) == 0
+    capsys.readouterr()
+    return sorted(json.loads((study.root / "outlines" / "biceps.json").read_text())["slices"], key=int)
+
+
+def test_outline_tendon_is_kept_with_the_muscle_and_propagate_takes_it_in(small_phantom_copy, tmp_path, capsys):
+    """A scripted seed, tendon sample and propagation reach every slice the GUI's (simulated) user reaches."""
+    import shutil
+
+    from pipeline.outline.annotations import load_tendon_colour
+    from pipeline.phantom.evaluate import outline_phantom_muscle, tendon_click
+    from pipeline.phantom.generate import load_truth
+
+    study = small_phantom_copy
+    truth = load_truth(study)
+    seed, click = truth.muscle("biceps").seed, tendon_click(truth, "biceps")
+    plain = Study.load(shutil.copytree(study.root, tmp_path / "plain"))
+
+    with_tendon = _cli_seed_and_propagate(
+        study, seed, ["--tendon", f"{click['slice']}:{click['x']},{click['y']}"], capsys
+    )
+    tendon, place = load_tendon_colour(Study.load(study.root), "biceps")
+    assert place == click and tendon.mean_lab[0] > 50
+    gui = outline_phantom_muscle(Study.load(study.root), "biceps", truth=truth)
+    in_truth = [str(k) for k in range(study.n_slices) if (truth.labels[k] == truth.muscle("biceps").label).any()]
+    assert gui["slices_outlined"] == len(in_truth)
+    assert with_tendon == in_truth
+    assert len(_cli_seed_and_propagate(plain, seed, [], capsys)) < len(in_truth)
+
+
+def test_outline_tendon_rejects_a_dark_sample_and_keeps_nothing(small_phantom_copy, capsys):
+    from pipeline.outline.annotations import load_tendon_colour
+    from pipeline.phantom.generate import load_truth
+
+    seed = load_truth(small_phantom_copy).muscle("biceps").seed
+    k, xy = seed["slice"], f"{seed['x']},{seed['y']}"
+    code = main(
+        ["outline", str(small_phantom_copy.root), "biceps", "--slice", str(k), "--seed", xy, "--tendon", f"{k}:{xy}"]
+    )
+    assert code == 2 and "not lighter than the muscle" in capsys.readouterr().err
+    assert load_tendon_colour(Study.load(small_phantom_copy.root), "biceps") == (None, {})
+    assert main(["outline", str(small_phantom_copy.root), "biceps", "--tendon", "3-4"]) == 2
+    assert "K:X,Y" in capsys.readouterr().err

@@ -193,6 +193,21 @@ def saved_slices(study, muscle):
     return sorted(json.loads(path.read_text())["slices"]) if path.exists() else []
 
 
+def test_tabs_are_built_when_first_opened(active_window, qtbot):
+    """Start-up builds the Outline tab only; every other tab is built, with its title, when opened."""
+    import sys
+
+    w = active_window
+    assert [w.tabs.tabText(i) for i in range(4)] == ["Outline", "Surface", "Slice planes", "Timeline"]
+    assert len(w.workspaces) == 1
+    for i in range(1, 4):
+        w.tabs.setCurrentIndex(i)
+        ws = w.tabs.currentWidget()
+        assert ws in w.workspaces and ws.title == w.tabs.tabText(i)
+    assert len(w.workspaces) == 4 and "pyvista" in sys.modules
+    assert [m.title() for m in w.workspace_menus].count("&Timeline") == 1
+
+
 def test_redo_answers_ctrl_shift_z_and_ctrl_y(active_window, qtbot):
     w = active_window
     ws = w.workspace("SliceEditorWorkspace")
@@ -320,13 +335,13 @@ def test_a_study_whose_image_does_not_decode_leaves_the_current_one_open(active_
     import app.errors
 
     w = active_window
-    before = w.document
+    before, outline = w.document, w.workspace("SliceEditorWorkspace")
     title = w.windowTitle()
     bad = _truncated_study(tmp_path, w.document.study)
     assert w.open_study(bad) is False
     assert "0000" in app.errors.last_error or "slice" in app.errors.last_error
     assert w.document is before and w.windowTitle() == title
-    assert w.tabs.count() == 4 and all(w.tabs.widget(i) in w.workspaces for i in range(4))
+    assert w.tabs.count() == 4 and w.tabs.widget(0) is outline and outline.isVisible()
     press(qtbot, Qt.Key.Key_PageDown)
     assert w.document.current_slice == 1
     from app.main_window import recent_studies
