@@ -3,8 +3,10 @@ notes and reference images for the selected muscle.
 
 The catalogue is the thesis' Tables 1.1 (muscles modelled dynamically) and
 1.2 (measured, not modelled), given as entries with ``name``, ``origin``,
-``insertion`` and ``modelled``; muscles of the study that the catalogue does
-not list (the phantom's) are added below them. Selecting a row emits
+``insertion`` and ``modelled``. A study muscle that names a catalogue
+muscle (:func:`match_catalogue`: "biceps" is Biceps brachii) takes its row,
+and one that names a head of it ("triceps long") is a row under it, so no
+muscle is listed twice; the others are added below the catalogue. Selecting a row emits
 ``muscleSelected``. Notes and reference images belong to the study, so this
 widget only shows them and emits what the user asked for
 (``notesEdited``, ``referenceImagesAdded``); the workspace stores them.
@@ -40,6 +42,36 @@ IMAGE_FILTER = "Images (*.png *.jpg *.jpeg *.tif *.tiff *.bmp)"
 NOTES_DEBOUNCE_MS = 600
 
 
+def match_catalogue(catalogue: list[str], study: list[str]) -> dict[str, tuple[str, str]]:
+    """Which catalogue muscle each study muscle is, and which head of it.
+
+    Returns ``{study name: (catalogue name, head)}`` (head ``""`` for the
+    whole muscle) for the study muscles that name a catalogue muscle: the
+    same name in any case, the catalogue name followed by a head
+    ("pectoralis major clavicular"), or its first word when no other
+    catalogue muscle starts with it ("biceps", "triceps long"). The others
+    are left out.
+    """
+    lower = {c.lower(): c for c in catalogue}
+    first: dict[str, list[str]] = {}
+    for c in catalogue:
+        first.setdefault(c.lower().split()[0], []).append(c)
+    out: dict[str, tuple[str, str]] = {}
+    for name in study:
+        key = " ".join(name.lower().split())
+        if key in lower:
+            out[name] = (lower[key], "")
+            continue
+        prefix = max((c for c in lower if key.startswith(c + " ")), key=len, default=None)
+        if prefix is not None:
+            out[name] = (lower[prefix], name.split(None, len(prefix.split()))[-1])
+            continue
+        word, _, rest = key.partition(" ")
+        if len(first.get(word, [])) == 1:
+            out[name] = (first[word][0], rest)
+    return out
+
+
 class MuscleCatalogueWidget(QWidget):
     """The catalogue table over the notes and reference images of the selected muscle.
 
@@ -66,7 +98,7 @@ class MuscleCatalogueWidget(QWidget):
         super().__init__(parent)
         self.entries = [dict(e) for e in entries]
         self._study_muscles: list[str] = []
-        self._aliases: dict[str, str] = {}
+        self._matches: dict[str, tuple[str, str]] = {}
         self._muscle = ""
         self._notes_muscle = ""
 
@@ -131,40 +163,47 @@ class MuscleCatalogueWidget(QWidget):
 
     # -- rows -------------------------------------------------------------
     def muscle_names(self) -> list[str]:
-        """Every row's muscle, catalogue first, then the study's own."""
-        return [self.table.item(r, 0).text() for r in range(self.table.rowCount())]
+        """Every row's muscle, catalogue first (a head under its muscle), then the study's own."""
+        return [self._row_muscle(r) for r in range(self.table.rowCount())]
+
+    def _row_muscle(self, row: int) -> str:
+        return self.table.item(row, 0).data(Qt.ItemDataRole.UserRole)
 
     def set_study_muscles(self, names: list[str]) -> None:
-        """Add the study's muscles that the catalogue does not list.
+        """Show the study's muscles: in their catalogue row, as a head under it, or below the catalogue.
 
-        A study muscle that the catalogue lists under another capitalisation
-        takes the catalogue row, under the study's spelling (which names its
-        outline file).
+        A study muscle that is a whole catalogue muscle takes its row under
+        the study's name (which names its outline file).
         """
-        known = {e["name"].lower() for e in self.entries}
-        self._aliases = {n.lower(): n for n in names if n.lower() in known}
-        self._study_muscles = sorted(n for n in set(names) if n.lower() not in known)
+        names = sorted(set(names))
+        self._matches = match_catalogue([e["name"] for e in self.entries], names)
+        self._study_muscles = [n for n in names if n not in self._matches]
         self._fill()
 
     def _fill(self) -> None:
         self.table.blockSignals(True)
-        rows = [
-            (
-                self._aliases.get(e["name"].lower(), e["name"]),
-                e.get("origin", ""),
-                e.get("insertion", ""),
-                "yes" if e.get("modelled") else "no",
-                e.get("table", ""),
-            )
-            for e in self.entries
-        ]
-        rows += [(n, "(in this study)", "", "", "") for n in self._study_muscles]
+        whole = {c: n for n, (c, head) in self._matches.items() if not head}
+        heads: dict[str, list[tuple[str, str]]] = {}
+        for n, (c, head) in sorted(self._matches.items()):
+            if head:
+                heads.setdefault(c, []).append((n, head))
+        rows = []  # (muscle, shown name, origin, insertion, modelled, table)
+        for e in self.entries:
+            name = e["name"]
+            muscle = whole.get(name, name)
+            shown = name if muscle == name else f"{name} ({muscle})"
+            modelled = "yes" if e.get("modelled") else "no"
+            rows.append((muscle, shown, e.get("origin", ""), e.get("insertion", ""), modelled, e.get("table", "")))
+            for n, head in heads.get(name, []):
+                rows.append((n, f"    {head} head ({n})", f"(a head of {name})", "", "", ""))
+        rows += [(n, n, "(in this study)", "", "", "") for n in self._study_muscles]
         self.table.setRowCount(len(rows))
-        for r, (name, origin, insertion, modelled, table) in enumerate(rows):
-            for c, text in enumerate((name, origin, insertion, modelled)):
+        for r, (muscle, shown, origin, insertion, modelled, table) in enumerate(rows):
+            for c, text in enumerate((shown, origin, insertion, modelled)):
                 item = QTableWidgetItem(str(text))
+                item.setData(Qt.ItemDataRole.UserRole, muscle)
                 item.setToolTip(
-                    f"{name}: origin {origin}; insertion {insertion}" + (f" (thesis Table {table})" if table else "")
+                    f"{shown}: origin {origin}; insertion {insertion}" + (f" (thesis Table {table})" if table else "")
                 )
                 self.table.setItem(r, c, item)
         self.table.blockSignals(False)
@@ -174,7 +213,7 @@ class MuscleCatalogueWidget(QWidget):
         self.table.blockSignals(True)
         self.table.clearSelection()
         for r in range(self.table.rowCount()):
-            if self.table.item(r, 0).text() == name:
+            if self._row_muscle(r) == name:
                 self.table.selectRow(r)
                 self.table.scrollToItem(self.table.item(r, 0))
                 break
@@ -239,7 +278,7 @@ class MuscleCatalogueWidget(QWidget):
     def _on_table_selection_changed(self) -> None:
         rows = self.table.selectionModel().selectedRows()
         if rows:
-            name = self.table.item(rows[0].row(), 0).text()
+            name = self._row_muscle(rows[0].row())
             if name != self._muscle:
                 self.muscleSelected.emit(name)
 

@@ -241,7 +241,7 @@ def test_slice_keys_work_from_start_up_and_from_any_widget_of_the_workspace(acti
     rect = table.visualItemRect(table.item(3, 0))
     qtbot.mouseClick(table.viewport(), Qt.MouseButton.LeftButton, pos=rect.center())
     muscle = w.document.current_muscle
-    assert muscle == table.item(3, 0).text()
+    assert muscle == ws.catalogue.muscle_names()[3]
     press(qtbot, Qt.Key.Key_PageUp)
     assert w.document.current_slice == 1 and w.document.current_muscle == muscle
 
