@@ -9,8 +9,8 @@ px) as ``musclebench`` does, and reports:
 - its resident memory (``VmRSS``) after each step, then after using every
   tab as a student does in the first hour: a seed click on the Outline
   tab, a reconstruction on the Surface tab, the mesh on the Slice planes
-  tab, and the 31-muscle synthetic library played for 60 frames on the
-  Timeline tab; with the slice cache's share and the peak (``VmHWM``).
+  tab, a seven-muscle library on the Library tab, and the 31-muscle
+  synthetic library played for 60 frames on the Timeline tab; with the slice cache's share and the peak (``VmHWM``).
 
 The baseline, measured the same way in the same run: a bare PySide6
 ``QMainWindow`` (what any Qt program costs here), as a ratio.
@@ -92,11 +92,19 @@ def settle(predicate=lambda: True, timeout=120.0):
     for _ in range(20):
         app.processEvents()
 
+def open_tab(class_name):
+    for i in range(w.tabs.count()):
+        page = w.tabs.widget(i)
+        if class_name in (getattr(page, "class_name", None), type(page).__name__):
+            w.tabs.setCurrentIndex(i)
+            settle()
+            return w.tabs.currentWidget()
+    raise SystemExit(f"no {class_name} tab")
+
 from pipeline.phantom.generate import load_truth
 truth = load_truth(study)
 m = truth.muscle("biceps")
-w.tabs.setCurrentIndex(0)
-ws = w.workspace("SliceEditorWorkspace")
+ws = open_tab("SliceEditorWorkspace")
 w.document.set_muscle("biceps")
 w.document.set_slice(m.seed["slice"])
 ws.set_step(1)
@@ -104,23 +112,25 @@ ws.place_seed(m.seed["x"], m.seed["y"])
 settle(lambda: ws.current_outline() is not None)
 emit(step="outline", rss_mb=mb(), cache_mb=round(study.cache.nbytes / 2**20, 1))
 
-w.tabs.setCurrentIndex(1)
-ws = w.workspace("ReconstructWorkspace")
+ws = open_tab("ReconstructWorkspace")
 ws.refresh_muscles()
 ws.set_muscle("biceps")
 ws.start_reconstruction(["biceps"])
 settle(lambda: ws.task is None)
 emit(step="surface", rss_mb=mb())
 
-w.tabs.setCurrentIndex(2)
-ws = w.workspace("SlicerWorkspace")
+ws = open_tab("SlicerWorkspace")
 ws.refresh_muscles()
 ws.load_muscle("biceps")
 settle()
 emit(step="slice planes", rss_mb=mb())
 
-w.tabs.setCurrentIndex(3)
-ws = w.workspace("TimelineWorkspace")
+from pipeline.model.synthetic_library import write_synthetic_library
+write_synthetic_library(study.points_dir, 7)
+ws = open_tab("LibraryWorkspace")
+emit(step="library", rss_mb=mb())
+
+ws = open_tab("TimelineWorkspace")
 ws.make_synthetic_library(work / "synthetic")
 settle(lambda: len(ws.checked_muscles()) > 0)
 for k in range(60):

@@ -12,5 +12,6 @@ WORKSPACES = [
     ("app.workspaces.slice_editor", "SliceEditorWorkspace", "Outline"),
     ("app.workspaces.reconstruct", "ReconstructWorkspace", "Surface"),
     ("app.workspaces.slicer", "SlicerWorkspace", "Slice planes"),
+    ("app.workspaces.library", "LibraryWorkspace", "Library"),
     ("app.workspaces.timeline", "TimelineWorkspace", "Timeline"),
 ]

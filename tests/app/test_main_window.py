@@ -198,13 +198,13 @@ def test_tabs_are_built_when_first_opened(active_window, qtbot):
     import sys
 
     w = active_window
-    assert [w.tabs.tabText(i) for i in range(4)] == ["Outline", "Surface", "Slice planes", "Timeline"]
+    assert [w.tabs.tabText(i) for i in range(5)] == ["Outline", "Surface", "Slice planes", "Library", "Timeline"]
     assert len(w.workspaces) == 1
-    for i in range(1, 4):
+    for i in range(1, 5):
         w.tabs.setCurrentIndex(i)
         ws = w.tabs.currentWidget()
         assert ws in w.workspaces and ws.title == w.tabs.tabText(i)
-    assert len(w.workspaces) == 4 and "pyvista" in sys.modules
+    assert len(w.workspaces) == 5 and "pyvista" in sys.modules
     assert [m.title() for m in w.workspace_menus].count("&Timeline") == 1
 
 
@@ -341,7 +341,7 @@ def test_a_study_whose_image_does_not_decode_leaves_the_current_one_open(active_
     assert w.open_study(bad) is False
     assert "0000" in app.errors.last_error or "slice" in app.errors.last_error
     assert w.document is before and w.windowTitle() == title
-    assert w.tabs.count() == 4 and w.tabs.widget(0) is outline and outline.isVisible()
+    assert w.tabs.count() == 5 and w.tabs.widget(0) is outline and outline.isVisible()
     press(qtbot, Qt.Key.Key_PageDown)
     assert w.document.current_slice == 1
     from app.main_window import recent_studies
