@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -113,6 +114,7 @@ settle(lambda: ws.current_outline() is not None)
 emit(step="outline", rss_mb=mb(), cache_mb=round(study.cache.nbytes / 2**20, 1))
 
 ws = open_tab("ReconstructWorkspace")
+emit(step="surface tab opened", rss_mb=mb())
 ws.refresh_muscles()
 ws.set_muscle("biceps")
 ws.start_reconstruction(["biceps"])
@@ -120,6 +122,7 @@ settle(lambda: ws.task is None)
 emit(step="surface", rss_mb=mb())
 
 ws = open_tab("SlicerWorkspace")
+emit(step="slice planes tab opened", rss_mb=mb())
 ws.refresh_muscles()
 ws.load_muscle("biceps")
 settle()
@@ -131,6 +134,7 @@ ws = open_tab("LibraryWorkspace")
 emit(step="library", rss_mb=mb())
 
 ws = open_tab("TimelineWorkspace")
+emit(step="timeline tab opened", rss_mb=mb())
 ws.make_synthetic_library(work / "synthetic")
 settle(lambda: len(ws.checked_muscles()) > 0)
 for k in range(60):
@@ -144,9 +148,13 @@ w.close()
 )
 
 
-def _run_probe(code: str, *args: str) -> tuple[list[dict], float]:
-    """Run ``code`` in a fresh interpreter; its JSON lines and the wall seconds to its first line."""
+def _run_probe(code: str, *args: str, config: Path | None = None) -> tuple[list[dict], float]:
+    """Run ``code`` in a fresh interpreter (with its settings in ``config``);
+    its JSON lines and the wall seconds to its first line."""
     env = dict(os.environ)
+    if config is not None:
+        env["XDG_CONFIG_HOME"] = str(config)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)  # start as an installed program does, from compiled modules
     env.setdefault("QT_API", "pyside6")
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(Path(__file__).resolve().parents[2]), env.get("PYTHONPATH")]))
     t0 = time.perf_counter()
@@ -171,20 +179,21 @@ def run(quick: bool = False) -> dict:
     with tempfile.TemporaryDirectory(prefix="musclebench-startup-") as tmp:
         tmp = Path(tmp)
         study = make_phantom_study(tmp / "phantom", seed=0)
-        bare, bare_wall = _run_probe(_BARE)
+        bare, bare_wall = _run_probe(_BARE, config=tmp / "bare")
         runs = []
-        for _ in range(1 if quick else 2):
-            settings = tmp / f"settings-{len(runs)}"
-            os.environ["XDG_CONFIG_HOME"] = str(settings)
-            steps, wall = _run_probe(_PROBE, str(study.root), str(tmp / f"work-{len(runs)}"))
+        for _ in range(2 if quick else 3):  # the first compiles what is not compiled yet
+            work = tmp / f"work-{len(runs)}"
+            root = shutil.copytree(study.root, work / "phantom")  # each run starts from the untouched study
+            steps, wall = _run_probe(_PROBE, str(root), str(work), config=work / "settings")
             runs.append((steps, wall))
-    steps, wall = min(runs, key=lambda r: r[1])
+    steps, wall = min(runs[1:], key=lambda r: r[1])
     by_step = {s["step"]: s for s in steps}
     first = by_step["window"]
     last = by_step["timeline"]
     return {
         "seconds_to_window": round(wall, 2),
-        "seconds_to_window_runs": [round(w, 2) for _, w in runs],
+        "seconds_to_window_runs": [round(w, 2) for _, w in runs[1:]],
+        "seconds_to_window_first_run": round(runs[0][1], 2),
         "imports_seconds": round(first["imports_seconds"], 2),
         "study_seconds": round(first["study_seconds"], 2),
         "window_seconds": round(first["window_seconds"], 2),
