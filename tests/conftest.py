@@ -27,7 +27,15 @@ import pytest
 from pipeline.io.study import Study
 from pipeline.phantom.generate import make_phantom_study
 
-REAL_SLICE = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "visible-female-avf1432a.png"
+#: The real slice in the ``shared/data`` folder beside the clone or beside a folder above it (a git worktree's).
+REAL_SLICE = next(
+    (
+        p / "shared" / "data" / "visible-female-avf1432a.png"
+        for p in Path(__file__).resolve().parents[2:]
+        if (p / "shared" / "data" / "visible-female-avf1432a.png").is_file()
+    ),
+    Path(__file__).resolve().parents[2] / "shared" / "data" / "visible-female-avf1432a.png",
+)
 
 
 @pytest.fixture(scope="session")

@@ -128,6 +128,12 @@ def ray_starts(accepted: np.ndarray, seed_rc: tuple[int, int]) -> np.ndarray:
     return rows[::-1]
 
 
+def _encloses(ring: np.ndarray, seed_rc: tuple[int, int]) -> bool:
+    """Whether the traced ``ring`` ((x, y) rows) goes around pixel ``seed_rc``, or through it."""
+    point = (float(seed_rc[1]), float(seed_rc[0]))
+    return cv2.pointPolygonTest(np.ascontiguousarray(ring, np.float32).reshape(-1, 1, 2), point, False) >= 0
+
+
 def _ring_area(ring: np.ndarray) -> float:
     x, y = ring[:, 0], ring[:, 1]
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
@@ -302,9 +308,14 @@ def rough_outline(
         border = None
         for start_row in ray_starts(accepted, (lr, lc)):
             ring = trace_border(accepted, (int(start_row), lc))
-            if _ring_area(ring) > 0:
+            if _ring_area(ring) > 0 and _encloses(ring, (lr, lc)):
                 border, start_r = ring, int(start_row)
                 break
+        if border is None:
+            raise MuscleBenchError(
+                f"no border around seed ({sc}, {sr}): every border the anterior ray meets runs around "
+                "another area, so the threshold lets the muscle run into its surroundings; narrow it"
+            )
         wh, ww = accepted.shape
         grow_left = border[:, 0].min() < 0 and left > 0
         grow_right = border[:, 0].max() > ww - 1 and right < w
