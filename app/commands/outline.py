@@ -14,7 +14,6 @@ Slices are counted from 0, as in the outline files.
 from __future__ import annotations
 
 import argparse
-import inspect
 
 import numpy as np
 
@@ -141,8 +140,8 @@ def _sample_tendon(study: Study, muscle: str, text: str, image, seed, threshold)
     The sample is compared with the muscle around the seed on ``image``
     (without a seed, with its outline on the nearest outlined slice).
     """
-    from pipeline.outline.annotations import check_tendon_sample, muscle_lightness, save_tendon_colour
-    from pipeline.outline.refine import mark_tendon_lightness
+    from pipeline.outline.annotations import muscle_lightness, save_tendon_colour
+    from pipeline.outline.tendon import TENDON_CONTRAST, TENDON_LIGHTNESS, judge_tendon_sample
 
     k, (x, y) = parse_tendon(text)
     if not 0 <= k < study.n_slices:
@@ -154,8 +153,15 @@ def _sample_tendon(study: Study, muscle: str, text: str, image, seed, threshold)
         slices = load_outlines(study, muscle).slices
         near = min(slices, key=lambda j: abs(j - k), default=None)
         muscle_l = muscle_lightness(study.image(near), slices[near]) if near is not None else None
-    default = inspect.signature(mark_tendon_lightness).parameters["min_lightness"].default
-    check_tendon_sample(tendon, muscle_l, where=f"on slice {k} at ({x:g}, {y:g})", min_lightness=default)
+    light = tendon.mean_lab[0]
+    verdict = judge_tendon_sample(light, muscle_l)
+    where = f"the tendon sample on slice {k} at ({x:g}, {y:g}) has L* {light:.0f}"
+    if verdict == "not lighter than the muscle":
+        raise UsageError(
+            f"{where}, not lighter than the muscle (L* {muscle_l:.0f}) by {TENDON_CONTRAST:g}; sample the light tendon"
+        )
+    if verdict == "darker than tendon":
+        raise UsageError(f"{where}, darker than tendon (L* {TENDON_LIGHTNESS:g} or more); sample the light tendon")
     save_tendon_colour(study, muscle, tendon, {"slice": k, "x": int(round(x)), "y": int(round(y))})
     return tendon
 

@@ -123,30 +123,6 @@ def save_tendon_colour(study, muscle: str, tendon: TendonColour | None, place: d
     study.save()
 
 
-#: How much lighter (CIE L*) than the muscle a tendon colour sample must be.
-TENDON_CONTRAST = 10.0
-
-
-def check_tendon_sample(tendon: TendonColour, muscle_l: float | None, *, where: str, min_lightness: float) -> None:
-    """Reject a tendon sample that is not lighter than the muscle.
-
-    It must be :data:`TENDON_CONTRAST` L* lighter than the muscle
-    (``muscle_l``, from :func:`muscle_lightness`), or, with no muscle to
-    compare, at least ``min_lightness``. ``where`` names the click.
-    """
-    light = tendon.mean_lab[0]
-    if muscle_l is not None and light < muscle_l + TENDON_CONTRAST:
-        raise MuscleBenchError(
-            f"the tendon sample {where} has L* {light:.0f}, not lighter than the muscle (L* {muscle_l:.0f}) "
-            f"by {TENDON_CONTRAST:g}; sample the light tendon"
-        )
-    if muscle_l is None and light < min_lightness:
-        raise MuscleBenchError(
-            f"the tendon sample {where} has L* {light:.0f}, darker than tendon (L* {min_lightness:g} or more); "
-            "sample the light tendon"
-        )
-
-
 def muscle_lightness(image: np.ndarray, outline: SliceOutline | None, seed=None, *, radius: int = 5) -> float | None:
     """Mean CIE L* of the muscle on ``image``: inside ``outline`` less its tendon part, else around ``seed``.
 

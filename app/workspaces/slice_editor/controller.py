@@ -15,7 +15,7 @@ from PySide6.QtCore import Qt
 from PySide6.QtGui import QColor
 
 from app.outline_commands import push_edits
-from app.workspaces.slice_editor.messages import study_muscles
+from app.workspaces.slice_editor.messages import one_based_slices, study_muscles
 from app.workspaces.slice_editor.toolbar import TOOLS
 from pipeline.errors import MuscleBenchError
 from pipeline.io.outlines import OutlineEdit, SliceOutline, list_outlined_muscles
@@ -89,6 +89,8 @@ class SliceEditorController:
 
     def _on_document_muscle_changed(self, name: str) -> None:
         self.catalogue.select_muscle(name)
+        title, reports = self.reports.get(name, (f"nothing run on {name} yet" if name else "nothing run yet", []))
+        self.refine_panel.report_box.show_reports(title, reports)
         if name and self.muscle_box.findText(name) < 0:
             self.muscle_box.addItem(name)
         self.muscle_box.setCurrentIndex(self.muscle_box.findText(name))
@@ -127,8 +129,8 @@ class SliceEditorController:
             item.set_outline(slices.get(kk))
         self.strip.set_outlines(slices)
         self.strip.set_current(k)
-        seed = self.seeds.get((self.muscle, k))
-        self.seed_marker.setVisible(seed is not None)
+        seed = self.live_seed(k)
+        self.seed_marker.setVisible(seed is not None or self._rough_task is not None)
         if seed is not None:
             self.seed_marker.setPos(seed[0] + 0.5, seed[1] + 0.5)
         self._refresh_other_muscles(k)
@@ -142,6 +144,13 @@ class SliceEditorController:
                 f"{mm2:.1f} mm² ({current.tendon_area_px / max(current.area_px, 1e-9):.0%} tendon)"
                 f"{', by ' + current.author if current.author else ''}"
             )
+
+    def live_seed(self, k: int | None = None) -> tuple[float, float] | None:
+        """The current muscle's seed on slice ``k`` while the slice has its outline (undoing the outline ends it)."""
+        k = self.document.current_slice if k is None else k
+        if self.current_outline(k) is None:
+            return None
+        return self.seeds.get((self.muscle, k))
 
     def _refresh_other_muscles(self, k: int) -> None:
         for item in self.other_items:
@@ -177,7 +186,7 @@ class SliceEditorController:
                 self.document, self.store, [OutlineEdit(self.muscle, int(k), before, after, label)], merge_key=merge_key
             )
         except MuscleBenchError as exc:
-            self._say(str(exc))
+            self._say(one_based_slices(str(exc)))
             self._refresh_overlays()
             return False
         return True
@@ -189,13 +198,17 @@ class SliceEditorController:
         try:
             after = fn(current if current is not None else EMPTY, *args, **kwargs)
         except MuscleBenchError as exc:
-            self._say(f"{label}: {exc}")
+            self._say(f"{label}: {one_based_slices(str(exc))}")
             self._refresh_overlays()
             return False
         return self.commit(k, after, label)
 
     def apply_refinement(self, name: str) -> bool:
-        """Erase islands, fill holes, smooth or simplify this slice's outline."""
+        """Erase islands, fill holes, smooth or simplify this slice's outline (nothing, and a message, without one)."""
+        k = self.document.current_slice
+        if name in ("erase_islands", "fill_holes", "smooth", "simplify") and self.current_outline(k) is None:
+            self._say(f"Slice {k + 1} has no outline of {self.muscle}: nothing to {name.replace('_', ' ')}.")
+            return False
         if name == "erase_islands":
             return self._refine("erase islands", refine.erase_islands)
         if name == "fill_holes":
@@ -280,7 +293,7 @@ class SliceEditorController:
             if is_click:
                 self._say("Cut: draw a line across the join, beyond the outline at both ends.")
                 return False
-            seed = self.seeds.get((self.muscle, k))
+            seed = self.live_seed(k)
             if seed is None:
                 self._pending_cut = points
                 self._say("Cut: now click the side to keep.")
@@ -356,7 +369,7 @@ class SliceEditorController:
             + (f" (the muscle {muscle_l:.0f})" if muscle_l is not None else "")
             + "; rough outlines and propagation now take it in."
         )
-        seed = self.seeds.get((muscle, k))
+        seed = self.live_seed(k)
         if seed is not None and self.side.currentIndex() == 1:
             self.place_seed(*seed)
         return True

@@ -15,21 +15,40 @@ from app.worker import run_task
 from app.workspaces.slice_editor.jobs import interpolate_task, propagate_task, rough_task
 from app.workspaces.slice_editor.messages import one_based_message
 from pipeline.errors import MuscleBenchError
-from pipeline.io.outlines import OutlineEdit, list_outlined_muscles
+from pipeline.io.outlines import OutlineEdit, SliceOutline, list_outlined_muscles
+from pipeline.outline.raster import rasterize
 from pipeline.outline.rough import RoughOutlineParams
 from pipeline.outline.threshold import threshold_to_dict
+
+#: A re-run from the same seed whose outline's area changes by more than this factor is refused.
+JUMP = 4.0
+
+
+def rerun_refusal(before: SliceOutline, after: SliceOutline, seed, shape) -> str:
+    """Why a re-run's outline ``after`` should not replace ``before`` silently, or "" when it may."""
+    mask = rasterize(after, shape)
+    c, r = int(round(seed[0])), int(round(seed[1]))
+    if not (0 <= r < shape[0] and 0 <= c < shape[1]) or not mask[r, c]:
+        return f"the outline ({after.area_px:.0f} px) no longer goes around the seed ({c}, {r})"
+    ratio = after.area_px / max(before.area_px, 1e-9)
+    if ratio > JUMP or ratio < 1 / JUMP:
+        return f"the outline would jump from {before.area_px:.0f} px to {after.area_px:.0f} px"
+    return ""
 
 
 class OutlineJobs:
     """Seeds, rough outlines, propagation and interpolation of the slice editor."""
 
     # -- seed and rough outline ------------------------------------------
-    def place_seed(self, x: float, y: float) -> None:
+    def place_seed(self, x: float, y: float, *, rerun: bool = False) -> None:
         """Outline the current muscle around seed ``(x, y)`` (outline coordinates) on this slice.
 
         The work runs off the GUI thread; the outline is pushed when it is
-        done. Re-running from the same seed (a retuned threshold) merges
-        into the same undo step.
+        done. Re-running from the same seed (``rerun``: a retuned
+        threshold) merges into the same undo step, and keeps the outline
+        there when the new one would not go around the seed or would jump
+        to another size (:data:`JUMP`): the threshold then lets the muscle
+        run into its surroundings, or lets it shrink to a scrap.
         """
         if not self.muscle:
             self._say("Choose a muscle first (Step 1, the catalogue).")
@@ -51,14 +70,24 @@ class OutlineJobs:
         self._rough_generation += 1
         generation, muscle = self._rough_generation, self.muscle
         task = run_task(rough_task, study.image(k), (x, y), params, tendon, parent=self)
-        task.finished.connect(lambda result: self._on_rough_finished(generation, muscle, k, (x, y), result))
+        task.finished.connect(lambda result: self._on_rough_finished(generation, muscle, k, (x, y), result, rerun))
         task.failed.connect(lambda exc: self._on_rough_failed(generation, muscle, k, exc))
         self._rough_task = task
 
-    def _on_rough_finished(self, generation, muscle, k, seed, result) -> None:
+    def _on_rough_finished(self, generation, muscle, k, seed, result, rerun: bool = False) -> None:
         if generation != self._rough_generation or muscle != self.muscle:
             return
         self._rough_task = None
+        before = self.current_outline(k)
+        if rerun and before is not None:
+            refusal = rerun_refusal(before, result.outline, seed, self.document.study.shape)
+            if refusal:
+                self._say(
+                    f"Rough outline of {muscle} on slice {k + 1}: at this threshold {refusal}; the outline "
+                    "there is kept. Click the seed again to take the new one."
+                )
+                self._refresh_overlays()
+                return
         self.seeds[(muscle, k)] = seed
         if result.reference is not None:
             self.seed_references[muscle] = result.reference
@@ -86,9 +115,9 @@ class OutlineJobs:
             study.save()
         except OSError as exc:
             self._say(f"Cannot save the threshold in study.json: {exc}")
-        seed = self.seeds.get((self.muscle, self.document.current_slice))
+        seed = self.live_seed()
         if seed is not None and self.side.currentIndex() == 1:
-            self.place_seed(*seed)
+            self.place_seed(*seed, rerun=True)
 
     def _on_view_pixel_clicked(self, col: float, row: float, button) -> None:
         if button != Qt.MouseButton.LeftButton or self.tool not in ("seed", "tendon_colour"):
@@ -174,7 +203,7 @@ class OutlineJobs:
     def _on_long_finished(self, label: str, muscle: str, before, result, go_to: int | None) -> None:
         outlines, reports = result
         report = one_based_message(reports[-1]["message"]) if reports else ""
-        self.show_reports(f"{label} {muscle}: {len(reports)} slice(s)", reports)
+        self.show_reports(f"{label} {muscle}: {len(reports)} slice(s)", reports, muscle)
         edits = []
         for k in sorted(set(before.slices) | set(outlines.slices)):
             old, new = before.slices.get(k), outlines.slices.get(k)

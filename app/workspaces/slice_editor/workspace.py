@@ -73,6 +73,8 @@ class SliceEditorWorkspace(SliceEditorController, OutlineJobs, SlicesWorkspace):
         self._long_task = None
         self._pending_cut: np.ndarray | None = None
         self.messages: list[str] = []
+        #: Each muscle's last propagation or interpolation report: (title, per-slice reports).
+        self.reports: dict[str, tuple[str, list[dict]]] = {}
 
         build_layout(self)
 
@@ -117,9 +119,13 @@ class SliceEditorWorkspace(SliceEditorController, OutlineJobs, SlicesWorkspace):
         self.addAction(action)
         return action
 
-    def show_reports(self, title: str, reports: list[dict]) -> None:
-        """List a propagation's or interpolation's per-slice reports (slice, status, area, message)."""
-        self.refine_panel.report_box.show_reports(title, reports)
+    def show_reports(self, title: str, reports: list[dict], muscle: str | None = None) -> None:
+        """Keep a propagation's or interpolation's per-slice reports for ``muscle`` (the current one by
+        default) and list them (slice, status, area, message) while it is the current muscle."""
+        muscle = self.muscle if muscle is None else muscle
+        self.reports[muscle] = (title, reports)
+        if muscle == self.muscle:
+            self.refine_panel.report_box.show_reports(title, reports)
 
     def menus(self) -> list[QMenu]:
         menu = QMenu("&Outline", self)
