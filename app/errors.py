@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import re
 import traceback
 from contextlib import contextmanager
 
@@ -15,6 +16,27 @@ log = logging.getLogger("musclebench")
 
 #: The last message shown, for tests and the status bar.
 last_error: str | None = None
+
+
+_SLICE_INDEX = re.compile(r"\b(slices?) (\d+)(?:( and | to | or )(\d+))?\b|\((\d+)\.\.(\d+)\)")
+
+
+def one_based_slices(message: str) -> str:
+    """An error message's 0-based slice numbers counted from 1: "slice N",
+    "slices N and M" (or "to", "or") and index ranges "(0..N)".
+
+    For the pipeline's errors about a study's slices, shown where the
+    window counts slices from 1. Stricter than the slice editor's
+    ``one_based_message``: an error may say "between 0 and 1" of something else.
+    """
+
+    def shift(m: re.Match) -> str:
+        if m.group(5) is not None:
+            return f"({int(m.group(5)) + 1}..{int(m.group(6)) + 1})"
+        second = f"{m.group(3)}{int(m.group(4)) + 1}" if m.group(4) else ""
+        return f"{m.group(1)} {int(m.group(2)) + 1}{second}"
+
+    return _SLICE_INDEX.sub(shift, message)
 
 
 def show_error(parent: QWidget | None, title: str, exc: BaseException | str) -> QMessageBox:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from PySide6.QtCore import Qt
 
-from app.errors import error_dialog, show_error
+from app.errors import error_dialog, one_based_slices, show_error
 from app.worker import run_task
 from app.workspaces.reconstruct.sources import SOURCE_OUTLINES, SOURCE_TRUTH, reconstruct_muscles
 from pipeline.errors import MuscleBenchError
@@ -139,6 +139,18 @@ class ReconstructController:
         self.progress_label.setText(f"done: {', '.join(m for m, _r, _p in result)}")
         for muscle, _rec, _paths in result:
             self.document.meshesChanged.emit(muscle)
+        failures = getattr(result, "failures", [])
+        if failures:
+            names = ", ".join(m for m, _e in failures)
+            self.progress_label.setText(f"done: {', '.join(m for m, _r, _p in result)}; not built: {names}")
+            show_error(
+                self,
+                "Some muscles were not reconstructed",
+                MuscleBenchError(
+                    f"{len(failures)} of {len(failures) + len(result)} muscles were not built:\n"
+                    + "\n".join(f"{m}: {one_based_slices(str(e))}" for m, e in failures)
+                ),
+            )
         muscle, rec, paths = result[-1]
         self.stage_table.fill(rec.stages)
         self.warnings_label.setText("<br>".join(f"⚠ {w}" for w in rec.warnings))
@@ -151,6 +163,8 @@ class ReconstructController:
         self.task = None
         self._set_running(False)
         self.progress_label.setText("failed")
+        if isinstance(exc, MuscleBenchError):
+            exc = MuscleBenchError(one_based_slices(str(exc)))
         show_error(self, "Reconstruction failed", exc)
 
     def _on_task_cancelled(self) -> None:

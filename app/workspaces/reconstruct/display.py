@@ -8,7 +8,7 @@ outline rings at their slice heights and, for a phantom, its true surface.
 from __future__ import annotations
 
 from app.errors import error_dialog
-from app.workspaces.reconstruct.sources import outline_rings_world
+from app.workspaces.reconstruct.sources import SOURCE_OUTLINES, meshes_out_of_date, outline_rings_world
 from pipeline.errors import MuscleBenchError
 from pipeline.surface.reconstruct import MESH_NAMES, mesh_paths
 
@@ -38,17 +38,21 @@ class ReconstructDisplay:
         from pipeline.io.meshes import read_vtp
 
         paths = mesh_paths(self.document.study.meshes_dir, muscle)
-        meshes, stages = {}, []
+        meshes, stages = {}, {}
         for name in MESH_NAMES:
             if paths[name].is_file():
                 meshes[name], meta = read_vtp(paths[name])
-                stages = meta.get("stages", stages)
+                # each file carries the stages that made it (low's skip high): together, the whole chain
+                stages.update({s["name"]: s for s in meta.get("stages", [])})
         self.stage_table.clear_reports()
         if stages:
             from pipeline.surface.reconstruct import Stage
 
             self.stage_table.fill(
-                [Stage(**{k: s[k] for k in ("name", "seconds", "vertices", "triangles", "volume_mm3")}) for s in stages]
+                [
+                    Stage(**{k: s[k] for k in ("name", "seconds", "vertices", "triangles", "volume_mm3")})
+                    for s in stages.values()
+                ]
             )
         self.show_meshes(muscle, meshes)
 
@@ -88,9 +92,32 @@ class ReconstructDisplay:
         self.view.reset_camera(view="anterior")
         if meshes:
             text = "; ".join(f"{n}: {m.n_points} vertices, {m.n_cells} triangles" for n, m in meshes.items())
-            self.mesh_info.setText(f"<b>{muscle}</b> — {text}; {len(rings)} outline rings")
+            self._mesh_text = f"<b>{muscle}</b> — {text}; {len(rings)} outline rings"
         else:
-            self.mesh_info.setText(f"<b>{muscle}</b>: not reconstructed yet ({len(rings)} outline rings)")
+            self._mesh_text = f"<b>{muscle}</b>: not reconstructed yet ({len(rings)} outline rings)"
+        self.show_staleness()
+
+    def show_staleness(self) -> None:
+        """Say in the mesh line whether the current muscle's stored meshes are older than its outlines."""
+        muscle = self.current_muscle()
+        stale = (
+            bool(muscle)
+            and self.source_combo.currentText() == SOURCE_OUTLINES
+            and meshes_out_of_date(self.document.study, muscle)
+        )
+        self.out_of_date = stale
+        warning = (
+            "<br><span style='color:#e0a030'>⚠ out of date: the outlines changed after these meshes were "
+            "built; reconstruct to bring them up to date</span>"
+            if stale
+            else ""
+        )
+        self.mesh_info.setText(getattr(self, "_mesh_text", "") + warning)
+
+    def _on_document_outlines_changed(self, muscle: str) -> None:
+        self.refresh_muscles()
+        if muscle == self.current_muscle():
+            self.show_staleness()
 
     def _on_layer_toggled(self, name: str, on: bool) -> None:
         if name in self.view.layers():

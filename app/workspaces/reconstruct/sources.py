@@ -27,6 +27,15 @@ def muscle_mask_stack(study, muscle: str, source: str, truth=None) -> np.ndarray
     return outline_mask_stack(study, muscle)
 
 
+def meshes_out_of_date(study, muscle: str) -> bool:
+    """Whether ``muscle``'s stored meshes were written before its outlines last changed."""
+    from pipeline.io.outlines import outlines_path
+    from pipeline.surface.reconstruct import mesh_paths
+
+    low, outlines = mesh_paths(study.meshes_dir, muscle)["low"], outlines_path(study, muscle)
+    return low.is_file() and outlines.is_file() and outlines.stat().st_mtime_ns > low.stat().st_mtime_ns
+
+
 def outline_rings_world(study, muscle: str, source: str, truth=None) -> list[np.ndarray]:
     """The muscle's outline rings (outer and holes) in world mm at their slice
     heights: its saved outlines, or the phantom's labels traced.
@@ -61,20 +70,47 @@ def reconstruct_muscles(
     (:func:`write_reconstruction` is all or nothing), so a cancel leaves no
     file of the muscle being built.
 
+    A muscle whose input is bad (no outlines, a single outlined slice) is
+    named in ``failures`` and the others are still built; when every muscle
+    fails, the first failure is raised.
+
     Returns
     -------
-    list of (muscle, Reconstruction, paths)
+    Batch
+        The list of (muscle, Reconstruction, paths) built.
     """
-    done = []
+    done = Batch()
     for i, muscle in enumerate(muscles):
         prefix = f"{muscle} ({i + 1}/{len(muscles)}): " if len(muscles) > 1 else ""
-        mask = muscle_mask_stack(study, muscle, source, truth)
-        rec = reconstruct(
-            mask, study.affine, params, progress=lambda s, f, p=prefix: progress(p + s, f), cancelled=cancelled
-        )
+        try:
+            mask = muscle_mask_stack(study, muscle, source, truth)
+            rec = reconstruct(
+                mask, study.affine, params, progress=lambda s, f, p=prefix: progress(p + s, f), cancelled=cancelled
+            )
+        except MuscleBenchError as exc:
+            if len(muscles) == 1:
+                raise
+            done.failures.append((muscle, exc))
+            continue
         if cancelled():
             raise CancelledError("reconstruction cancelled before writing")
         progress(prefix + "writing", 1.0)
         paths = write_reconstruction(study, muscle, rec, cancelled=cancelled)
         done.append((muscle, rec, paths))
+    if not done and done.failures:
+        muscle, exc = done.failures[0]
+        raise MuscleBenchError(f"{muscle}: {exc}" + _others(done.failures[1:]))
     return done
+
+
+class Batch(list):
+    """The muscles a run built, as (muscle, Reconstruction, paths), and
+    ``failures``: (muscle, error) of those it could not."""
+
+    def __init__(self, *args):
+        super().__init__(*args)
+        self.failures: list[tuple[str, MuscleBenchError]] = []
+
+
+def _others(failures) -> str:
+    return "".join(f"; {m}: {e}" for m, e in failures)

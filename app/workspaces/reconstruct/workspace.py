@@ -37,6 +37,7 @@ class ReconstructWorkspace(BatchController, ReconstructController, ReconstructDi
         self.last_result: list = []
         self._truth = None
         self._truth_loaded = False
+        self.out_of_date = False
 
         build_layout(self)
 
@@ -47,7 +48,7 @@ class ReconstructWorkspace(BatchController, ReconstructController, ReconstructDi
         self.source_combo.activated.connect(lambda _i: self._on_muscle_chosen())
         for name, box in self.layer_boxes.items():
             box.toggled.connect(lambda on, n=name: self._on_layer_toggled(n, on))
-        document.outlinesChanged.connect(lambda _m: self.refresh_muscles())
+        document.outlinesChanged.connect(self._on_document_outlines_changed)
         document.muscleChanged.connect(self._on_document_muscle_changed)
 
         self.refresh_muscles()

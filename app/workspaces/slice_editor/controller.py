@@ -14,8 +14,9 @@ import numpy as np
 from PySide6.QtCore import Qt
 from PySide6.QtGui import QColor
 
+from app.errors import one_based_slices
 from app.outline_commands import push_edits
-from app.workspaces.slice_editor.messages import one_based_slices, study_muscles
+from app.workspaces.slice_editor.messages import study_muscles
 from app.workspaces.slice_editor.toolbar import TOOLS
 from pipeline.errors import MuscleBenchError
 from pipeline.io.outlines import OutlineEdit, SliceOutline, list_outlined_muscles

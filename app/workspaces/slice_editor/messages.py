@@ -27,26 +27,6 @@ def one_based_message(message: str) -> str:
     return _SLICE_NUMBER.sub(shift, message)
 
 
-_SLICE_INDEX = re.compile(r"\b(slices?) (\d+)(?:( and | to | or )(\d+))?\b|\((\d+)\.\.(\d+)\)")
-
-
-def one_based_slices(message: str) -> str:
-    """An error message's 0-based slice numbers counted from 1: "slice N",
-    "slices N and M" (or "to", "or") and index ranges "(0..N)".
-
-    Stricter than :func:`one_based_message`: an error may say "between 0
-    and 1" of something else.
-    """
-
-    def shift(m: re.Match) -> str:
-        if m.group(5) is not None:
-            return f"({int(m.group(5)) + 1}..{int(m.group(6)) + 1})"
-        second = f"{m.group(3)}{int(m.group(4)) + 1}" if m.group(4) else ""
-        return f"{m.group(1)} {int(m.group(2)) + 1}{second}"
-
-    return _SLICE_INDEX.sub(shift, message)
-
-
 def load_catalogue() -> list[dict]:
     """The thesis' Tables 1.1 and 1.2 from ``resources/muscles.json`` ([] when absent)."""
     try:

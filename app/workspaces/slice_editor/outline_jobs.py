@@ -21,7 +21,7 @@ from pipeline.outline.rough import RoughOutlineParams
 from pipeline.outline.threshold import threshold_to_dict
 
 #: A re-run from the same seed whose outline's area changes by more than this factor is refused.
-JUMP = 4.0
+JUMP = 10.0
 
 
 def rerun_refusal(before: SliceOutline, after: SliceOutline, seed, shape) -> str:
