@@ -87,10 +87,20 @@ class TimelineController:
             self.load_library(path)
 
     def _on_synthetic_clicked(self) -> None:
-        default = str(self.document.study.root / "synthetic-library")
-        path = QFileDialog.getExistingDirectory(self, "Folder for the synthetic library (31 muscles)", default)
+        default = self.document.study.root / "synthetic-library"
+        try:
+            default.mkdir(exist_ok=True)  # the dialog can only choose a folder that exists
+        except OSError:
+            default = self.document.study.root
+        path = QFileDialog.getExistingDirectory(self, "Folder for the synthetic library (31 muscles)", str(default))
         if path:
             self.make_synthetic_library(path)
+
+    def _on_document_points_changed(self, _muscle: str) -> None:
+        """Reload the study's library after an export, when it is the one shown (or none is)."""
+        study_dir = Path(self.document.study.points_dir).resolve()
+        if self.library_path is None or Path(self.library_path).resolve() == study_dir or self.scene is None:
+            self.load_library(study_dir)
 
     # -- settings -----------------------------------------------------------
     def _params(self) -> PlaybackParams:

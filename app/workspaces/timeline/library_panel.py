@@ -42,7 +42,6 @@ class LibraryPanel(QGroupBox):
 
     def show_library(self, path: Path, muscles, broken) -> None:
         """List ``muscles`` (all checked, the first current) and the ``broken`` files' errors."""
-        self.synthetic_button.setVisible(not muscles)
         self.library_label.setText(f"{path}\n{len(muscles)} muscles" + (f", {len(broken)} broken" if broken else ""))
         self.broken_label.setText("\n".join(f"broken: {e}" for e in broken))
         self.muscle_list.blockSignals(True)

@@ -85,6 +85,7 @@ class TimelineWorkspace(TimelineController, TimelineDrawing, TimelineExports, QW
         self.study_button.clicked.connect(lambda: self.load_library(self.document.study.points_dir))
         self.open_button.clicked.connect(self._on_open_clicked)
         self.synthetic_button.clicked.connect(self._on_synthetic_clicked)
+        self.document.pointsChanged.connect(self._on_document_points_changed)
         self.muscle_list.itemChanged.connect(self._on_muscle_item_changed)
         self.muscle_list.currentItemChanged.connect(lambda *_: self._on_current_muscle_changed())
         self.all_button.clicked.connect(lambda: self._check_all(True))
