@@ -347,3 +347,22 @@ def test_a_study_whose_image_does_not_decode_leaves_the_current_one_open(active_
     from app.main_window import recent_studies
 
     assert str(bad.resolve()) not in recent_studies()
+
+
+def test_every_tab_fits_a_1366x768_laptop_screen(active_window, qtbot):
+    """With a title bar and a panel, a 1366x768 screen leaves about 1366x700 for the window."""
+    w = active_window
+    for i in range(w.tabs.count()):
+        w.tabs.setCurrentIndex(i)
+    qtbot.wait(50)
+    hint = w.minimumSizeHint()
+    assert hint.width() <= 1366 and hint.height() <= 700, f"the window needs at least {hint.width()}x{hint.height()}"
+    w.resize(1366, 700)
+    qtbot.waitUntil(lambda: w.height() <= 700)
+    for i in range(w.tabs.count()):
+        w.tabs.setCurrentIndex(i)
+        qtbot.wait(20)
+        ws = w.tabs.currentWidget()
+        need = ws.minimumSizeHint()
+        assert ws.width() >= need.width() and ws.height() >= need.height(), w.tabs.tabText(i)
+        assert ws.mapTo(w, ws.rect().bottomRight()).y() < w.height(), w.tabs.tabText(i)

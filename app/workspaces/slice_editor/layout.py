@@ -12,6 +12,7 @@ from PySide6.QtWidgets import (
     QLabel,
     QProgressBar,
     QPushButton,
+    QScrollArea,
     QSplitter,
     QStackedWidget,
     QVBoxLayout,
@@ -89,6 +90,13 @@ def build_layout(ws) -> None:
     for page in (ws.catalogue, _threshold_page(ws, ws.threshold_panel), ws.refine_panel):
         ws.side.addWidget(page)
     ws.side.setMinimumWidth(300)
+    # the panels scroll rather than hold the window taller than a 1366x768 laptop screen
+    ws.side_scroll = QScrollArea(ws)
+    ws.side_scroll.setWidget(ws.side)
+    ws.side_scroll.setWidgetResizable(True)
+    ws.side_scroll.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+    ws.side_scroll.setFrameShape(QScrollArea.Shape.NoFrame)
+    ws.side_scroll.setMinimumWidth(ws.side.minimumWidth() + ws.side_scroll.verticalScrollBar().sizeHint().width())
     ws.strip = SliceStripWidget(study.image, study.n_slices, radius=3, parent=ws)
     ws.toolbar = build_toolbar(ws)
     ws.progress = QProgressBar(ws)
@@ -102,7 +110,7 @@ def build_layout(ws) -> None:
     layout: QVBoxLayout = ws.layout()
     layout.removeWidget(ws.view)
     ws.splitter = QSplitter(Qt.Orientation.Horizontal, ws)
-    ws.splitter.addWidget(ws.side)
+    ws.splitter.addWidget(ws.side_scroll)
     ws.splitter.addWidget(ws.view)
     ws.splitter.setStretchFactor(1, 1)
     ws.splitter.setSizes([360, 1000])

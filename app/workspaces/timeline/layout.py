@@ -5,7 +5,7 @@ model, :class:`app.skeleton_timeline.SkeletonController`) in tabs on the right."
 from __future__ import annotations
 
 from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QHBoxLayout, QSplitter, QTabWidget, QVBoxLayout, QWidget
+from PySide6.QtWidgets import QHBoxLayout, QScrollArea, QSplitter, QTabWidget, QVBoxLayout, QWidget
 
 from app.skeleton_timeline import SkeletonController
 from app.workspaces.timeline.library_panel import LibraryPanel
@@ -41,7 +41,14 @@ def build_layout(ws: QWidget) -> None:
     lv.addWidget(ws.model_panel)
     lv.addWidget(ws.trajectory_panel)
     left.setMinimumWidth(270)
-    left.setMaximumWidth(380)
+    # the panels scroll rather than hold the window taller than a 1366x768 laptop screen
+    left_scroll = QScrollArea(ws)
+    left_scroll.setWidget(left)
+    left_scroll.setWidgetResizable(True)
+    left_scroll.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+    left_scroll.setFrameShape(QScrollArea.Shape.NoFrame)
+    left_scroll.setMinimumWidth(270 + left_scroll.verticalScrollBar().sizeHint().width())
+    left_scroll.setMaximumWidth(400)
 
     ws.view = MeshView(ws, lighting="headlight", native_window=True, gradient_background=False, multi_samples=0)
     ws.view.setMinimumSize(400, 300)
@@ -63,7 +70,7 @@ def build_layout(ws: QWidget) -> None:
     ws.side_tabs.setMinimumWidth(300)
 
     splitter = QSplitter(Qt.Orientation.Horizontal, ws)
-    splitter.addWidget(left)
+    splitter.addWidget(left_scroll)
     splitter.addWidget(centre)
     splitter.addWidget(ws.side_tabs)
     splitter.setStretchFactor(1, 1)
