@@ -281,8 +281,9 @@ def rough_outline(
     Raises
     ------
     MuscleBenchError
-        The seed is outside the image or on a rejected pixel; or the
-        threshold accepts nearly the whole slice.
+        The seed is outside the image or on a rejected pixel; the
+        threshold accepts nearly the whole slice; or no border the anterior
+        ray meets goes around the seed.
     """
     image = check_image(image)
     h, w = image.shape[:2]
