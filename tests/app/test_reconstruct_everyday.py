@@ -33,20 +33,35 @@ def surface_tab(qtbot, study):
     return w, w.tabs.currentWidget()
 
 
-def test_reconstruct_all_builds_the_others_and_names_the_failures(qtbot, study, capsys):
+@pytest.mark.slow
+def test_reconstruct_all_builds_the_others_and_names_the_failures(qtbot, study):
+    """From the phantom's truth (the single-process chain), a muscle that fails does not stop the others."""
+    study, k = study
+    w, ws = surface_tab(qtbot, study)
+    ws.set_source("phantom truth")
+    wanted = ws.muscles()
+    assert "scrap" in wanted and "biceps" in wanted  # scrap has outlines only, so no truth: it fails
+    app.errors.last_error = None
+    qtbot.mouseClick(ws.reconstruct_all_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: ws.task is None, timeout=300000)
+    built = [m for m in wanted if mesh_paths(study.meshes_dir, m)["low"].is_file()]
+    assert "biceps" in built and len(built) == len(wanted) - 1
+    text = app.errors.last_error
+    assert text.startswith(f"1 of {len(wanted)} muscles were not built") and "scrap" in text
+    assert "not built: scrap" in ws.progress_label.text()
+    ws.close_workspace()
+
+
+def test_the_batch_names_a_failing_muscle_with_its_slice_counted_from_1(qtbot, study):
     study, k = study
     w, ws = surface_tab(qtbot, study)
     ws.set_source("outlines")
-    assert {"biceps", "scrap"} <= set(ws.muscles())
-    app.errors.last_error = None
     qtbot.mouseClick(ws.reconstruct_all_button, Qt.MouseButton.LeftButton)
-    qtbot.waitUntil(lambda: ws.task is None, timeout=180000)
-    assert all(p.is_file() for n, p in mesh_paths(study.meshes_dir, "biceps").items() if n in ("raw", "low"))
-    assert not mesh_paths(study.meshes_dir, "scrap")["low"].exists()
-    text = app.errors.last_error
-    assert f"scrap: only slice {k + 1} has an outline" in text  # counted from 1, as the window shows slices
-    assert "biceps" not in text.split("built:")[1]
-    assert "not built: " in ws.progress_label.text() and "scrap" in ws.progress_label.text()
+    qtbot.waitUntil(lambda: ws.task is None, timeout=300000)
+    assert mesh_paths(study.meshes_dir, "biceps")["low"].is_file()
+    assert ws.batch_rows.state("scrap") == f"failed: only slice {k + 1} has an outline: " + (
+        "a surface needs outlines on at least two neighbouring slices"
+    )
     ws.close_workspace()
 
 

@@ -14,7 +14,7 @@ from PySide6.QtCore import Qt, Signal
 from PySide6.QtGui import QColor
 from PySide6.QtWidgets import QAbstractItemView, QHeaderView, QTableWidget, QTableWidgetItem
 
-from app.errors import error_dialog, show_error
+from app.errors import error_dialog, one_based_slices, show_error
 from app.worker import run_task
 from app.workspaces.reconstruct.sources import SOURCE_TRUTH
 from pipeline.errors import MuscleBenchError
@@ -61,7 +61,7 @@ class BatchRows(QTableWidget):
             rec = result["steps"].get("reconstruct", {})
             text = f"done: {rec.get('volume_mm3', 0.0):.1f} mm^3, {rec.get('triangles', 0)} triangles"
         else:
-            text = f"failed: {result['error']}"
+            text = f"failed: {one_based_slices(str(result['error']))}"
             self.item(row, 1).setForeground(FAILED)
         self.item(row, 1).setText(text)
         self.item(row, 1).setToolTip(text)
@@ -132,7 +132,7 @@ class BatchController:
             + (f"; failed: {', '.join(r['muscle'] for r in failed)}" if failed else "")
         )
         if failed:
-            self.document.message.emit("; ".join(f"{r['muscle']}: {r['error']}" for r in failed))
+            self.document.message.emit("; ".join(f"{r['muscle']}: {one_based_slices(str(r['error']))}" for r in failed))
         if done:
             try:
                 self.set_muscle(done[-1])
