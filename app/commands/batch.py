@@ -12,13 +12,25 @@ from __future__ import annotations
 import argparse
 import sys
 
-from app.cli import add_json_flag, emit
+from app.cli import add_command, add_json_flag, emit
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     from pipeline.batch.run import DEFAULT_PLANES, STEPS
 
-    p = sub.add_parser("batch", help="reconstruct, slice and evaluate every muscle of a study in parallel (Dask)")
+    p = add_command(
+        sub,
+        "batch",
+        help="reconstruct, slice and evaluate every muscle of a study in parallel (Dask)",
+        description=(
+            "Run the chosen steps (reconstruct, slice, evaluate) for every outlined muscle of STUDY as Dask tasks, "
+            "on a local cluster or an existing scheduler; a muscle that fails is reported and the others go on."
+        ),
+        examples=[
+            "musclebench batch /tmp/ph --steps reconstruct,slice --json",
+            "musclebench batch /tmp/ph --muscles biceps deltoid --scheduler tcp://10.0.0.5:8786",
+        ],
+    )
     p.add_argument("study")
     p.add_argument("--muscles", nargs="+", metavar="NAME", help="only these muscles (default: every outlined one)")
     p.add_argument(

@@ -12,11 +12,24 @@ from __future__ import annotations
 
 import argparse
 
-from app.cli import add_json_flag, emit
+from app.cli import add_command, add_json_flag, emit
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("labels", help="import label maps as outlines, export outlines as label maps")
+    p = add_command(
+        sub,
+        "labels",
+        help="import label maps as outlines, export outlines as label maps",
+        description=(
+            "Turn the labels of a segmentation (3D Slicer .seg.nrrd, NRRD, NIfTI from ITK-SNAP or "
+            "TotalSegmentator, or a folder of PNG masks) into muscles' outlines of STUDY, or write the study's "
+            "outlines back out as one label map."
+        ),
+        examples=[
+            "musclebench labels import /tmp/ph seg.nii.gz --names labels.csv --json",
+            "musclebench labels export /tmp/ph /tmp/ph-labels.seg.nrrd",
+        ],
+    )
     actions = p.add_subparsers(dest="action", required=True, metavar="ACTION")
     imp = actions.add_parser("import", help="turn a label map's labels into muscles' outlines")
     imp.add_argument("study")

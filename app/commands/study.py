@@ -10,11 +10,20 @@ from __future__ import annotations
 
 import argparse
 
-from app.cli import add_json_flag, emit
+from app.cli import add_command, add_json_flag, emit
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("study", help="make studies from other data")
+    p = add_command(
+        sub,
+        "study",
+        help="make studies from other data",
+        description=(
+            "Make a new study from other data: from-labels builds one whose slices and outlines both come "
+            "from a label map (its grid, spacing and labels)."
+        ),
+        examples=["musclebench study from-labels seg.nii.gz /tmp/from-labels --names labels.csv"],
+    )
     actions = p.add_subparsers(dest="action", required=True, metavar="ACTION")
     fl = actions.add_parser("from-labels", help="a study whose slices and outlines come from a label map")
     fl.add_argument("file", help=".seg.nrrd, .nrrd, .nii or .nii.gz")
