@@ -366,3 +366,29 @@ def test_every_tab_fits_a_1366x768_laptop_screen(active_window, qtbot):
         need = ws.minimumSizeHint()
         assert ws.width() >= need.width() and ws.height() >= need.height(), w.tabs.tabText(i)
         assert ws.mapTo(w, ws.rect().bottomRight()).y() < w.height(), w.tabs.tabText(i)
+
+
+@pytest.mark.slow
+def test_start_up_imports_no_3d_library(gradient_study, tmp_path):
+    """The first window shows the Outline tab only: VTK and pyvista wait for the first 3D tab."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from PySide6.QtWidgets import QApplication\n"
+        "app = QApplication(sys.argv[:1])\n"
+        "from app.main_window import MainWindow\n"
+        "from pipeline.io.study import Study\n"
+        "w = MainWindow(Study.load(sys.argv[1]))\n"
+        "w.show()\n"
+        "app.processEvents()\n"
+        "print(w.tabs.count(), sorted(m for m in ('pyvista', 'pyvistaqt', 'vtkmodules') if m in sys.modules))\n"
+    )
+    env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", "XDG_CONFIG_HOME": str(tmp_path / "config")}
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(gradient_study.root)], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split("\n")[-2] == "5 []"
