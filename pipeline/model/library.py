@@ -78,7 +78,7 @@ def summarise_library(folder: str | Path, *, lat: int = 20, long: int = 20) -> L
             path=folder / f"{m.name}.points",
             planes=len(m.planes),
             length_mm=float(m.length_mm),
-            volume_mm3=float(me.surface_volume_mm3),
+            volume_mm3=float(me.volume_mm3),
             muscle_volume_mm3=float(me.muscle_volume_mm3),
             tendon_fraction=float(np.mean([p.tendon for p in m.planes])),
         )

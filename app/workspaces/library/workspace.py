@@ -225,11 +225,11 @@ class LibraryWorkspace(QWidget):
         if selected is not None:
             k = self.muscle_names().index(selected)
             now, before = measure_stack(posed)[k], measure_stack(rest)[k]
-            change = now.surface_volume_mm3 / before.surface_volume_mm3 - 1
+            change = now.volume_mm3 / before.volume_mm3 - 1
             self.measure_label.setText(
                 f"{selected} at {stretch:.2f} × rest length ({mode} mode): length {now.length_mm:.1f} mm "
-                f"(rest {before.length_mm:.1f}), volume {now.surface_volume_mm3:,.0f} mm³ "
-                f"(rest {before.surface_volume_mm3:,.0f}, {change:+.2%})"
+                f"(rest {before.length_mm:.1f}), volume {now.volume_mm3:,.0f} mm³ "
+                f"(rest {before.volume_mm3:,.0f}, {change:+.2%})"
             )
         self.view.reset_camera(view="anterior")
 

@@ -23,8 +23,9 @@ def test_every_file_is_summarised_and_its_volume_is_the_written_surface(tmp_path
     centroids = np.array([p.centroid for p in muscle.planes])
     assert entry.length_mm == pytest.approx(np.linalg.norm(np.diff(centroids, axis=0), axis=1).sum())
     # the volume, measured independently: pyvista's volume of the rest model's closed surface
+    # (the model integrates its solid slab by slab, the mesh is that solid's triangulation)
     posed = pose_library([build_wireframe(muscle)], stretch=1.0)
-    assert entry.volume_mm3 == pytest.approx(pose_mesh(posed.poses[0]).volume, rel=1e-6)
+    assert entry.volume_mm3 == pytest.approx(pose_mesh(posed.poses[0]).volume, rel=2e-3)
     assert 0 < entry.muscle_volume_mm3 < entry.volume_mm3 and 0 < entry.tendon_fraction < 1
 
 
@@ -32,7 +33,7 @@ def test_a_stretch_keeps_the_volume_and_lengthens_the_muscle(tmp_path):
     muscle = read_points(write_synthetic_library(tmp_path, 1)[0])
     w = build_wireframe(muscle)
     rest, long = (pose_library([w], stretch=s).poses[0] for s in (1.0, 1.3))
-    assert long.length_mm == pytest.approx(1.3 * rest.length_mm)
+    assert long.chord_mm == pytest.approx(1.3 * rest.chord_mm)
     assert pose_mesh(long).volume == pytest.approx(pose_mesh(rest).volume, rel=0.02)
     with pytest.raises(MuscleBenchError, match="stretch"):
         pose_library([w], stretch=float("nan"))
