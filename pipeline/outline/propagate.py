@@ -27,6 +27,7 @@ import numpy as np
 from scipy import ndimage
 
 from pipeline.errors import MuscleBenchError
+from pipeline.geometry import signed_distance
 from pipeline.io.outlines import (
     MuscleOutlines,
     SliceOutline,
@@ -535,19 +536,9 @@ def propagate_muscle(
 
 
 # -- interpolation ---------------------------------------------------------------
-def signed_distance(mask: np.ndarray) -> np.ndarray:
-    """Signed distance (px) to the border of ``mask``: negative inside, positive outside."""
-    mask = np.asarray(mask, bool)
-    if not mask.any():
-        return np.full(mask.shape, np.inf, np.float32)
-    inside = ndimage.distance_transform_edt(mask)
-    outside = ndimage.distance_transform_edt(~mask)
-    return (outside - inside).astype(np.float32) + np.where(mask, 0.5, -0.5).astype(np.float32)
-
-
 def interpolate_masks(a: np.ndarray, b: np.ndarray, t: float) -> np.ndarray:
     """Shape-based interpolation: the zero level of ``(1 - t) sdf(a) + t sdf(b)``."""
-    return ((1.0 - t) * signed_distance(a) + t * signed_distance(b)) < 0
+    return ((1.0 - t) * signed_distance(a, at_pixel_edges=True) + t * signed_distance(b, at_pixel_edges=True)) < 0
 
 
 def interpolate_outlines(
@@ -579,10 +570,10 @@ def interpolate_outlines(
         rows, cols = _window(union, 3, shape)
         frame = Frame(cols.start, rows.start, (rows.stop - rows.start, cols.stop - cols.start))
         ma, mb = full_a[rows, cols], full_b[rows, cols]
-        da, db = signed_distance(ma), signed_distance(mb)
+        da, db = signed_distance(ma, at_pixel_edges=True), signed_distance(mb, at_pixel_edges=True)
         ta, tb = rasterize_tendon(sa, shape)[rows, cols], rasterize_tendon(sb, shape)[rows, cols]
-        dta = signed_distance(ta) if ta.any() else None
-        dtb = signed_distance(tb) if tb.any() else None
+        dta = signed_distance(ta, at_pixel_edges=True) if ta.any() else None
+        dtb = signed_distance(tb, at_pixel_edges=True) if tb.any() else None
         for k in range(ka + 1, kb):
             existing = current.slices.get(k)
             if existing is not None and existing.status != "interpolated":

@@ -15,7 +15,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from pipeline.errors import MuscleBenchError
-from pipeline.geometry import ring_signed_area
+from pipeline.geometry import point_in_ring, ring_signed_area
 from pipeline.io.outlines import Region, SliceOutline, default_author, drop_collinear, now_stamp
 
 
@@ -112,30 +112,10 @@ def regions_from_mask(mask: np.ndarray) -> list[Region]:
     owned: list[list[np.ndarray]] = [[] for _ in outers]
     for hole in holes:
         probe = hole[0]
-        containing = [i for i, o in enumerate(outers) if _point_in_ring(probe, o)]
+        containing = [i for i, o in enumerate(outers) if point_in_ring(probe, o)]
         if containing:
             owned[min(containing, key=lambda i: areas[i])].append(hole)
     return [Region(o, hs) for o, hs in zip(outers, owned)]
-
-
-def _point_in_ring(point: np.ndarray, ring: np.ndarray) -> bool:
-    """Even-odd test of one point against a ring (points on edges count as inside for holes' vertices)."""
-    x, y = float(point[0]), float(point[1])
-    xa, ya = ring[:, 0], ring[:, 1]
-    xb, yb = np.roll(xa, -1), np.roll(ya, -1)
-    on_edge = (
-        (np.abs((xb - xa) * (y - ya) - (yb - ya) * (x - xa)) < 1e-9)
-        & (np.minimum(xa, xb) - 1e-9 <= x)
-        & (x <= np.maximum(xa, xb) + 1e-9)
-        & (np.minimum(ya, yb) - 1e-9 <= y)
-        & (y <= np.maximum(ya, yb) + 1e-9)
-    )
-    if on_edge.any():
-        return True
-    crosses = (ya > y) != (yb > y)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xs = xa + (y - ya) * (xb - xa) / (yb - ya)
-    return bool(np.count_nonzero(crosses & (x < xs)) % 2)
 
 
 def outline_from_mask(

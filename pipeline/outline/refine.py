@@ -24,6 +24,7 @@ import numpy as np
 from scipy import ndimage
 
 from pipeline.errors import MuscleBenchError
+from pipeline.geometry import ring_signed_area, self_intersection
 from pipeline.io.outlines import Region, SliceOutline, default_author, now_stamp
 from pipeline.outline.raster import (
     rasterize_regions,
@@ -121,34 +122,9 @@ def check_polygon(polygon, what: str = "lasso") -> np.ndarray:
         raise MuscleBenchError(
             f"{what}: the polygon crosses itself (edge {i} crosses edge {j}); draw it without crossing"
         )
-    if abs(0.5 * float(np.dot(p[:, 0], np.roll(p[:, 1], -1)) - np.dot(np.roll(p[:, 0], -1), p[:, 1]))) < 1e-9:
+    if abs(ring_signed_area(p)) < 1e-9:
         raise MuscleBenchError(f"{what}: the polygon encloses no area")
     return p
-
-
-def self_intersection(polygon: np.ndarray) -> tuple[int, int] | None:
-    """The first pair of non-adjacent edges of a closed polygon that cross, or ``None``."""
-    a = polygon
-    b = np.roll(polygon, -1, axis=0)
-    n = len(a)
-    if n < 4:
-        return None
-    i, j = np.triu_indices(n, k=2)
-    keep = ~((i == 0) & (j == n - 1))
-    i, j = i[keep], j[keep]
-
-    def orient(p, q, r):
-        return np.sign((q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0]))
-
-    o1 = orient(a[i], b[i], a[j])
-    o2 = orient(a[i], b[i], b[j])
-    o3 = orient(a[j], b[j], a[i])
-    o4 = orient(a[j], b[j], b[i])
-    hit = (o1 * o2 < 0) & (o3 * o4 < 0)
-    if not hit.any():
-        return None
-    k = int(np.flatnonzero(hit)[0])
-    return int(i[k]), int(j[k])
 
 
 # -- vertices ---------------------------------------------------------------------
@@ -398,16 +374,11 @@ def fill_holes(outline: SliceOutline, *, max_area_px: float | None = None) -> Sl
     """Fill holes (all, or those up to ``max_area_px``)."""
     regions = []
     for r in outline.regions:
-        holes = [] if max_area_px is None else [h for h in r.holes if -_area(h) > max_area_px]
+        holes = [] if max_area_px is None else [h for h in r.holes if -ring_signed_area(h) > max_area_px]
         regions.append(Region(r.outer, holes))
     frame = _frame_for(outline)
     tendon = frame.rasterize(outline.tendon) if outline.tendon else None
     return _edited(outline, regions, tendon, frame, "filling the holes")
-
-
-def _area(ring: np.ndarray) -> float:
-    x, y = ring[:, 0], ring[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 
 
 def smooth_mask(mask: np.ndarray, radius_px: float) -> np.ndarray:

@@ -27,6 +27,7 @@ import cv2
 import numpy as np
 
 from pipeline.errors import MuscleBenchError
+from pipeline.geometry import point_in_ring, ring_signed_area
 from pipeline.io.outlines import (
     Region,
     SliceOutline,
@@ -130,13 +131,7 @@ def ray_starts(accepted: np.ndarray, seed_rc: tuple[int, int]) -> np.ndarray:
 
 def _encloses(ring: np.ndarray, seed_rc: tuple[int, int]) -> bool:
     """Whether the traced ``ring`` ((x, y) rows) goes around pixel ``seed_rc``, or through it."""
-    point = (float(seed_rc[1]), float(seed_rc[0]))
-    return cv2.pointPolygonTest(np.ascontiguousarray(ring, np.float32).reshape(-1, 1, 2), point, False) >= 0
-
-
-def _ring_area(ring: np.ndarray) -> float:
-    x, y = ring[:, 0], ring[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    return point_in_ring(np.array([seed_rc[1], seed_rc[0]], float), ring)
 
 
 @dataclass(frozen=True)
@@ -309,7 +304,7 @@ def rough_outline(
         border = None
         for start_row in ray_starts(accepted, (lr, lc)):
             ring = trace_border(accepted, (int(start_row), lc))
-            if _ring_area(ring) > 0 and _encloses(ring, (lr, lc)):
+            if ring_signed_area(ring) > 0 and _encloses(ring, (lr, lc)):
                 border, start_r = ring, int(start_row)
                 break
         if border is None:

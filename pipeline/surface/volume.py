@@ -21,6 +21,7 @@ import numpy as np
 from scipy import ndimage
 
 from pipeline.errors import MuscleBenchError
+from pipeline.geometry import cardinal_weights, signed_distance
 
 
 @dataclass(frozen=True)
@@ -232,10 +233,7 @@ def signed_distance_slices(mask: np.ndarray, *, pixel_mm: tuple[float, float] = 
     """
     out = np.full(mask.shape, -np.inf, dtype=np.float32)
     for k in np.flatnonzero(mask.reshape(mask.shape[0], -1).any(axis=1)):
-        inside = mask[k]
-        d_in = ndimage.distance_transform_edt(inside, sampling=pixel_mm)
-        d_out = ndimage.distance_transform_edt(~inside, sampling=pixel_mm)
-        out[k] = d_in - d_out
+        out[k] = -signed_distance(mask[k], sampling=pixel_mm)
     return out
 
 
@@ -885,10 +883,7 @@ def refine_slice_fields(
     fine = np.empty(((k - 1) * factor + 1, *field.shape[1:]), dtype=np.float32)
     fine[::factor] = field
     t = np.arange(1, factor, dtype=np.float32) / np.float32(factor)
-    # Catmull-Rom: the Hermite cubic with tangents (p2 - p0) / 2 and (p3 - p1) / 2
-    weights = np.stack(
-        [(-(t**3) + 2 * t**2 - t) / 2, (3 * t**3 - 5 * t**2 + 2) / 2, (-3 * t**3 + 4 * t**2 + t) / 2, (t**3 - t**2) / 2]
-    )[:, :, None, None]
+    weights = np.moveaxis(cardinal_weights(t), -1, 0)[:, :, None, None]
     for s in range(k - 1):
         p1, p2 = field[s], field[s + 1]
         linear = (1 - t)[:, None, None] * p1 + t[:, None, None] * p2
