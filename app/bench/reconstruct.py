@@ -120,7 +120,7 @@ def run(quick: bool = False) -> dict:
     import sys
 
     from pipeline.phantom.generate import load_truth, make_phantom_study
-    from pipeline.surface.extract import mesh_topology
+    from pipeline.surface.mesh import mesh_topology
     from pipeline.surface.reconstruct import (
         ReconstructParams,
         evaluate_mesh,

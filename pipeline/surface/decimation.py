@@ -26,7 +26,7 @@ import numpy as np
 import pyvista as pv
 
 from pipeline.errors import CancelledError, MuscleBenchError
-from pipeline.surface.extract import (
+from pipeline.surface.mesh import (
     SurfaceDistance,
     mesh_topology,
     mesh_volume,
@@ -241,10 +241,6 @@ class QuadricSequence:
             p = np.asarray(p, dtype=float)
         return remove_flaps(p, np.asarray(f, dtype=np.int64))
 
-
-#: Smoothed meshes with more triangles than this are first reduced in one
-#: quadric run to :data:`PREREDUCED_TRIANGLES` (see :func:`prereduce`).
-LARGE_MESH_TRIANGLES = 600_000
 
 #: The size of the one-run reduction of a large mesh.
 PREREDUCED_TRIANGLES = 150_000

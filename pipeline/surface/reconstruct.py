@@ -44,20 +44,14 @@ from pipeline.io.meshes import (
     write_vtp,
 )
 from pipeline.surface.decimation import (
-    LARGE_MESH_TRIANGLES,
     PREREDUCED_SEARCH_STEPS,
     DecimationParams,
     QuadricSequence,
     decimate_mesh,
     prereduce,
 )
-from pipeline.surface.extract import (
-    SurfaceParams,
-    extract_surface,
-    mesh_topology,
-    mesh_volume,
-    surface_distances,
-)
+from pipeline.surface.extract import SurfaceParams, extract_surface
+from pipeline.surface.mesh import LARGE_MESH_TRIANGLES, mesh_topology, mesh_volume, surface_distances
 from pipeline.surface.smoothing import SmoothingParams, smooth_mesh
 from pipeline.surface.volume import MuscleVolume, VolumeParams, crop_mask_stack
 

@@ -27,7 +27,7 @@ import pyvista as pv
 from scipy.spatial import cKDTree
 
 from pipeline.errors import CancelledError, MuscleBenchError
-from pipeline.surface.extract import polydata, signed_volume, triangles_of
+from pipeline.surface.mesh import polydata, signed_volume, triangles_of
 
 #: The smoothing methods, by their CLI names.
 SMOOTHING_METHODS = ("thesis", "sinc", "none")

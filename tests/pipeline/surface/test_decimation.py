@@ -14,7 +14,7 @@ from pipeline.surface.decimation import (
     prereduce,
     remove_flaps,
 )
-from pipeline.surface.extract import (
+from pipeline.surface.mesh import (
     SurfaceDistance,
     mesh_topology,
     mesh_volume,

@@ -2,17 +2,10 @@
 
 import numpy as np
 import pytest
-import pyvista as pv
 
 from pipeline.errors import MuscleBenchError
-from pipeline.surface.extract import (
-    SurfaceDistance,
-    SurfaceParams,
-    extract_surface,
-    mesh_topology,
-    mesh_volume,
-    sample_surface,
-)
+from pipeline.surface.extract import SurfaceParams, extract_surface
+from pipeline.surface.mesh import mesh_topology, mesh_volume
 from pipeline.surface.volume import crop_mask_stack
 
 
@@ -151,23 +144,3 @@ def test_bad_params():
         SurfaceParams(between_slices="spline")
     with pytest.raises(MuscleBenchError, match="sub-slice"):
         SurfaceParams(sub_slice_px=0.0)
-
-
-def test_surface_distance_is_exact_on_a_sphere():
-    sphere = pv.Sphere(radius=10.0, theta_resolution=120, phi_resolution=120).triangulate()
-    rng = np.random.default_rng(3)
-    v = rng.normal(size=(2000, 3))
-    v /= np.linalg.norm(v, axis=1, keepdims=True)
-    offsets = rng.uniform(-2.0, 2.0, size=(2000, 1))
-    d = SurfaceDistance(sphere)(v * (10.0 + offsets))
-    np.testing.assert_allclose(d, np.abs(offsets[:, 0]), atol=0.01)
-
-
-def test_area_samples_lie_on_the_surface_and_spread_by_area():
-    box = pv.Box(bounds=(0, 4, 0, 1, 0, 1)).triangulate()
-    pts = sample_surface(box, 20000, seed=1)
-    on_big_faces = (
-        np.isclose(pts[:, 1], 0) | np.isclose(pts[:, 1], 1) | np.isclose(pts[:, 2], 0) | np.isclose(pts[:, 2], 1)
-    )
-    # 4 faces of 4 mm^2 and 2 of 1 mm^2: 16/18 of the samples on the long faces
-    assert on_big_faces.mean() == pytest.approx(16 / 18, abs=0.02)

@@ -8,7 +8,7 @@ import pyvista as pv
 
 from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.io.meshes import read_label_nrrd, read_vtp
-from pipeline.surface.extract import SurfaceDistance, mesh_topology, mesh_volume
+from pipeline.surface.mesh import SurfaceDistance, mesh_topology, mesh_volume
 from pipeline.surface.reconstruct import (
     ReconstructParams,
     evaluate_mesh,

@@ -5,13 +5,8 @@ import pytest
 import pyvista as pv
 
 from pipeline.errors import CancelledError, MuscleBenchError
-from pipeline.surface.extract import (
-    SurfaceParams,
-    extract_surface,
-    mesh_volume,
-    signed_volume,
-    triangles_of,
-)
+from pipeline.surface.extract import SurfaceParams, extract_surface
+from pipeline.surface.mesh import mesh_volume, signed_volume, triangles_of
 from pipeline.surface.smoothing import (
     SmoothingParams,
     polynomial_patch_smooth,
