@@ -29,7 +29,8 @@ REAL_SEED = (1720, 285)
 
 
 def phantom_shot(app) -> None:
-    from pipeline.phantom.generate import load_truth, make_phantom_study
+    from pipeline.phantom.generate import make_phantom_study
+    from pipeline.phantom.truth import load_truth
 
     with tempfile.TemporaryDirectory() as tmp:
         study = make_phantom_study(Path(tmp) / "phantom", seed=0)

@@ -26,7 +26,8 @@ from shots import open_window, save, wait  # first: puts the repository on sys.p
 def main() -> None:
     from PySide6.QtWidgets import QApplication
 
-    from pipeline.phantom.generate import load_truth, make_phantom_study
+    from pipeline.phantom.generate import make_phantom_study
+    from pipeline.phantom.truth import load_truth
 
     app = QApplication.instance() or QApplication(sys.argv)
     with tempfile.TemporaryDirectory() as tmp:

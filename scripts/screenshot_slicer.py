@@ -13,7 +13,8 @@ def main() -> int:
     app = QApplication.instance() or QApplication([])
     from app.document import StudyDocument
     from app.workspaces.slicer import SlicerWorkspace
-    from pipeline.phantom.generate import load_truth, make_phantom_study
+    from pipeline.phantom.generate import make_phantom_study
+    from pipeline.phantom.truth import load_truth
     from pipeline.surface.reconstruct import (
         ReconstructParams,
         reconstruct,

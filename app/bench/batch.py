@@ -54,7 +54,8 @@ def phantom_label_study(root: Path, *, slices: int, size: int):
     """A phantom study whose muscles' outlines are traced from its truth labels."""
     from pipeline.io.labels import LabelMap, Segment
     from pipeline.outline.labels import plan_label_import, save_label_import
-    from pipeline.phantom.generate import load_truth, make_phantom_study
+    from pipeline.phantom.generate import make_phantom_study
+    from pipeline.phantom.truth import load_truth
 
     study = make_phantom_study(root, seed=0, slices=slices, size=size)
     truth = load_truth(study)

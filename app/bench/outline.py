@@ -60,7 +60,8 @@ def phantom_table() -> dict:
     import tempfile
 
     from pipeline.phantom.evaluate import outline_phantom_muscle
-    from pipeline.phantom.generate import load_truth, make_phantom_study
+    from pipeline.phantom.generate import make_phantom_study
+    from pipeline.phantom.truth import load_truth
 
     with tempfile.TemporaryDirectory() as tmp:
         study = make_phantom_study(Path(tmp) / "phantom", seed=0)

@@ -119,7 +119,8 @@ def run(quick: bool = False) -> dict:
     import subprocess
     import sys
 
-    from pipeline.phantom.generate import load_truth, make_phantom_study
+    from pipeline.phantom.generate import make_phantom_study
+    from pipeline.phantom.truth import load_truth
     from pipeline.surface.mesh import mesh_topology
     from pipeline.surface.reconstruct import (
         ReconstructParams,

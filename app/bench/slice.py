@@ -232,7 +232,8 @@ def phantom_table(
     a temporary folder unless ``study_root`` holds one), on its exact surface
     sampled at ``resolution_mm``."""
     from pipeline.io.study import Study
-    from pipeline.phantom.generate import load_truth, make_phantom_study
+    from pipeline.phantom.generate import make_phantom_study
+    from pipeline.phantom.truth import load_truth
 
     with tempfile.TemporaryDirectory() as tmp:
         study = Study.load(study_root) if study_root else make_phantom_study(Path(tmp) / "phantom", seed=seed)

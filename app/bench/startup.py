@@ -102,7 +102,7 @@ def open_tab(class_name):
             return w.tabs.currentWidget()
     raise SystemExit(f"no {class_name} tab")
 
-from pipeline.phantom.generate import load_truth
+from pipeline.phantom.truth import load_truth
 truth = load_truth(study)
 m = truth.muscle("biceps")
 ws = open_tab("SliceEditorWorkspace")

@@ -41,7 +41,7 @@ def _mesh_entry(study: Study, muscle) -> dict | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     study = Study.load(args.study)
     if not study.synthetic:

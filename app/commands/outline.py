@@ -115,7 +115,7 @@ def _report(study: Study, outlines: MuscleOutlines, slices) -> dict:
 
 
 def _from_truth(args, study: Study) -> dict:
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     if not study.synthetic:
         raise UsageError(f"{study.root}: --from-truth needs a phantom study (this one is not synthetic)")

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 
 from app.cli import add_command, add_json_flag, emit
-from pipeline.phantom.generate import load_truth, make_phantom_study, phantom_summary
+from pipeline.phantom.generate import make_phantom_study, phantom_summary
+from pipeline.phantom.truth import load_truth
 
 
 def register(sub: argparse._SubParsersAction) -> None:

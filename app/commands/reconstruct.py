@@ -62,7 +62,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _mask_stack(args: argparse.Namespace, study):
     if args.from_truth:
-        from pipeline.phantom.generate import load_truth
+        from pipeline.phantom.truth import load_truth
 
         if not study.synthetic:
             raise UsageError(f"{study.root}: --from-truth needs a phantom study (this one is not synthetic)")

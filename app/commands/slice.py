@@ -101,7 +101,7 @@ def study_masks(root: str | Path, muscle: str) -> tuple[np.ndarray, np.ndarray, 
     study = Study.load(root)
     if load_outlines(study, muscle).slices:
         return tendon_mask_stack(study, muscle), outline_mask_stack(study, muscle), study.affine, "outlines"
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     if not (Path(study.root) / "truth").is_dir():
         raise MuscleBenchError(f"{root}: expected outlines of {muscle!r} or a phantom's truth, got neither")

@@ -100,7 +100,7 @@ def _evaluate(study, muscle: str) -> dict:
     low = _low_mesh(study, muscle)
     if study.synthetic and (Path(study.root) / "truth").is_dir():
         from pipeline.phantom.evaluate import evaluate_muscle
-        from pipeline.phantom.generate import load_truth
+        from pipeline.phantom.truth import load_truth
         from pipeline.surface.reconstruct import evaluate_mesh
 
         truth = load_truth(study)

@@ -95,7 +95,7 @@ def evaluate_muscle(study, muscle: str, truth=None) -> dict:
     "slices_outlined", "slices_in_truth", "slices": [...]}``.
     """
     from pipeline.outline.masks import outline_mask_stack
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     truth = truth if truth is not None else load_truth(study)
     by_name = {m.name: m for m in truth.muscles}
@@ -248,7 +248,7 @@ def outline_phantom_muscle(study, muscle: str, *, truth=None, save: bool = False
         "slices": [...]}``.
     """
     from pipeline.outline.propagate import outline_muscle_from_seed
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     truth = truth if truth is not None else load_truth(study)
     m = truth.muscle(muscle)

@@ -90,7 +90,7 @@ def test_outline_tendon_is_kept_with_the_muscle_and_propagate_takes_it_in(small_
 
     from pipeline.outline.annotations import load_tendon_colour
     from pipeline.phantom.evaluate import outline_phantom_muscle, tendon_click
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     study = small_phantom_copy
     truth = load_truth(study)
@@ -111,7 +111,7 @@ def test_outline_tendon_is_kept_with_the_muscle_and_propagate_takes_it_in(small_
 
 def test_outline_tendon_rejects_a_dark_sample_and_keeps_nothing(small_phantom_copy, capsys):
     from pipeline.outline.annotations import load_tendon_colour
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     seed = load_truth(small_phantom_copy).muscle("biceps").seed
     k, xy = seed["slice"], f"{seed['x']},{seed['y']}"

@@ -7,7 +7,7 @@ import pytest
 
 from app.cli import main
 from pipeline.io.study import Study
-from pipeline.phantom.generate import load_truth
+from pipeline.phantom.truth import load_truth
 
 
 @pytest.mark.slow

@@ -88,7 +88,7 @@ def test_slice_command_bad_input_exits_2(tmp_path, capsys):
 @pytest.fixture(scope="module")
 def biceps_mesh(small_phantom, tmp_path_factory):
     """The small phantom's biceps (tendinous at both ends) as a coarse .vtp."""
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     path = tmp_path_factory.mktemp("biceps") / "biceps.vtp"
     load_truth(small_phantom).muscle("biceps").surface(resolution_mm=1.5).save(path)
@@ -102,7 +102,7 @@ def test_slice_command_tendon_from_phantom_truth_and_outlines(
     from pipeline.io.outlines import MuscleOutlines, save_outlines
     from pipeline.io.points import read_points
     from pipeline.outline.raster import outline_from_mask
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     out = tmp_path / "biceps.points"
     args = ["slice", str(biceps_mesh), str(out), "--planes", "9", "--study", str(small_phantom.root), "--json"]

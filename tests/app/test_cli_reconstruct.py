@@ -14,7 +14,7 @@ def study_copy(small_phantom_copy):
 
 def test_reconstruct_from_truth_prints_stages_and_writes_meshes(study_copy, capsys):
     from pipeline.io.study import Study
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     name = load_truth(Study.load(study_copy)).muscles[0].name
     assert main(["reconstruct", str(study_copy), name, "--from-truth", "--smooth", "sinc", "--json"]) == 0

@@ -86,7 +86,7 @@ def test_opens_on_the_phantom_when_there_is_no_study(qtbot, phantom_study, monke
     w.show()
     qtbot.waitExposed(w)
     assert "synthetic" in w.windowTitle()
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     ws = w.workspace("SlicesWorkspace")
     seed = load_truth(study).muscles[0].seed  # a pixel inside a muscle

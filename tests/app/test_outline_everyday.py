@@ -7,7 +7,7 @@ from PySide6.QtWidgets import QApplication
 from app.main_window import MainWindow
 from pipeline.io.outlines import outlines_path
 from pipeline.outline.raster import rasterize
-from pipeline.phantom.generate import load_truth
+from pipeline.phantom.truth import load_truth
 
 
 def open_window(qtbot, study):

@@ -13,7 +13,8 @@ from app.workspaces.reconstruct import (
 )
 from pipeline.io.outlines import MuscleOutlines, save_outlines
 from pipeline.outline.raster import outline_from_mask
-from pipeline.phantom.generate import load_truth, make_phantom_study
+from pipeline.phantom.generate import make_phantom_study
+from pipeline.phantom.truth import load_truth
 from pipeline.surface.reconstruct import mesh_paths
 
 MUSCLE = "coracobrachialis"

@@ -31,7 +31,7 @@ def phantom(phantom_master, tmp_path):
 
 @pytest.fixture
 def truth(phantom):
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     return load_truth(phantom)
 
@@ -506,7 +506,7 @@ def test_tendon_colour_click_carries_the_outline_into_the_tendon(small_editor, q
 
     from app.workspaces.slice_editor import load_tendon_colour
     from pipeline.outline.raster import rasterize_tendon
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     window, ws = small_editor
     study = small_phantom_copy
@@ -571,7 +571,7 @@ def test_tendon_colour_click_carries_the_outline_into_the_tendon(small_editor, q
 
 
 def test_tendon_colour_click_on_dark_muscle_changes_nothing(small_editor, qtbot, small_phantom_copy):
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     window, ws = small_editor
     study = small_phantom_copy

@@ -30,7 +30,7 @@ class ReconstructController:
             self._truth_loaded = True
             if self.document.study.synthetic:
                 try:
-                    from pipeline.phantom.generate import load_truth
+                    from pipeline.phantom.truth import load_truth
 
                     self._truth = load_truth(self.document.study)
                 except (ImportError, MuscleBenchError, OSError):

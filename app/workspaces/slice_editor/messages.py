@@ -60,7 +60,7 @@ def study_muscles(study) -> list[str]:
     """Muscles the study knows: its outline files and, for a phantom, its truth."""
     names = set(list_outlined_muscles(study))
     if study.synthetic and (study.root / "truth").is_dir():
-        from pipeline.phantom.generate import load_truth
+        from pipeline.phantom.truth import load_truth
 
         try:
             names |= {m.name for m in load_truth(study).muscles}

@@ -27,7 +27,7 @@ def phantom_truth(study):
     if not study.synthetic:
         return None
     try:
-        from pipeline.phantom.generate import load_truth
+        from pipeline.phantom.truth import load_truth
 
         return load_truth(study)
     except (ImportError, MuscleBenchError, OSError):

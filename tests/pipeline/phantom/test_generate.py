@@ -8,12 +8,9 @@ from scipy import ndimage
 
 from pipeline.errors import FormatError, MuscleBenchError
 from pipeline.io.study import Study
-from pipeline.phantom.generate import (
-    TISSUES,
-    PhantomParams,
-    load_truth,
-    make_phantom_study,
-)
+from pipeline.io.truth import TISSUES
+from pipeline.phantom.generate import PhantomParams, make_phantom_study
+from pipeline.phantom.truth import load_truth
 
 #: (mean, std) RGB measured on the real Visible Human Female slice's left arm.
 REAL = {

@@ -5,6 +5,7 @@ import pytest
 
 from pipeline.errors import MuscleBenchError
 from pipeline.io.outlines import MuscleOutlines
+from pipeline.io.truth import TISSUES
 from pipeline.outline.propagate import interpolate_outlines, propagate_outline
 from pipeline.outline.raster import outline_from_mask, rasterize, rasterize_tendon
 from pipeline.outline.refine import cut_necks
@@ -16,7 +17,7 @@ from pipeline.phantom.evaluate import (
     shared_border_polyline,
     tendon_click,
 )
-from pipeline.phantom.generate import TISSUES, load_truth
+from pipeline.phantom.truth import load_truth
 
 TOUCHING_PAIR = ("triceps long", "triceps lateral")
 

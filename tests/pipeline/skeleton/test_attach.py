@@ -7,7 +7,7 @@ import pyvista as pv
 from pipeline.errors import MuscleBenchError
 from pipeline.model.synthetic_library import make_synthetic_library
 from pipeline.model.wireframe import build_wireframe
-from pipeline.phantom.generate import load_truth
+from pipeline.phantom.truth import load_truth
 from pipeline.skeleton.attach import attach, attach_library, parse_muscle_map, resolve_map
 from pipeline.slicing.planes import auto_slice
 

@@ -304,7 +304,7 @@ def test_phantom_brachialis_slices_match_the_truth(small_phantom):
     the arm's axis they converge, their areas match the true cross-sections
     perpendicular to the true centreline and the model keeps the volume."""
     from app.bench.slice import slicing_accuracy
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     m = load_truth(small_phantom).muscle("brachialis")
     report = slicing_accuracy(m.surface(resolution_mm=1.2), m.centreline, m.volume_mm3, name=m.name, axis=(0, 0, 1))

@@ -161,7 +161,7 @@ def test_phantom_muscles_from_truth_meet_the_targets(phantom_study):
     reduced to under 15%; the mean distance to the exact surface on three
     (the largest, one with vessel tunnels through it, the thinnest), since
     the exact surface takes a few seconds to build."""
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     truth = load_truth(phantom_study)
     measured = {"biceps", "brachialis", "deltoid"} & {m.name for m in truth.muscles}
