@@ -115,20 +115,14 @@ def _report(study: Study, outlines: MuscleOutlines, slices) -> dict:
 
 
 def _from_truth(args, study: Study) -> dict:
-    from pipeline.phantom.truth import load_truth
+    from pipeline.outline.masks import MaskSource
 
-    if not study.synthetic:
-        raise UsageError(f"{study.root}: --from-truth needs a phantom study (this one is not synthetic)")
-    truth = load_truth(study)
-    by_name = {m.name: m for m in truth.muscles}
-    if args.muscle not in by_name:
-        raise UsageError(f"the phantom has no muscle {args.muscle!r}; it has {', '.join(by_name)}")
-    m = by_name[args.muscle]
+    source = MaskSource.truth(study, args.muscle)
+    whole, tendon = source.muscle_masks(), source.tendon_masks()
     slices = {}
     for k in range(study.n_slices):
-        mask = truth.labels[k] == m.label
-        if mask.any():
-            slices[k] = outline_from_mask(mask, tendon_mask=truth.tendon[k] & mask, status="truth")
+        if whole[k].any():
+            slices[k] = outline_from_mask(whole[k], tendon_mask=tendon[k], status="truth")
     outlines = MuscleOutlines(args.muscle, slices)
     save_outlines(study, outlines)
     return _report(study, outlines, sorted(slices))

@@ -61,19 +61,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _mask_stack(args: argparse.Namespace, study):
-    if args.from_truth:
-        from pipeline.phantom.truth import load_truth
+    from pipeline.outline.masks import MaskSource
 
-        if not study.synthetic:
-            raise UsageError(f"{study.root}: --from-truth needs a phantom study (this one is not synthetic)")
-        truth = load_truth(study)
-        by_name = {m.name: m for m in truth.muscles}
-        if args.muscle not in by_name:
-            raise UsageError(f"no muscle {args.muscle!r} in the phantom's truth; it has {', '.join(by_name)}")
-        return truth.labels == by_name[args.muscle].label
-    from pipeline.outline.masks import outline_mask_stack
-
-    return outline_mask_stack(study, args.muscle)
+    kind = MaskSource.truth if args.from_truth else MaskSource.outlines
+    return kind(study, args.muscle).muscle_masks()
 
 
 def run(args: argparse.Namespace) -> int:

@@ -83,34 +83,6 @@ def read_mesh(path: str | Path):
         raise MuscleBenchError(f"{path}: expected a mesh pyvista reads (.vtp, .stl, .ply, .obj), got {exc}") from exc
 
 
-def study_masks(root: str | Path, muscle: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
-    """The tendon and whole-muscle masks ``(K, H, W)`` of ``muscle`` in the study
-    at ``root``, its affine, and where they came from: ``"outlines"`` when the
-    muscle has outlines, else ``"phantom truth"``.
-
-    Raises
-    ------
-    MuscleBenchError
-        When the muscle has no outlines and the study is no phantom with a
-        muscle of that name.
-    """
-    from pipeline.io.outlines import load_outlines
-    from pipeline.io.study import Study
-    from pipeline.outline.masks import outline_mask_stack, tendon_mask_stack
-
-    study = Study.load(root)
-    if load_outlines(study, muscle).slices:
-        return tendon_mask_stack(study, muscle), outline_mask_stack(study, muscle), study.affine, "outlines"
-    from pipeline.phantom.truth import load_truth
-
-    if not (Path(study.root) / "truth").is_dir():
-        raise MuscleBenchError(f"{root}: expected outlines of {muscle!r} or a phantom's truth, got neither")
-    truth = load_truth(study)
-    label = truth.muscle(muscle).label
-    whole = truth.labels == label
-    return truth.tendon & whole, whole, study.affine, "phantom truth"
-
-
 def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix.lower() != ".points":
@@ -121,12 +93,17 @@ def run(args: argparse.Namespace) -> int:
     result = auto_slice(mesh, args.planes, origin=args.origin, tol_mm=args.tol, size=args.size, axis=args.axis)
     tendon, source = None, None
     if args.study:
-        tendon_mask, muscle_mask, affine, source = study_masks(args.study, args.muscle or out.stem)
+        from pipeline.io.study import Study
+        from pipeline.outline.masks import MaskSource
+
+        study = Study.load(args.study)
+        masks = MaskSource.best(study, args.muscle or out.stem)
+        source, muscle_mask = masks.kind, masks.muscle_masks()
         if not muscle_mask.any():
             raise MuscleBenchError(
                 f"{args.study}: expected pixels of {args.muscle or out.stem!r} in its {source}, got none"
             )
-        tendon = tendon_fractions(result.slices, tendon_mask, muscle_mask, affine)
+        tendon = tendon_fractions(result.slices, masks.tendon_masks(), muscle_mask, study.affine)
     muscle = result.to_muscle(out.stem, tendon)
     write_points(out, muscle)
     offsets = [float(np.linalg.norm(s.centroid - s.offset)) for s in result.slices]

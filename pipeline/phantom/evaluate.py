@@ -94,15 +94,11 @@ def evaluate_muscle(study, muscle: str, truth=None) -> dict:
     Returns ``{"name", "dice_mean", "dice_min", "mean_contour_distance_mm",
     "slices_outlined", "slices_in_truth", "slices": [...]}``.
     """
-    from pipeline.outline.masks import outline_mask_stack
-    from pipeline.phantom.truth import load_truth
+    from pipeline.outline.masks import OUTLINES, MaskSource
 
-    truth = truth if truth is not None else load_truth(study)
-    by_name = {m.name: m for m in truth.muscles}
-    if muscle not in by_name:
-        raise MuscleBenchError(f"the phantom has no muscle {muscle!r}; it has {', '.join(by_name)}")
-    m = by_name[muscle]
-    result = evaluate_stack(outline_mask_stack(study, muscle), truth.labels == m.label, pixel_mm=study.pixel_mm)
+    true = MaskSource.truth(study, muscle, truth=truth).muscle_masks()
+    outlined = MaskSource(study, muscle, OUTLINES).muscle_masks()  # empty when it has no outlines yet
+    result = evaluate_stack(outlined, true, pixel_mm=study.pixel_mm)
     return {"name": muscle, **result}
 
 

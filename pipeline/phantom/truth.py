@@ -190,6 +190,10 @@ class PhantomTruth:
     anatomy: Anatomy
     seed: int
 
+    def label_of(self, muscle: str) -> int:
+        """The label value of ``muscle`` in :attr:`labels`."""
+        return self.muscle(muscle).label
+
     def muscle(self, name: str) -> PhantomMuscle:
         for m in self.muscles:
             if m.name == name:

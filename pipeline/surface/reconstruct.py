@@ -227,7 +227,7 @@ def reconstruct(
     ----------
     mask_stack : (K, H, W) array_like of bool
         The muscle's voxels on the study grid: from its outlines
-        (:func:`pipeline.outline.masks.outline_mask_stack`) or a phantom's truth.
+        (:class:`pipeline.outline.masks.MaskSource`) or a phantom's truth.
     affine : (4, 4) array_like
         The study's affine, ``[col, row, k, 1]`` to world mm.
     params : ReconstructParams

@@ -6,25 +6,18 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.errors import CancelledError, MuscleBenchError
+from pipeline.outline.masks import TRUTH as SOURCE_TRUTH
 from pipeline.surface.reconstruct import ReconstructParams, reconstruct, write_reconstruction
-
-SOURCE_OUTLINES = "outlines"
-SOURCE_TRUTH = "phantom truth"
 
 
 def muscle_mask_stack(study, muscle: str, source: str, truth=None) -> np.ndarray:
     """``(K, H, W)`` bool voxels of ``muscle``: its filled outlines, or the
     phantom's true labels (``source`` ``"phantom truth"``, needs ``truth``)."""
-    if source == SOURCE_TRUTH:
-        if truth is None:
-            raise MuscleBenchError(f"{study.root}: not a phantom study, so there is no true label of {muscle!r}")
-        return truth.labels == truth.muscle(muscle).label
-    from pipeline.io.outlines import list_outlined_muscles
-    from pipeline.outline.masks import outline_mask_stack
+    from pipeline.outline.masks import MaskSource
 
-    if muscle not in list_outlined_muscles(study):
-        raise MuscleBenchError(f"muscle {muscle!r} has no outlines in {study.outlines_dir}: outline it first")
-    return outline_mask_stack(study, muscle)
+    if source == SOURCE_TRUTH and truth is None:
+        raise MuscleBenchError(f"{study.root}: not a phantom study, so there is no true label of {muscle!r}")
+    return MaskSource.named(study, muscle, source, truth=truth).muscle_masks()
 
 
 def meshes_out_of_date(study, muscle: str) -> bool:

@@ -178,15 +178,16 @@ class SliceEdits:
 
     def _tendon_masks(self):
         from pipeline.io.outlines import list_outlined_muscles
-        from pipeline.outline.masks import outline_mask_stack, tendon_mask_stack
+        from pipeline.outline.masks import OUTLINES, MaskSource
 
         study = self.document.study
         if self.muscle in list_outlined_muscles(study):
-            return tendon_mask_stack(study, self.muscle), outline_mask_stack(study, self.muscle)
-        if self.truth is not None and self.muscle in {m.name for m in self.truth.muscles}:
-            labels = self.truth.labels == self.truth.muscle(self.muscle).label
-            return self.truth.tendon & labels, labels
-        raise MuscleBenchError(f"muscle {self.muscle!r} has no outlines in this study to measure its tendon from")
+            source = MaskSource(study, self.muscle, OUTLINES)
+        elif self.truth is not None and self.muscle in {m.name for m in self.truth.muscles}:
+            source = MaskSource.truth(study, self.muscle, truth=self.truth)
+        else:
+            raise MuscleBenchError(f"muscle {self.muscle!r} has no outlines in this study to measure its tendon from")
+        return source.tendon_masks(), source.muscle_masks()
 
     def export_points(self) -> Path | None:
         """Write ``points/<muscle>.points`` (atomically) and tell the document."""

@@ -16,7 +16,7 @@ from pipeline.io.outlines import (
     save_outlines,
 )
 from pipeline.io.study import Study
-from pipeline.outline.masks import outline_mask_stack
+from pipeline.outline.masks import MaskSource
 from pipeline.outline.raster import outline_from_mask, rasterize, regions_from_mask
 
 
@@ -49,7 +49,7 @@ def test_save_load_keeps_polygons_author_and_time(study):
     save_outlines(study, MuscleOutlines("teres minor", {1: so}))
     back = load_outlines(study, "teres minor")
     assert back.slices[1] == so and back.slices[1].author == "ada"
-    assert outline_mask_stack(study, "teres minor")[1].sum() == 30
+    assert MaskSource.outlines(study, "teres minor").muscle_masks()[1].sum() == 30
 
 
 def test_broken_file_names_file_and_line(study):
