@@ -1,9 +1,9 @@
 """The rough outline's colour threshold as a form: kind, sliders, pre-filter.
 
-Three kinds, as :mod:`pipeline.outline.threshold` defines them: the CIE Lab distance
-from the seed's colour (the default), a box fitted to the seed's
-neighbourhood, and the thesis' fixed RGB box (0 to 50 on each channel).
-Moving a slider emits ``thresholdChanged(threshold)`` after a short pause
+One page of sliders per registered threshold method
+(:data:`~pipeline.outline.thresholds.THRESHOLD_METHODS`), built from the
+method's parameters, so a method registered in the pipeline appears here with
+no change to the panel. Moving a slider emits ``thresholdChanged(threshold)`` after a short pause
 (debounced), so a live preview recomputes once the hand rests rather than
 on every pixel of slider travel. The panel builds the threshold dataclass;
 its validation and every default (a kind's sliders start at its dataclass'
@@ -35,22 +35,9 @@ from PySide6.QtWidgets import (
 )
 
 from pipeline.errors import MuscleBenchError
-from pipeline.outline.threshold import (
-    DEFAULT_THRESHOLD,
-    PREFILTERS,
-    LabThreshold,
-    NeighbourhoodBoxThreshold,
-    RGBBoxThreshold,
-    TendonColour,
-    Threshold,
-)
-
-#: Combo-box entries: (label, kind).
-KINDS = [
-    ("Lab colour distance", LabThreshold.kind),
-    ("Neighbourhood box", NeighbourhoodBoxThreshold.kind),
-    ("Thesis RGB box", RGBBoxThreshold.kind),
-]
+from pipeline.outline.colour import PREFILTERS
+from pipeline.outline.threshold import DEFAULT_THRESHOLD, THRESHOLD_METHODS, TendonColour, Threshold
+from pipeline.outline.thresholds import Param, ThresholdMethod
 
 DEBOUNCE_MS = 180
 
@@ -117,38 +104,16 @@ class ThresholdPanel(QWidget):
     def __init__(self, threshold: Threshold = DEFAULT_THRESHOLD, parent: QWidget | None = None):
         super().__init__(parent)
         self.kind_box = QComboBox(self)
-        for label, kind in KINDS:
-            self.kind_box.addItem(label, kind)
         self.prefilter_box = QComboBox(self)
         for name in PREFILTERS:
             self.prefilter_box.addItem(name, name)
         self.pages = QStackedWidget(self)
-
-        lab = QWidget(self)
-        form = QFormLayout(lab)
-        lab_default, box_default, rgb_default = LabThreshold(), NeighbourhoodBoxThreshold(), RGBBoxThreshold()
-        self.lab_distance = _LabelledSlider(1, 80, lab_default.distance, scale=0.5, fmt="{:.1f} ΔE", parent=lab)
-        self.lab_radius = _LabelledSlider(1, 25, lab_default.radius, fmt="{:.0f} px", parent=lab)
-        form.addRow("Distance", self.lab_distance)
-        form.addRow("Seed patch", self.lab_radius)
-        self.pages.addWidget(lab)
-
-        box = QWidget(self)
-        form = QFormLayout(box)
-        self.box_k = _LabelledSlider(0.5, 10, box_default.k, scale=0.1, fmt="{:.1f} σ", parent=box)
-        self.box_radius = _LabelledSlider(1, 25, box_default.radius, fmt="{:.0f} px", parent=box)
-        form.addRow("Width", self.box_k)
-        form.addRow("Seed patch", self.box_radius)
-        self.pages.addWidget(box)
-
-        rgb = QWidget(self)
-        form = QFormLayout(rgb)
-        self.rgb_lo = [_LabelledSlider(0, 255, v, fmt="{:.0f}", parent=rgb) for v in rgb_default.lo]
-        self.rgb_hi = [_LabelledSlider(0, 255, v, fmt="{:.0f}", parent=rgb) for v in rgb_default.hi]
-        for name, lo, hi in zip("RGB", self.rgb_lo, self.rgb_hi):
-            form.addRow(f"{name} from", lo)
-            form.addRow(f"{name} to", hi)
-        self.pages.addWidget(rgb)
+        #: ``sliders[kind][param]``: the sliders of each method's parameters (three for an RGB triple).
+        self.sliders: dict[str, dict[str, list[_LabelledSlider]]] = {}
+        self.methods: list[ThresholdMethod] = THRESHOLD_METHODS.values()
+        for method in self.methods:
+            self.kind_box.addItem(method.label, method.kind)
+            self.pages.addWidget(self._build_page(method))
 
         self.error_label = QLabel(self)
         self.error_label.setStyleSheet("color: #e05050")
@@ -172,8 +137,37 @@ class ThresholdPanel(QWidget):
         self.set_threshold(threshold)
         self.kind_box.currentIndexChanged.connect(self._on_kind_changed)
         self.prefilter_box.currentIndexChanged.connect(self._timer.start)
-        for s in (self.lab_distance, self.lab_radius, self.box_k, self.box_radius, *self.rgb_lo, *self.rgb_hi):
+        for s in self._all_sliders():
             s.slider.valueChanged.connect(self._timer.start)
+
+    def _build_page(self, method: ThresholdMethod) -> QWidget:
+        page = QWidget(self)
+        form = QFormLayout(page)
+        default = method.cls()
+        self.sliders[method.kind] = {}
+        for param in method.params:
+            values = getattr(default, param.name)
+            values = list(values) if param.channels > 1 else [values]
+            fmt = ("{:.0f}" if param.integer else "{:.1f}") + (f" {param.unit}" if param.unit else "")
+            sliders = [_LabelledSlider(param.lo, param.hi, v, scale=param.step, fmt=fmt, parent=page) for v in values]
+            self.sliders[method.kind][param.name] = sliders
+            if param.channels > 1:
+                for channel, slider in zip("RGB", sliders):
+                    form.addRow(f"{channel} {param.label}", slider)
+            else:
+                form.addRow(param.label, sliders[0])
+        return page
+
+    def slider(self, kind: str, name: str, channel: int = 0) -> _LabelledSlider:
+        """The slider of parameter ``name`` of method ``kind`` (``channel`` of a triple)."""
+        return self.sliders[kind][name][channel]
+
+    def _all_sliders(self) -> list[_LabelledSlider]:
+        return [s for page in self.sliders.values() for group in page.values() for s in group]
+
+    def _param_value(self, param: Param, sliders: list[_LabelledSlider]):
+        values = [param.value(s.value()) for s in sliders]
+        return tuple(values) if param.channels > 1 else values[0]
 
     def _build_tendon_box(self) -> QGroupBox:
         box = QGroupBox("Tendon colour", self)
@@ -212,54 +206,29 @@ class ThresholdPanel(QWidget):
     # -- values -----------------------------------------------------------
     def threshold(self) -> Threshold:
         """The threshold the form describes; raises MuscleBenchError when invalid (lo above hi)."""
-        kind = self.kind_box.currentData()
-        prefilter = self.prefilter_box.currentData()
-        if kind == LabThreshold.kind:
-            return LabThreshold(
-                distance=self.lab_distance.value(), radius=int(self.lab_radius.value()), prefilter=prefilter
-            )
-        if kind == NeighbourhoodBoxThreshold.kind:
-            return NeighbourhoodBoxThreshold(
-                k=round(self.box_k.value(), 3), radius=int(self.box_radius.value()), prefilter=prefilter
-            )
-        return RGBBoxThreshold(
-            lo=tuple(int(s.value()) for s in self.rgb_lo),
-            hi=tuple(int(s.value()) for s in self.rgb_hi),
-            prefilter=prefilter,
-        )
+        method = THRESHOLD_METHODS[self.kind_box.currentData()]
+        sliders = self.sliders[method.kind]
+        values = {p.name: self._param_value(p, sliders[p.name]) for p in method.params}
+        return method.cls(**values, prefilter=self.prefilter_box.currentData())
 
     def set_threshold(self, threshold: Threshold) -> None:
         """Show ``threshold`` in the form (emits nothing)."""
-        widgets = [
-            self.kind_box,
-            self.prefilter_box,
-            self.lab_distance.slider,
-            self.lab_radius.slider,
-            self.box_k.slider,
-            self.box_radius.slider,
-            *(s.slider for s in self.rgb_lo + self.rgb_hi),
-        ]
+        widgets = [self.kind_box, self.prefilter_box, *(s.slider for s in self._all_sliders())]
         for w in widgets:
             w.blockSignals(True)
         try:
-            self.kind_box.setCurrentIndex([k for _, k in KINDS].index(threshold.kind))
+            method = THRESHOLD_METHODS[threshold.kind]
+            self.kind_box.setCurrentIndex(self.kind_box.findData(method.kind))
             self.pages.setCurrentIndex(self.kind_box.currentIndex())
             self.prefilter_box.setCurrentIndex(list(PREFILTERS).index(threshold.prefilter))
-            if isinstance(threshold, LabThreshold):
-                self.lab_distance.set_value(threshold.distance)
-                self.lab_radius.set_value(threshold.radius)
-            elif isinstance(threshold, NeighbourhoodBoxThreshold):
-                self.box_k.set_value(threshold.k)
-                self.box_radius.set_value(threshold.radius)
-            else:
-                for s, v in zip(self.rgb_lo, threshold.lo):
-                    s.set_value(v)
-                for s, v in zip(self.rgb_hi, threshold.hi):
-                    s.set_value(v)
+            for param in method.params:
+                value = getattr(threshold, param.name)
+                for slider, v in zip(self.sliders[method.kind][param.name], value if param.channels > 1 else [value]):
+                    slider.set_value(v)
         finally:
             for w in widgets:
                 w.blockSignals(False)
-        for s in (self.lab_distance, self.lab_radius, self.box_k, self.box_radius, *self.rgb_lo, *self.rgb_hi):
+        for s in self._all_sliders():
             s._show()
         self._last = threshold
         self.error_label.clear()

@@ -120,13 +120,10 @@ def run(quick: bool = False) -> dict:
     from skimage.measure import find_contours
     from skimage.segmentation import flood
 
+    from pipeline.outline.colour import rgb_to_lab
     from pipeline.outline.propagate import propagate_outline
     from pipeline.outline.rough import RoughOutlineParams, rough_outline
-    from pipeline.outline.threshold import (
-        DEFAULT_THRESHOLD,
-        THESIS_THRESHOLD,
-        rgb_to_lab,
-    )
+    from pipeline.outline.threshold import DEFAULT_THRESHOLD, THESIS_THRESHOLD
 
     image, seed, name = _slice()
     repeats = 3 if quick else 15

@@ -2,8 +2,9 @@
 
 ``--slice K --seed X,Y`` outlines one slice from one click (thesis 2.2.5)
 with the study's threshold (default: Lab distance from the seed's
-neighbourhood), the thesis' RGB box with ``--lo/--hi``, or a Lab distance
-with ``--lab``; ``--mask FILE.png`` also writes the filled outline as an 8-bit
+neighbourhood), any registered method with ``--threshold KIND`` and its
+``--param NAME=VALUE`` settings, the thesis' RGB box with ``--lo/--hi``, or a
+Lab distance with ``--lab``; ``--mask FILE.png`` also writes the filled outline as an 8-bit
 mask. ``--tendon K:X,Y`` samples the muscle's tendon colour as the slice
 editor's Tendon colour click (K) does and keeps it with the muscle in
 ``study.json``, so this outline and every later ``propagate`` take the
@@ -29,7 +30,14 @@ from pipeline.io.outlines import (
 from pipeline.io.study import Study
 from pipeline.outline.annotations import load_tendon_colour
 from pipeline.outline.raster import outline_from_mask, rasterize
-from pipeline.outline.threshold import LabThreshold, RGBBoxThreshold, sample_tendon_colour, study_threshold
+from pipeline.outline.threshold import (
+    THRESHOLD_METHODS,
+    LabThreshold,
+    RGBBoxThreshold,
+    Threshold,
+    sample_tendon_colour,
+    study_threshold,
+)
 
 
 def _triple(text: str, flag: str) -> tuple[int, int, int]:
@@ -48,6 +56,40 @@ def parse_seed(text: str) -> tuple[float, float]:
     except ValueError:
         raise UsageError(f"--seed: expected X,Y pixel coordinates, got {text!r}") from None
     return x, y
+
+
+def threshold_help() -> str:
+    """The threshold methods and their parameters, from the registry, for ``outline --help``."""
+    lines = []
+    for m in THRESHOLD_METHODS.values():
+        params = ", ".join(f"{p.name} ({p.lo:g} to {p.hi:g}{' ' + p.unit if p.unit else ''})" for p in m.params)
+        lines.append(f"{m.kind}: {m.summary}; --param {params}, prefilter")
+    return "; ".join(lines)
+
+
+def threshold_from_args(kind: str, params: list[str]) -> Threshold:
+    """The threshold of method ``kind`` with ``NAME=VALUE`` settings (R,G,B for a triple)."""
+    method = THRESHOLD_METHODS[kind]
+    by_name = {p.name: p for p in method.params}
+    values: dict = {}
+    for item in params:
+        name, sep, text = item.partition("=")
+        if not sep:
+            raise UsageError(f"--param: expected NAME=VALUE, got {item!r}")
+        if name == "prefilter":
+            values[name] = text
+            continue
+        if name not in by_name:
+            raise UsageError(f"--param: the {kind} threshold has no {name!r}; it has {', '.join(by_name)}, prefilter")
+        param = by_name[name]
+        try:
+            numbers = [param.value(float(v)) for v in text.split(",")]
+        except ValueError:
+            raise UsageError(f"--param {name}: expected a number, got {text!r}") from None
+        if len(numbers) != param.channels:
+            raise UsageError(f"--param {name}: expected {param.channels} value(s), got {text!r}")
+        values[name] = tuple(numbers) if param.channels > 1 else numbers[0]
+    return method.cls(**values)
 
 
 def parse_tendon(text: str) -> tuple[int, tuple[float, float]]:
@@ -93,6 +135,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--lo", help="RGB box low R,G,B (the thesis box is 0,0,0 to 50,50,50)")
     p.add_argument("--hi", help="RGB box high R,G,B")
     p.add_argument("--lab", type=float, help="Lab distance from the seed's neighbourhood colour")
+    p.add_argument(
+        "--threshold",
+        choices=THRESHOLD_METHODS.names(),
+        help="threshold method (default: the study's): " + threshold_help(),
+    )
+    p.add_argument(
+        "--param", action="append", default=[], metavar="NAME=VALUE", help="a setting of --threshold (repeatable)"
+    )
     p.add_argument("--mask", help="write the filled outline of the slice as an 8-bit PNG mask")
     p.add_argument("--from-truth", action="store_true", help="fill every slice from the phantom's truth labels")
     add_json_flag(p)
@@ -177,9 +227,13 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("outline needs --slice K and --seed X,Y (or --tendon K:X,Y alone, or --from-truth)")
     if (args.lo is None) != (args.hi is None):
         raise UsageError("--lo and --hi go together")
-    if args.lo is not None and args.lab is not None:
-        raise UsageError("give either --lo/--hi or --lab, not both")
-    if args.lo is not None:
+    if sum(x is not None for x in (args.lo, args.lab, args.threshold)) > 1:
+        raise UsageError("give one of --lo/--hi, --lab or --threshold")
+    if args.param and args.threshold is None:
+        raise UsageError("--param goes with --threshold KIND")
+    if args.threshold is not None:
+        threshold = threshold_from_args(args.threshold, args.param)
+    elif args.lo is not None:
         threshold = RGBBoxThreshold(_triple(args.lo, "--lo"), _triple(args.hi, "--hi"))
     elif args.lab is not None:
         threshold = LabThreshold(distance=args.lab)

@@ -19,8 +19,9 @@ import numpy as np
 from pipeline.errors import MuscleBenchError
 from pipeline.io.atomic import atomic_write_json
 from pipeline.io.outlines import SliceOutline, check_muscle_name, now_stamp
+from pipeline.outline.colour import rgb_to_lab
 from pipeline.outline.raster import rasterize, rasterize_tendon
-from pipeline.outline.threshold import TendonColour, rgb_to_lab
+from pipeline.outline.threshold import TendonColour
 
 
 def notes_path(study, muscle: str) -> Path:

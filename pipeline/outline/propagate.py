@@ -35,6 +35,7 @@ from pipeline.io.outlines import (
     now_stamp,
     save_outlines,
 )
+from pipeline.outline.colour import ColourReference, colour_reference, lab_distance_below, rgb_to_lab
 from pipeline.outline.raster import outline_from_mask, rasterize, rasterize_tendon
 from pipeline.outline.refine import (
     Frame,
@@ -53,13 +54,9 @@ from pipeline.outline.rough import (
 )
 from pipeline.outline.threshold import (
     DEFAULT_THRESHOLD,
-    ColourReference,
     TendonColour,
     Threshold,
     accept_with_tendon,
-    colour_reference,
-    lab_distance_below,
-    rgb_to_lab,
     sample_tendon_colour,
 )
 

@@ -496,7 +496,7 @@ def mark_tendon_lightness(
     Tendon is lighter (blue-white) than the red-brown muscle; a light
     Gaussian (``smooth_px``) removes single bright fibres.
     """
-    from pipeline.outline.threshold import rgb_to_lab
+    from pipeline.outline.colour import rgb_to_lab
 
     if not np.isfinite(min_lightness) or not 0 < min_lightness < 100:
         raise MuscleBenchError(f"tendon lightness must be an L* value in (0, 100), got {min_lightness!r}")

@@ -35,20 +35,15 @@ from pipeline.io.outlines import (
     drop_collinear,
     now_stamp,
 )
+from pipeline.outline.colour import ColourReference, lab_distance_below, prefilter_image, seed_reference
 from pipeline.outline.raster import rasterize_rings, regions_from_mask
 from pipeline.outline.refine import Frame, cut_necks, simplify_outline, smooth_mask
 from pipeline.outline.threshold import (
     DEFAULT_THRESHOLD,
-    ColourReference,
-    LabThreshold,
-    NeighbourhoodBoxThreshold,
-    RGBBoxThreshold,
     TendonColour,
     Threshold,
     accept_with_tendon,
-    lab_distance_below,
-    prefilter_image,
-    seed_reference,
+    is_threshold,
 )
 
 #: Moves (d_row, d_col) east, south, west, north: clockwise on screen.
@@ -172,7 +167,7 @@ class RoughOutlineParams:
     neck_px: int = 2
 
     def __post_init__(self) -> None:
-        if not isinstance(self.threshold, (RGBBoxThreshold, NeighbourhoodBoxThreshold, LabThreshold)):
+        if not is_threshold(self.threshold):
             raise MuscleBenchError(f"threshold must be a threshold object, got {type(self.threshold).__name__}")
         for name in ("fill_holes_px", "smooth_px", "simplify_px"):
             v = getattr(self, name)
@@ -292,7 +287,7 @@ def rough_outline(
         lr, lc = sr - rows.start, sc - cols.start
         if reference is None and th.needs_reference:
             pale = None if tendon is None else lab_distance_below(filtered, tendon.mean_lab, tendon.distance)
-            within = th.distance if isinstance(th, LabThreshold) else None
+            within = getattr(th, "reference_within", None)
             reference = seed_reference(filtered, (lr, lc), th.radius, exclude=pale, within=within)
         accepted, pale = accept_with_tendon(filtered, th, reference, tendon)
         if not accepted[lr, lc]:

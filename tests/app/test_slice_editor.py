@@ -245,7 +245,7 @@ def test_threshold_retune_merges_into_the_seed_step(editor, qtbot, phantom, trut
     k = m.seed["slice"]
     seed_click(qtbot, window, ws, m.name, k, m.seed["x"], m.seed["y"])
     first = ws.current_outline(k)
-    ws.threshold_panel.lab_distance.set_value(6.0)
+    ws.threshold_panel.slider("lab", "distance").set_value(6.0)
     ws.threshold_panel.flush()
     qtbot.waitUntil(lambda: ws.current_outline(k).area_px != first.area_px, timeout=10000)
     assert ws.current_outline(k).area_px < first.area_px
@@ -339,7 +339,7 @@ def test_threshold_panel_starts_at_the_pipeline_default(editor):
 
     window, ws = editor
     assert ws.threshold_panel.threshold() == DEFAULT_THRESHOLD
-    assert ws.threshold_panel.lab_distance.value() == DEFAULT_THRESHOLD.distance
+    assert ws.threshold_panel.slider("lab", "distance").value() == DEFAULT_THRESHOLD.distance
 
 
 def test_propagate_and_interpolate_mark_the_strip(editor, qtbot, phantom, truth):

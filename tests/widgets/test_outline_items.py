@@ -144,13 +144,13 @@ def test_threshold_panel_debounces_and_builds_the_threshold(qtbot):
     got = []
     panel.thresholdChanged.connect(got.append)
     for d in (10, 12, 14, 20):
-        panel.lab_distance.set_value(d)
+        panel.slider("lab", "distance").set_value(d)
     assert got == []
     qtbot.waitUntil(lambda: len(got) == 1, timeout=2000)
     assert got[0] == LabThreshold(distance=20.0, radius=DEFAULT_THRESHOLD.radius, prefilter=DEFAULT_THRESHOLD.prefilter)
     panel.kind_box.setCurrentIndex(2)
     qtbot.waitUntil(lambda: len(got) == 2, timeout=2000)
     assert got[1] == RGBBoxThreshold(prefilter=DEFAULT_THRESHOLD.prefilter)
-    panel.rgb_lo[0].set_value(90)  # above hi = 50: invalid, nothing emitted
+    panel.slider("rgb-box", "lo", 0).set_value(90)  # above hi = 50: invalid, nothing emitted
     qtbot.wait(400)
     assert len(got) == 2 and "must not exceed" in panel.error_label.text()

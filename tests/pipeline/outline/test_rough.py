@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from pipeline.errors import MuscleBenchError
+from pipeline.outline.colour import rgb_to_lab
 from pipeline.outline.raster import rasterize
 from pipeline.outline.rough import (
     RoughOutlineParams,
@@ -11,7 +12,7 @@ from pipeline.outline.rough import (
     rough_outline,
     trace_border,
 )
-from pipeline.outline.threshold import THESIS_THRESHOLD, rgb_to_lab
+from pipeline.outline.threshold import THESIS_THRESHOLD
 
 
 def test_tracer_starts_above_seed_and_runs_clockwise():

@@ -2,13 +2,13 @@ import numpy as np
 import pytest
 
 from pipeline.errors import MuscleBenchError
+from pipeline.outline.colour import seed_reference
 from pipeline.outline.threshold import (
     DEFAULT_THRESHOLD,
     LabThreshold,
     NeighbourhoodBoxThreshold,
     RGBBoxThreshold,
     accept_pixels,
-    seed_reference,
     threshold_from_dict,
     threshold_to_dict,
 )
