@@ -12,6 +12,7 @@ import argparse
 import sys
 
 from app.cli import UsageError, add_command, add_json_flag, emit
+from pipeline.io.meshes import export_format_names
 from pipeline.surface.decimation import DECIMATION_METHODS
 from pipeline.surface.extract import SURFACE_METHODS
 from pipeline.surface.smoothing import SMOOTHING_METHODS
@@ -54,7 +55,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--thesis", action="store_true", help="every stage exactly as the thesis (mc, exact patch fit, Schroeder)"
     )
-    p.add_argument("--export", default="", metavar="FMTS", help="also export the low mesh: comma list of stl,ply,obj")
+    p.add_argument(
+        "--export",
+        default="",
+        metavar="FMTS",
+        help=f"also export the low mesh: comma list of {','.join(export_format_names())}",
+    )
     p.add_argument("--from-truth", action="store_true", help="use the phantom's truth labels instead of the outlines")
     add_json_flag(p)
     p.set_defaults(func=run)

@@ -2,9 +2,10 @@
 
 Meshes are VTK XML PolyData (``.vtp``) with the parameters and reports of
 every stage that made them in the field data (one JSON string, key
-``musclebench``), so a mesh says how it was built. They export to STL, PLY
-and OBJ for other programs. A muscle's binary volume is written as a plain
-NRRD label map and as a 3D Slicer segmentation (``.seg.nrrd``: a standard
+``musclebench``), so a mesh says how it was built. They export for other
+programs in the formats registered in :data:`EXPORT_FORMATS` (STL, PLY,
+OBJ). A muscle's binary volume is written as a plain NRRD label map and
+as a 3D Slicer segmentation (``.seg.nrrd``: a standard
 NRRD whose header carries ``Segment0_Name``, ``Segment0_Color`` and the other
 ``SegmentN_*`` keys). World space is the study's: x along columns, y along
 rows (posterior is larger y), z superior, which NRRD names
@@ -16,6 +17,8 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -24,12 +27,62 @@ import pyvista as pv
 from pipeline.errors import FormatError, MuscleBenchError
 from pipeline.geometry import WORLD_SPACE
 from pipeline.io.atomic import temporary_path
+from pipeline.registry import Registry
 
 #: Field-data key holding a mesh's JSON metadata.
 METADATA_KEY = "musclebench"
 
-#: Formats :func:`export_mesh` writes, by file extension.
-EXPORT_FORMATS = (".stl", ".ply", ".obj")
+
+@dataclass(frozen=True)
+class MeshFormat:
+    """A format :func:`export_mesh` writes.
+
+    Attributes
+    ----------
+    suffix : str
+        The file extension, with its dot (``".stl"``).
+    label : str
+        Its name for a user.
+    write : callable
+        ``write(mesh, path)`` writes a triangle mesh to ``path`` (a
+        temporary file with the format's suffix).
+    """
+
+    suffix: str
+    label: str
+    write: Callable[[pv.PolyData, Path], None]
+
+    @property
+    def name(self) -> str:
+        """The suffix without its dot, as the command line takes it."""
+        return self.suffix.lstrip(".")
+
+
+#: Formats :func:`export_mesh` writes, by file extension (with its dot).
+EXPORT_FORMATS: Registry[MeshFormat] = Registry("export format")
+
+
+def register_export_format(fmt: MeshFormat) -> MeshFormat:
+    """Register ``fmt`` under its suffix."""
+    return EXPORT_FORMATS.register(fmt.suffix, fmt)
+
+
+def _pyvista_writer(*, binary: bool) -> Callable[[pv.PolyData, Path], None]:
+    def write(mesh: pv.PolyData, path: Path) -> None:
+        pv.PolyData(mesh.points, mesh.faces).save(path, binary=binary)
+
+    return write
+
+
+register_export_format(MeshFormat(".stl", "STL (binary)", _pyvista_writer(binary=True)))
+register_export_format(MeshFormat(".ply", "PLY (binary)", _pyvista_writer(binary=True)))
+register_export_format(MeshFormat(".obj", "Wavefront OBJ", _pyvista_writer(binary=False)))
+
+
+def export_format_names() -> list[str]:
+    """The registered formats as the command line names them (``stl``, ``ply``, ...)."""
+    return [f.name for f in EXPORT_FORMATS.values()]
+
 
 #: NRRD ``space`` of a study's world coordinates.
 NRRD_SPACE = WORLD_SPACE
@@ -107,7 +160,7 @@ def read_vtp(path: str | Path) -> tuple[pv.PolyData, dict]:
 
 
 def export_mesh(mesh: pv.PolyData, path: str | Path) -> Path:
-    """Export ``mesh`` as STL, PLY or OBJ (by the extension of ``path``), atomically."""
+    """Export ``mesh`` in the registered format of the extension of ``path``, atomically."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in EXPORT_FORMATS:
@@ -116,8 +169,7 @@ def export_mesh(mesh: pv.PolyData, path: str | Path) -> Path:
         )
     tmp = temporary_path(path)
     try:
-        out = pv.PolyData(mesh.points, mesh.faces)
-        out.save(tmp, binary=suffix != ".obj")
+        EXPORT_FORMATS[suffix].write(mesh, tmp)
         return _replace_into(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)

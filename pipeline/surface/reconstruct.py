@@ -38,6 +38,7 @@ from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.io.atomic import temporary_path
 from pipeline.io.meshes import (
     EXPORT_FORMATS,
+    export_format_names,
     export_mesh,
     write_label_nrrd,
     write_seg_nrrd,
@@ -437,7 +438,7 @@ def write_reconstruction(
     formats = tuple(f".{f.lower().lstrip('.')}" for f in export)
     bad = [f for f in formats if f not in EXPORT_FORMATS]
     if bad:
-        raise MuscleBenchError(f"export formats must be among stl, ply, obj, got {', '.join(bad)}")
+        raise MuscleBenchError(f"export formats must be among {', '.join(export_format_names())}, got {', '.join(bad)}")
     missing = [n for n in MESH_NAMES if n not in rec.meshes]
     if missing:
         raise MuscleBenchError(f"reconstruction lacks the {', '.join(missing)} mesh")
