@@ -1,4 +1,4 @@
-"""Mesh export: every registered format writes a mesh that reads back with its volume; a new format is one registration."""
+"""Mesh export: each registered format round-trips a mesh; a new format is one registration."""
 
 import numpy as np
 import pytest
