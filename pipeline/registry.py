@@ -9,6 +9,7 @@ entry added in its own module, and registered there, appears everywhere.
 from __future__ import annotations
 
 from collections.abc import Iterator
+from dataclasses import dataclass
 from typing import Generic, TypeVar
 
 from pipeline.errors import MuscleBenchError
@@ -65,3 +66,37 @@ class Registry(Generic[T]):
 
     def items(self) -> list[tuple[str, T]]:
         return list(self._entries.items())
+
+
+@dataclass(frozen=True)
+class Param:
+    """One numeric setting of a registered entry, as a form (a slider) and a command line show it.
+
+    Attributes
+    ----------
+    name : str
+        The dataclass field.
+    label : str
+        Its name on a form.
+    lo, hi, step : float
+        The range and step of its slider.
+    unit : str
+        Shown after the value ("px", "ΔE").
+    integer : bool
+        Whether the value is an integer.
+    channels : int
+        1, or 3 for a value per R, G, B channel.
+    """
+
+    name: str
+    label: str
+    lo: float
+    hi: float
+    step: float = 1.0
+    unit: str = ""
+    integer: bool = False
+    channels: int = 1
+
+    def value(self, raw: float) -> float | int:
+        """A slider's or command line's number as the field's value."""
+        return int(round(raw)) if self.integer else round(float(raw), 3)

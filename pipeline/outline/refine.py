@@ -2,14 +2,15 @@
 
 These are the thesis' third editing step (section 2.2.5: separate contiguous
 muscles the threshold joined, remove vessels, include lighter tendon) and the
-rest of SPEC section 3: move, insert and delete vertices; add or subtract a
+editing tools: move, insert and delete vertices; add or subtract a
 lasso; paint or erase with a brush; cut along a polyline keeping the seed's side;
 erase islands; fill holes; smooth; simplify; mark the tendon part by lasso or by lightness.
 
 Area operations work on a mask of the outline's neighbourhood (a local frame,
-so no image size is needed) and trace the result back, so every result is a
-valid set of non-overlapping polygons. Results carry status ``"edited"`` and
-the current author and time. Bad input (a vertex that does not exist, a
+:mod:`pipeline.outline.frame`) and trace the result back, so every result is
+a valid set of non-overlapping polygons. Results carry status ``"edited"``
+and the current author and time. The whole-outline refinements a user
+applies with one button are registered in :data:`REFINEMENTS`. Bad input (a vertex that does not exist, a
 self-intersecting lasso, an empty result) raises
 :class:`~pipeline.errors.MuscleBenchError` and leaves nothing changed: the
 input outline is never modified.
@@ -17,6 +18,7 @@ input outline is never modified.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import cv2
@@ -26,105 +28,8 @@ from scipy import ndimage
 from pipeline.errors import MuscleBenchError
 from pipeline.geometry import ring_signed_area, self_intersection
 from pipeline.io.outlines import Region, SliceOutline, default_author, now_stamp
-from pipeline.outline.raster import (
-    rasterize_regions,
-    rasterize_rings,
-    regions_from_mask,
-)
-
-
-# -- local frames ---------------------------------------------------------------
-@dataclass(frozen=True)
-class Frame:
-    """A window of the pixel grid: origin ``(x0, y0)`` and ``shape (h, w)``."""
-
-    x0: int
-    y0: int
-    shape: tuple
-
-    @classmethod
-    def around(cls, *point_sets: np.ndarray, margin: int = 3) -> "Frame":
-        pts = np.concatenate([np.asarray(p, float).reshape(-1, 2) for p in point_sets if len(p)])
-        lo = np.floor(pts.min(axis=0)).astype(int) - margin
-        hi = np.ceil(pts.max(axis=0)).astype(int) + margin
-        return cls(int(lo[0]), int(lo[1]), (int(hi[1] - lo[1] + 1), int(hi[0] - lo[0] + 1)))
-
-    @property
-    def offset(self) -> np.ndarray:
-        return np.array([self.x0, self.y0], float)
-
-    def rasterize(self, regions) -> np.ndarray:
-        shifted = [_shift_region(r, -self.offset) for r in regions]
-        return rasterize_regions(shifted, self.shape)
-
-    def rasterize_polygon(self, polygon: np.ndarray) -> np.ndarray:
-        return rasterize_rings([np.asarray(polygon, float) - self.offset], self.shape)
-
-    def regions(self, mask: np.ndarray) -> list[Region]:
-        return [_shift_region(r, self.offset) for r in regions_from_mask(mask)]
-
-    def local_rc(self, xy) -> tuple[int, int]:
-        x, y = xy
-        return int(round(y)) - self.y0, int(round(x)) - self.x0
-
-
-def _shift_region(region: Region, delta: np.ndarray) -> Region:
-    return Region(region.outer + delta, [h + delta for h in region.holes])
-
-
-def _all_points(outline: SliceOutline) -> np.ndarray:
-    rings = [r.outer for r in outline.regions] + [r.outer for r in outline.tendon]
-    return np.concatenate(rings) if rings else np.zeros((0, 2))
-
-
-def _frame_for(outline: SliceOutline, *extra: np.ndarray, margin: int = 3) -> Frame:
-    sets = [_all_points(outline), *[np.asarray(e, float).reshape(-1, 2) for e in extra]]
-    sets = [s for s in sets if len(s)]
-    if not sets:
-        raise MuscleBenchError("the outline is empty: nothing to edit")
-    return Frame.around(*sets, margin=margin)
-
-
-def _edited(
-    outline: SliceOutline, regions: list[Region], tendon_mask: np.ndarray | None, frame: Frame, what: str
-) -> SliceOutline:
-    if not regions:
-        raise MuscleBenchError(f"{what} would leave the outline empty; the outline is unchanged")
-    tendon = []
-    if tendon_mask is not None and tendon_mask.any():
-        tendon = frame.regions(tendon_mask & frame.rasterize(regions))
-    return SliceOutline(regions=regions, tendon=tendon, status="edited", author=default_author(), time=now_stamp())
-
-
-def replace_mask(outline: SliceOutline, mask: np.ndarray, frame: Frame, what: str) -> SliceOutline:
-    """The outline whose filled area is ``mask`` (in ``frame``), tendon kept inside it."""
-    tendon = frame.rasterize(outline.tendon) if outline.tendon else None
-    if tendon is not None:
-        tendon &= mask
-    return _edited(outline, frame.regions(mask), tendon, frame, what)
-
-
-# -- validation -------------------------------------------------------------------
-def check_polygon(polygon, what: str = "lasso") -> np.ndarray:
-    """Return ``polygon`` as ``(N, 2)`` floats if it is a simple polygon, else raise."""
-    p = np.asarray(polygon, float)
-    if p.ndim != 2 or p.shape[1] != 2:
-        raise MuscleBenchError(f"{what}: expected (N, 2) points (x, y), got shape {p.shape}")
-    if len(p) > 1 and np.array_equal(p[0], p[-1]):
-        p = p[:-1]
-    if len(p) < 3:
-        raise MuscleBenchError(f"{what}: needs at least 3 points, got {len(p)}")
-    if not np.all(np.isfinite(p)):
-        raise MuscleBenchError(f"{what}: expected finite coordinates, got NaN or infinity")
-    crossing = self_intersection(p)
-    if crossing is not None:
-        i, j = crossing
-        raise MuscleBenchError(
-            f"{what}: the polygon crosses itself (edge {i} crosses edge {j}); draw it without crossing"
-        )
-    if abs(ring_signed_area(p)) < 1e-9:
-        raise MuscleBenchError(f"{what}: the polygon encloses no area")
-    return p
+from pipeline.outline.frame import Frame, check_polygon, edited_outline, frame_for, replace_mask
+from pipeline.registry import Param, Registry
 
 
 # -- vertices ---------------------------------------------------------------------
@@ -202,7 +107,7 @@ def delete_vertex(outline: SliceOutline, ref: VertexRef) -> SliceOutline:
 def add_lasso(outline: SliceOutline, polygon) -> SliceOutline:
     """Add the area of a lasso polygon (e.g. lighter tendon the threshold missed)."""
     p = check_polygon(polygon)
-    frame = _frame_for(outline, p)
+    frame = frame_for(outline, p)
     mask = frame.rasterize(outline.regions) | frame.rasterize_polygon(p)
     return replace_mask(outline, mask, frame, "adding the lasso")
 
@@ -210,7 +115,7 @@ def add_lasso(outline: SliceOutline, polygon) -> SliceOutline:
 def subtract_lasso(outline: SliceOutline, polygon) -> SliceOutline:
     """Remove the area of a lasso polygon (e.g. a vessel inside the threshold)."""
     p = check_polygon(polygon)
-    frame = _frame_for(outline, p)
+    frame = frame_for(outline, p)
     mask = frame.rasterize(outline.regions) & ~frame.rasterize_polygon(p)
     return replace_mask(outline, mask, frame, "subtracting the lasso")
 
@@ -260,7 +165,7 @@ def cut_outline(outline: SliceOutline, polyline, seed) -> SliceOutline:
     part the line does not separate from it, is removed.
     """
     p = check_polyline(polyline)
-    frame = _frame_for(outline, p, np.asarray(seed, float).reshape(1, 2))
+    frame = frame_for(outline, p, np.asarray(seed, float).reshape(1, 2))
     mask = frame.rasterize(outline.regions)
     line = _polyline_mask(p, frame)
     sr, sc = frame.local_rc(seed)
@@ -342,7 +247,7 @@ def paint_stroke(
     h, w = (int(v) for v in shape)
     margin = int(np.ceil(radius_px)) + 2
     has_outline = bool(outline.regions)
-    frame = _frame_for(outline, p, margin=margin) if has_outline else Frame.around(p, margin=margin)
+    frame = frame_for(outline, p, margin=margin) if has_outline else Frame.around(p, margin=margin)
     brush = stroke_mask(p, radius_px, frame)
     ys = np.arange(frame.y0, frame.y0 + frame.shape[0])
     xs = np.arange(frame.x0, frame.x0 + frame.shape[1])
@@ -365,9 +270,9 @@ def erase_islands(outline: SliceOutline, *, min_area_px: float | None = None) ->
         keep = [outline.regions[int(np.argmax(areas))]]
     else:
         keep = [r for r, a in zip(outline.regions, areas) if a >= min_area_px]
-    frame = _frame_for(outline)
+    frame = frame_for(outline)
     tendon = frame.rasterize(outline.tendon) if outline.tendon else None
-    return _edited(outline, keep, tendon, frame, "erasing the islands")
+    return edited_outline(outline, keep, tendon, frame, "erasing the islands")
 
 
 def fill_holes(outline: SliceOutline, *, max_area_px: float | None = None) -> SliceOutline:
@@ -376,9 +281,9 @@ def fill_holes(outline: SliceOutline, *, max_area_px: float | None = None) -> Sl
     for r in outline.regions:
         holes = [] if max_area_px is None else [h for h in r.holes if -ring_signed_area(h) > max_area_px]
         regions.append(Region(r.outer, holes))
-    frame = _frame_for(outline)
+    frame = frame_for(outline)
     tendon = frame.rasterize(outline.tendon) if outline.tendon else None
-    return _edited(outline, regions, tendon, frame, "filling the holes")
+    return edited_outline(outline, regions, tendon, frame, "filling the holes")
 
 
 def smooth_mask(mask: np.ndarray, radius_px: float) -> np.ndarray:
@@ -444,7 +349,7 @@ def smooth_outline(outline: SliceOutline, *, radius_px: float = 1.5) -> SliceOut
     """Smooth the outline's border with a Gaussian of sigma ``radius_px`` pixels."""
     if not np.isfinite(radius_px) or radius_px <= 0:
         raise MuscleBenchError(f"smoothing radius must be a positive number of pixels, got {radius_px!r}")
-    frame = _frame_for(outline, margin=int(np.ceil(3 * radius_px)) + 2)
+    frame = frame_for(outline, margin=int(np.ceil(3 * radius_px)) + 2)
     mask = smooth_mask(frame.rasterize(outline.regions), radius_px)
     return replace_mask(outline, mask, frame, "smoothing")
 
@@ -477,7 +382,7 @@ def simplify_outline(outline: SliceOutline, *, tolerance_px: float = 0.7) -> Sli
 def mark_tendon_lasso(outline: SliceOutline, polygon, *, unmark: bool = False) -> SliceOutline:
     """Mark (or with ``unmark=True`` clear) the tendon part inside a lasso."""
     p = check_polygon(polygon)
-    frame = _frame_for(outline, p)
+    frame = frame_for(outline, p)
     inside = frame.rasterize(outline.regions)
     tendon = frame.rasterize(outline.tendon) if outline.tendon else np.zeros(frame.shape, bool)
     lasso = frame.rasterize_polygon(p)
@@ -485,7 +390,7 @@ def mark_tendon_lasso(outline: SliceOutline, polygon, *, unmark: bool = False) -
     tendon &= inside
     if not unmark and not tendon.any():
         raise MuscleBenchError("the lasso does not overlap the outline: no tendon marked")
-    return _edited(outline, list(outline.regions), tendon, frame, "marking the tendon")
+    return edited_outline(outline, list(outline.regions), tendon, frame, "marking the tendon")
 
 
 def mark_tendon_lightness(
@@ -501,7 +406,7 @@ def mark_tendon_lightness(
     if not np.isfinite(min_lightness) or not 0 < min_lightness < 100:
         raise MuscleBenchError(f"tendon lightness must be an L* value in (0, 100), got {min_lightness!r}")
     image = np.asarray(image)
-    frame = _frame_for(outline)
+    frame = frame_for(outline)
     h, w = image.shape[:2]
     inside = frame.rasterize(outline.regions)
     ys, xs = np.mgrid[frame.y0 : frame.y0 + frame.shape[0], frame.x0 : frame.x0 + frame.shape[1]]
@@ -512,4 +417,57 @@ def mark_tendon_lightness(
     if smooth_px > 0:
         lightness = ndimage.gaussian_filter(lightness, smooth_px)
     tendon = inside & valid & (lightness >= min_lightness)
-    return _edited(outline, list(outline.regions), tendon, frame, "marking the tendon")
+    return edited_outline(outline, list(outline.regions), tendon, frame, "marking the tendon")
+
+
+# -- the registry -------------------------------------------------------------------
+@dataclass(frozen=True)
+class Refinement:
+    """A whole-outline refinement a user applies with one button.
+
+    Attributes
+    ----------
+    name : str
+        Its name in code and undo labels (``"smooth"``).
+    label : str
+        Its button's text.
+    apply : callable
+        ``apply(outline, **{option.name: value})`` returns the new outline.
+    option : Param or None
+        Its one numeric setting, shown as a slider, if it has one.
+    """
+
+    name: str
+    label: str
+    apply: Callable[..., SliceOutline]
+    option: Param | None = None
+
+    def __call__(self, outline: SliceOutline, value: float | None = None) -> SliceOutline:
+        """Apply to ``outline``, with ``value`` for the option (its default when ``None``)."""
+        if self.option is None or value is None:
+            return self.apply(outline)
+        return self.apply(outline, **{self.option.name: self.option.value(value)})
+
+
+#: The whole-outline refinements, by name, in the order a form shows them.
+REFINEMENTS: Registry[Refinement] = Registry("refinement")
+
+
+def register_refinement(refinement: Refinement) -> Refinement:
+    """Register ``refinement`` under its name."""
+    return REFINEMENTS.register(refinement.name, refinement)
+
+
+register_refinement(Refinement("erase_islands", "Erase islands", erase_islands))
+register_refinement(Refinement("fill_holes", "Fill holes", fill_holes))
+register_refinement(
+    Refinement("smooth", "Smooth", smooth_outline, Param("radius_px", "Smoothing", 0.3, 10.0, step=0.1, unit="px"))
+)
+register_refinement(
+    Refinement(
+        "simplify",
+        "Simplify",
+        simplify_outline,
+        Param("tolerance_px", "Simplify tolerance", 0.0, 10.0, step=0.1, unit="px"),
+    )
+)

@@ -36,8 +36,9 @@ from pipeline.io.outlines import (
     now_stamp,
 )
 from pipeline.outline.colour import ColourReference, lab_distance_below, prefilter_image, seed_reference
+from pipeline.outline.frame import Frame
 from pipeline.outline.raster import rasterize_rings, regions_from_mask
-from pipeline.outline.refine import Frame, cut_necks, simplify_outline, smooth_mask
+from pipeline.outline.refine import cut_necks, simplify_outline, smooth_mask
 from pipeline.outline.threshold import (
     DEFAULT_THRESHOLD,
     TendonColour,

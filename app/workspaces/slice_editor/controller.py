@@ -205,20 +205,17 @@ class SliceEditorController:
         return self.commit(k, after, label)
 
     def apply_refinement(self, name: str) -> bool:
-        """Erase islands, fill holes, smooth or simplify this slice's outline (nothing, and a message, without one)."""
+        """Apply the registered refinement ``name`` to this slice's outline (nothing, and a message, without one).
+
+        The refinements are :data:`pipeline.outline.refine.REFINEMENTS`.
+        """
+        tool = refine.REFINEMENTS[name]
         k = self.document.current_slice
-        if name in ("erase_islands", "fill_holes", "smooth", "simplify") and self.current_outline(k) is None:
-            self._say(f"Slice {k + 1} has no outline of {self.muscle}: nothing to {name.replace('_', ' ')}.")
+        if self.current_outline(k) is None:
+            self._say(f"Slice {k + 1} has no outline of {self.muscle}: nothing to {tool.label.lower()}.")
             return False
-        if name == "erase_islands":
-            return self._refine("erase islands", refine.erase_islands)
-        if name == "fill_holes":
-            return self._refine("fill holes", refine.fill_holes)
-        if name == "smooth":
-            return self._refine("smooth", refine.smooth_outline, radius_px=self.smooth_radius.value())
-        if name == "simplify":
-            return self._refine("simplify", refine.simplify_outline, tolerance_px=self.simplify_tolerance.value())
-        raise MuscleBenchError(f"no refinement {name!r}")
+        setting = {"smooth": self.smooth_radius, "simplify": self.simplify_tolerance}.get(name)
+        return self._refine(tool.label.lower(), tool, None if setting is None else setting.value())
 
     def mark_tendon_by_lightness(self, min_lightness: float | None = None) -> bool:
         """Mark as tendon the pixels of this slice's outline with L* of at least ``min_lightness``

@@ -5,6 +5,8 @@ from __future__ import annotations
 from PySide6.QtGui import QActionGroup
 from PySide6.QtWidgets import QButtonGroup, QCheckBox, QComboBox, QLabel, QToolBar, QToolButton, QVBoxLayout, QWidget
 
+from pipeline.outline.refine import REFINEMENTS
+
 #: Tools: name -> (button text, stroke mode of the StrokeItem or None).
 TOOLS = {
     "seed": ("Seed", None),
@@ -61,10 +63,7 @@ def build_toolbar(ws) -> QWidget:
         ("propagate_backward", "◀ Propagate", lambda: ws.propagate(-1)),
         ("propagate_forward", "Propagate ▶", lambda: ws.propagate(1)),
         ("interpolate", "Interpolate", ws.interpolate),
-        ("erase_islands", "Erase islands", lambda: ws.apply_refinement("erase_islands")),
-        ("fill_holes", "Fill holes", lambda: ws.apply_refinement("fill_holes")),
-        ("smooth", "Smooth", lambda: ws.apply_refinement("smooth")),
-        ("simplify", "Simplify", lambda: ws.apply_refinement("simplify")),
+        *((r.name, r.label, lambda _=False, n=r.name: ws.apply_refinement(n)) for r in REFINEMENTS.values()),
         ("delete_outline", "Delete", ws.delete_outline),
     ):
         action = ws._make_action(name, text, slot)

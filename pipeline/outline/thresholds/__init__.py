@@ -2,7 +2,7 @@
 
 A method is a frozen dataclass (its parameters, validated on creation) with
 an ``accept`` method, registered with a :class:`ThresholdMethod` naming it and
-describing each parameter (:class:`Param`), from which the GUI builds its
+describing each parameter (:class:`~pipeline.registry.Param`), from which the GUI builds its
 sliders and the CLI its choices and help. A new method is one module in this
 package that registers itself, imported by :mod:`pipeline.outline.threshold`.
 """
@@ -15,7 +15,7 @@ from typing import Any, ClassVar, Protocol
 import numpy as np
 
 from pipeline.outline.colour import ColourReference
-from pipeline.registry import Registry
+from pipeline.registry import Param, Registry
 
 
 class Threshold(Protocol):
@@ -35,40 +35,6 @@ class Threshold(Protocol):
     def accept(self, filtered: np.ndarray, reference: ColourReference | None) -> np.ndarray:
         """``(H, W)`` bool: the pixels of the pre-filtered image the threshold accepts."""
         ...
-
-
-@dataclass(frozen=True)
-class Param:
-    """One parameter of a threshold method, as a form and a command line show it.
-
-    Attributes
-    ----------
-    name : str
-        The dataclass field.
-    label : str
-        Its name on a form.
-    lo, hi, step : float
-        The range and step of its slider.
-    unit : str
-        Shown after the value ("px", "ΔE").
-    integer : bool
-        Whether the value is an integer.
-    channels : int
-        1, or 3 for a value per R, G, B channel.
-    """
-
-    name: str
-    label: str
-    lo: float
-    hi: float
-    step: float = 1.0
-    unit: str = ""
-    integer: bool = False
-    channels: int = 1
-
-    def value(self, raw: float) -> float | int:
-        """A slider's or command line's number as the field's value."""
-        return int(round(raw)) if self.integer else round(float(raw), 3)
 
 
 @dataclass(frozen=True)

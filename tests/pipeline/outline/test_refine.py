@@ -96,3 +96,23 @@ def test_brush_keeps_the_tendon_inside_the_outline():
     erased = refine.paint_stroke(o, [(35, 5), (35, 35)], 2.0, SHAPE, erase=True)
     assert erased.tendon_area_px == pytest.approx(100 - 5 * 10, abs=1)  # a 5 px wide band through the 10 x 10 tendon
     assert rasterize(erased, SHAPE).sum() == rasterize(o, SHAPE).sum() - 5 * 20
+
+
+def test_registered_refinements_apply_with_their_option():
+    mask = np.zeros((40, 40), bool)
+    mask[5:25, 5:25] = True
+    mask[30:33, 30:33] = True  # an island
+    outline = outline_from_mask(mask)
+    assert refine.REFINEMENTS.names() == ("erase_islands", "fill_holes", "smooth", "simplify")
+    kept = refine.REFINEMENTS["erase_islands"](outline)
+    assert rasterize(kept, (40, 40)).sum() == 400
+    smooth = refine.REFINEMENTS["smooth"]
+    assert smooth.option is not None and smooth.option.name == "radius_px"
+    smoothed = smooth(kept, 3.0)
+    direct = refine.smooth_outline(kept, radius_px=3.0)
+    assert all(np.array_equal(a.outer, b.outer) for a, b in zip(smoothed.regions, direct.regions))
+    # the square's corners are rounded off: fewer pixels, none outside the square
+    area = rasterize(smoothed, (40, 40))
+    assert 360 < area.sum() < 400 and not (area & ~mask).any()
+    with pytest.raises(MuscleBenchError, match="refinement must be one of erase_islands"):
+        refine.REFINEMENTS["blur"]
