@@ -1,12 +1,12 @@
 """The rough outline: one click inside a muscle gives its border (thesis 2.2.5).
 
-Exactly as the thesis' editor: from the seed a ray runs anterior (up the
-image, towards smaller rows); the first pixel outside the colour threshold
-starts the outline, and the border between accepted and rejected pixels is
-followed from there, to the right, until it closes. The border is followed
-along pixel edges with the accepted side on the right (clockwise on screen);
-the outline runs through the midpoints of those edges, so it encloses
-exactly the accepted pixels it surrounds.
+As the thesis' editor: from the seed a ray runs anterior (up the image,
+towards smaller rows); the first pixel outside the colour threshold starts
+the outline, and the border between accepted and rejected pixels is
+followed from there, to the right, until it closes. The border runs along
+pixel edges with the accepted side on the right (clockwise on screen),
+through the midpoints of those edges (a marching-squares contour), so it
+encloses exactly the accepted pixels it surrounds.
 
 When the first rejected pixel belongs to a rejected island inside the muscle
 (a septum, a vessel the threshold leaves out), the followed border turns
@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+from skimage.measure import find_contours
 
 from pipeline.errors import MuscleBenchError
 from pipeline.geometry import point_in_ring, ring_signed_area
@@ -47,12 +48,15 @@ from pipeline.outline.threshold import (
     is_threshold,
 )
 
-#: Moves (d_row, d_col) east, south, west, north: clockwise on screen.
-_MOVES = ((0, 1), (1, 0), (0, -1), (-1, 0))
-
 
 def trace_border(accepted: np.ndarray, start_rc: tuple[int, int]) -> np.ndarray:
     """Follow the border of accepted pixels from the top edge of ``start_rc``.
+
+    The border is scikit-image's marching-squares contour of the accepted
+    pixels at level 0.5 with the rejected side fully connected, whose
+    vertices are the midpoints of the pixel edges between accepted and
+    rejected pixels; the contour through the start pixel's top edge is the
+    one followed.
 
     Parameters
     ----------
@@ -79,37 +83,18 @@ def trace_border(accepted: np.ndarray, start_rc: tuple[int, int]) -> np.ndarray:
         raise MuscleBenchError(f"the border must start on an accepted pixel, got (col {c0}, row {r0})")
     if r0 > 0 and accepted[r0 - 1, c0]:
         raise MuscleBenchError(f"pixel (col {c0}, row {r0}) has an accepted pixel above it: not a border")
-    w2 = w + 2
-    buf = np.pad(accepted, 1).astype(np.uint8).tobytes()
-    moves = (1, w2, -1, -w2)
-    start = (r0 + 1) * w2 + (c0 + 1)
-    p, d = start, 0
-    cells: list[int] = []
-    dirs: list[int] = []
-    limit = 4 * h * w + 8
-    while True:
-        cells.append(p)
-        dirs.append(d)
-        ahead = p + moves[d]
-        if buf[ahead]:
-            left = (d - 1) & 3
-            diagonal = ahead + moves[left]
-            if buf[diagonal]:
-                p, d = diagonal, left
-            else:
-                p = ahead
-        else:
-            d = (d + 1) & 3
-        if p == start and d == 0:
-            break
-        if len(cells) > limit:  # pragma: no cover - the walk always closes on a finite grid
-            raise MuscleBenchError("the border did not close")
-    cells_a = np.asarray(cells)
-    out_side = (np.asarray(dirs) - 1) & 3
-    step = np.asarray(_MOVES, float)[out_side]
-    rows = cells_a // w2 - 1 + 0.5 * step[:, 0]
-    cols = cells_a % w2 - 1 + 0.5 * step[:, 1]
-    return np.column_stack([cols, rows])
+    # only the start pixel's 4-connected piece can hold its border
+    piece = _component(accepted, (r0, c0))
+    rows, cols = np.flatnonzero(piece.any(axis=1)), np.flatnonzero(piece.any(axis=0))
+    top, left = int(rows[0]), int(cols[0])
+    crop = np.pad(piece[top : rows[-1] + 1, left : cols[-1] + 1], 1)
+    start = np.array([r0 - top + 0.5, c0 - left + 1.0])  # (row, col) of the top edge's midpoint in ``crop``
+    for contour in find_contours(crop.astype(np.uint8), 0.5, fully_connected="low"):
+        at = np.flatnonzero(np.all(np.abs(contour[:-1] - start) < 1e-9, axis=1))
+        if at.size:
+            ring = np.roll(contour[:-1], -int(at[0]), axis=0)
+            return np.column_stack([ring[:, 1] + left - 1, ring[:, 0] + top - 1])
+    raise MuscleBenchError(f"no border passes above pixel (col {c0}, row {r0})")  # pragma: no cover
 
 
 def ray_starts(accepted: np.ndarray, seed_rc: tuple[int, int]) -> np.ndarray:
