@@ -208,7 +208,7 @@ class ReplaceSlicesCommand(QUndoCommand):
 
 
 class AutoSliceCommand(ReplaceSlicesCommand):
-    """The slices of :func:`pipeline.slicing.planes.auto_slice` replace the list."""
+    """The slices of :func:`pipeline.slicing.auto.auto_slice` replace the list."""
 
     def __init__(self, slice_set: SliceSet, slices: list[SlicerSlice]):
         super().__init__(slice_set, slices, f"Auto-slice {len(slices)} planes")

@@ -4,7 +4,7 @@ its accuracy on the phantom's muscles.
 
 The baseline only cuts (VTK's cutter, one call per plane, no loop ordering,
 centroids or refinement), so the ratio says how many of those plain cut
-sweeps one complete :func:`pipeline.slicing.planes.auto_slice` costs.
+sweeps one complete :func:`pipeline.slicing.auto.auto_slice` costs.
 
 ``python -m app.bench.slice phantom [--planes N] [--resolution MM] [--study DIR]
 [--principal] [--json]`` prints the accuracy table of :func:`phantom_table`:
@@ -29,7 +29,8 @@ import pyvista as pv
 from scipy.interpolate import CubicSpline
 from scipy.spatial import ConvexHull
 
-from pipeline.slicing.planes import auto_slice, plane_frame, slice_mesh
+from pipeline.slicing.auto import auto_slice
+from pipeline.slicing.planes import plane_frame, slice_mesh
 
 
 def bent_capsule(
@@ -175,7 +176,7 @@ def slicing_accuracy(
 ) -> dict:
     """Auto-slice one true muscle surface and measure the result against its truth.
 
-    ``axis`` is passed to :func:`pipeline.slicing.planes.auto_slice` (default z: the
+    ``axis`` is passed to :func:`pipeline.slicing.auto.auto_slice` (default z: the
     phantom's muscles run along the arm; ``None``: the principal axis).
 
     Returns

@@ -2,7 +2,7 @@
 automatic slicing of a muscle surface into a ``.points`` file (SPEC section 5).
 
 With a study and a muscle, each plane's tendon value is the fraction of its
-cross-section that is tendon (:func:`pipeline.slicing.planes.tendon_fractions`), from
+cross-section that is tendon (:func:`pipeline.slicing.tendon.tendon_fractions`), from
 the muscle's tendon outlines in the study, or, when it has no outlines, from
 the phantom's ground truth.
 """
@@ -17,7 +17,8 @@ import numpy as np
 from app.cli import UsageError, add_command, add_json_flag, emit
 from pipeline.errors import MuscleBenchError
 from pipeline.io.points import write_points
-from pipeline.slicing.planes import auto_slice, tendon_fractions
+from pipeline.slicing.auto import auto_slice
+from pipeline.slicing.tendon import tendon_fractions
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -1,2 +1,2 @@
 """Slicing a muscle surface with planes perpendicular to its line of action
-into a ``.points`` library (SPEC section 5)."""
+into a ``.points`` library."""

@@ -7,7 +7,7 @@ from pathlib import Path
 import pyvista as pv
 
 from pipeline.errors import MuscleBenchError
-from pipeline.slicing.planes import auto_slice
+from pipeline.slicing.auto import auto_slice
 
 #: Mesh files tried for a muscle, best first (the thesis sliced the low set).
 MESH_PREFERENCE = ("low", "high", "smoothed", "raw")
@@ -35,6 +35,6 @@ def phantom_truth(study):
 
 
 def auto_slice_task(mesh: pv.PolyData, n_planes: int, axis, *, progress, cancelled):
-    """:func:`pipeline.slicing.planes.auto_slice` in the worker's calling convention."""
+    """:func:`pipeline.slicing.auto.auto_slice` in the worker's calling convention."""
     progress("auto-slice", 0.0)
     return auto_slice(mesh, n_planes, axis=axis)

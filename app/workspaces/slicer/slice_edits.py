@@ -2,8 +2,8 @@
 
 :class:`SliceEdits` is mixed into
 :class:`~app.workspaces.slicer.workspace.SlicerWorkspace`. Slices are added,
-moved, deleted, reversed, auto-placed (:func:`pipeline.slicing.planes.auto_slice`
-in a worker), given tendon values (:func:`pipeline.slicing.planes.tendon_fractions`)
+moved, deleted, reversed, auto-placed (:func:`pipeline.slicing.auto.auto_slice`
+in a worker), given tendon values (:func:`pipeline.slicing.tendon.tendon_fractions`)
 and exported (:func:`pipeline.io.points.write_points`).
 """
 
@@ -123,7 +123,7 @@ class SliceEdits:
             self._push(ReplaceSlicesCommand(self.slice_set, flipped, "Swap origin and insertion"))
 
     def start_auto_slice(self, n_planes: int):
-        """Run :func:`pipeline.slicing.planes.auto_slice` with ``n_planes`` in a worker;
+        """Run :func:`pipeline.slicing.auto.auto_slice` with ``n_planes`` in a worker;
         the result replaces the slices (one undo step) and stays editable."""
         if self.mesh is None:
             show_error(self, "Cannot auto-slice", "no mesh to slice: choose a muscle with a mesh first")
@@ -168,7 +168,7 @@ class SliceEdits:
         if len(self.slice_set) == 0:
             return
         with error_dialog(self, "Cannot measure the tendon", wait_cursor=True):
-            from pipeline.slicing.planes import tendon_fractions
+            from pipeline.slicing.tendon import tendon_fractions
 
             study = self.document.study
             tendon, muscle = self._tendon_masks()
