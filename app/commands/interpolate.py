@@ -7,7 +7,7 @@ import argparse
 from app.cli import add_command, add_json_flag, emit
 from pipeline.io.outlines import load_outlines, save_outlines
 from pipeline.io.study import Study
-from pipeline.outline.propagate import interpolate_outlines
+from pipeline.outline.interpolate import interpolate_outlines
 
 
 def register(sub: argparse._SubParsersAction) -> None:

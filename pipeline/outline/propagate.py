@@ -1,6 +1,4 @@
-"""Propagation and interpolation of outlines along the stack (SPEC section 3).
-
-Beyond the thesis, because this is where the days go:
+"""Propagation of outlines along the stack, beyond the thesis.
 
 * :func:`propagate_outline` carries an outline to the neighbouring slice: the
   slice is re-thresholded only within a band around the previous outline
@@ -11,53 +9,40 @@ Beyond the thesis, because this is where the days go:
   on that slice, and cut lines the user drew, are barriers. When the
   overlap with the previous outline falls below a ratio, the muscle ended or
   split, and propagation stops with a message.
-* :func:`interpolate_outlines` fills the slices between two outlined ones by
-  shape-based interpolation of signed distance fields.
+* :func:`propagate_muscle` runs it slice after slice and saves the outlines.
 
-:func:`outline_muscle_from_seed` is the whole workflow of a user: one seed
-click, an optional cut on one slice, propagation both ways; it returns the
-outlines and what was done per slice, and counts the user's actions.
+Interpolation between outlined slices is :mod:`pipeline.outline.interpolate`,
+the whole seed-to-stack workflow :mod:`pipeline.outline.workflow`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
 
 from pipeline.errors import MuscleBenchError
-from pipeline.geometry import signed_distance
 from pipeline.io.outlines import (
     MuscleOutlines,
     SliceOutline,
     default_author,
     now_stamp,
-    save_outlines,
 )
 from pipeline.outline.colour import ColourReference, colour_reference, lab_distance_below, rgb_to_lab
-from pipeline.outline.raster import outline_from_mask, rasterize, rasterize_tendon
-from pipeline.outline.refine import (
-    Frame,
-    _polyline_mask,
-    check_polyline,
-    cut_mask,
-    cut_necks,
-)
+from pipeline.outline.frame import Frame
+from pipeline.outline.raster import rasterize, rasterize_tendon
+from pipeline.outline.refine import check_polyline, cut_necks, polyline_mask
 from pipeline.outline.rough import (
-    RoughOutlineParams,
-    _fill_small_holes,
     check_image,
-    check_seed,
+    fill_small_holes,
     filtered_window,
-    rough_outline,
 )
 from pipeline.outline.threshold import (
     DEFAULT_THRESHOLD,
     TendonColour,
     Threshold,
     accept_with_tendon,
-    sample_tendon_colour,
 )
 
 
@@ -147,7 +132,7 @@ def _disk(radius: int) -> np.ndarray:
     return x * x + y * y <= r * r + r
 
 
-def _window(previous: np.ndarray, margin: int, shape) -> tuple[slice, slice]:
+def window_around(previous: np.ndarray, margin: int, shape) -> tuple[slice, slice]:
     rows = np.flatnonzero(previous.any(axis=1))
     cols = np.flatnonzero(previous.any(axis=0))
     h, w = shape
@@ -163,7 +148,7 @@ def _containment(new: np.ndarray, prev: np.ndarray) -> float:
     return int(np.count_nonzero(new & prev)) / n if n else 0.0
 
 
-def _best_component(mask: np.ndarray, previous: np.ndarray, *, min_containment: float = 0.0) -> np.ndarray:
+def best_component(mask: np.ndarray, previous: np.ndarray, *, min_containment: float = 0.0) -> np.ndarray:
     """The 4-connected component of ``mask`` that overlaps ``previous`` most.
 
     With ``min_containment``, components of which less than that fraction
@@ -263,15 +248,15 @@ def _grow(prev, prev_rival, targets, colour_ok, free, reach, params, lab):
         nearer_prev = ndimage.distance_transform_edt(~prev) <= ndimage.distance_transform_edt(~prev_rival)
         rival_new = _components_touching(joined & ~nearer_prev, prev_rival)
         accepted = joined & nearer_prev
-    component = _best_component(accepted, prev, min_containment=params.min_overlap)
+    component = best_component(accepted, prev, min_containment=params.min_overlap)
     if lab is not None and component.any():
         snap_allowed = allowed if rival_new is None else allowed & ~rival_new
-        component = _best_component(_snap(component, lab, snap_allowed, reach), prev)
+        component = best_component(_snap(component, lab, snap_allowed, reach), prev)
     if params.neck_px > 0 and component.any():
         component = cut_necks(component, prev, params.neck_px)
     if component.any():
         filled = ndimage.binary_fill_holes(component)
-        component = _fill_small_holes(component, filled, params.fill_holes_px)
+        component = fill_small_holes(component, filled, params.fill_holes_px)
     return component, rival_new, _spill(component, beyond_band)
 
 
@@ -343,7 +328,7 @@ def propagate_outline(
         if not rival_full.any():
             rival_full = None
     band = params.band_px
-    rows, cols = _window(prev_full if rival_full is None else prev_full | rival_full, band + 8, shape)
+    rows, cols = window_around(prev_full if rival_full is None else prev_full | rival_full, band + 8, shape)
     frame = Frame(cols.start, rows.start, (rows.stop - rows.start, cols.stop - cols.start))
     prev = prev_full[rows, cols]
     prev_rival = rival_full[rows, cols] if rival_full is not None else None
@@ -361,7 +346,7 @@ def propagate_outline(
     if exclude is not None:
         free &= ~np.asarray(exclude, bool)[rows, cols]
     for line in barriers:
-        free &= ~_polyline_mask(check_polyline(line), frame)
+        free &= ~polyline_mask(check_polyline(line), frame)
     colour_ok, pale = accept_with_tendon(filtered, threshold, reference, tendon)
     lab = rgb_to_lab(filtered) if params.snap else None
     targets = prev if prev_rival is None else prev | prev_rival
@@ -425,7 +410,7 @@ def propagate_outline(
     )
 
 
-def _slice_report(
+def slice_report(
     step_slice: int,
     outline: SliceOutline | None,
     status: str,
@@ -505,7 +490,7 @@ def propagate_muscle(
         existing = current.slices.get(k)
         if existing is not None and existing.status == "edited" and not overwrite_edited:
             reports.append(
-                _slice_report(k, existing, "stopped", study.pixel_mm, f"slice {k} is edited by hand: kept, stopped")
+                slice_report(k, existing, "stopped", study.pixel_mm, f"slice {k} is edited by hand: kept, stopped")
             )
             break
         result = propagate_outline(
@@ -524,224 +509,9 @@ def propagate_muscle(
         if result.measured_reference is not None:
             fallback = result.measured_reference
         if not result.ok:
-            reports.append(_slice_report(k, None, "stopped", study.pixel_mm, result.message, result.overlap))
+            reports.append(slice_report(k, None, "stopped", study.pixel_mm, result.message, result.overlap))
             break
         rival = result.rival
         current = current.with_slice(k, result.outline)
-        reports.append(_slice_report(k, result.outline, "propagated", study.pixel_mm, result.message, result.overlap))
+        reports.append(slice_report(k, result.outline, "propagated", study.pixel_mm, result.message, result.overlap))
     return current, reports
-
-
-# -- interpolation ---------------------------------------------------------------
-def interpolate_masks(a: np.ndarray, b: np.ndarray, t: float) -> np.ndarray:
-    """Shape-based interpolation: the zero level of ``(1 - t) sdf(a) + t sdf(b)``."""
-    return ((1.0 - t) * signed_distance(a, at_pixel_edges=True) + t * signed_distance(b, at_pixel_edges=True)) < 0
-
-
-def interpolate_outlines(
-    outlines: MuscleOutlines, shape: tuple[int, int], *, pixel_mm: float = 1.0
-) -> tuple[MuscleOutlines, list[dict]]:
-    """Fill the slices between consecutive outlined slices by shape-based interpolation.
-
-    Key slices are those with an outline that is not ``"interpolated"``;
-    every slice strictly between two keys that has no outline, or an
-    interpolated one, gets the interpolated outline (and tendon).
-
-    Returns the new outlines and one report per filled slice.
-    """
-    keys = sorted(k for k, s in outlines.slices.items() if s.status != "interpolated")
-    if len(keys) < 2:
-        raise MuscleBenchError(
-            f"{outlines.muscle}: interpolation needs outlines on at least two slices, got {len(keys)}"
-        )
-    current = outlines
-    reports = []
-    for ka, kb in zip(keys[:-1], keys[1:]):
-        if kb - ka < 2:
-            continue
-        sa, sb = outlines.slices[ka], outlines.slices[kb]
-        full_a, full_b = rasterize(sa, shape), rasterize(sb, shape)
-        union = full_a | full_b
-        if not union.any():
-            continue
-        rows, cols = _window(union, 3, shape)
-        frame = Frame(cols.start, rows.start, (rows.stop - rows.start, cols.stop - cols.start))
-        ma, mb = full_a[rows, cols], full_b[rows, cols]
-        da, db = signed_distance(ma, at_pixel_edges=True), signed_distance(mb, at_pixel_edges=True)
-        ta, tb = rasterize_tendon(sa, shape)[rows, cols], rasterize_tendon(sb, shape)[rows, cols]
-        dta = signed_distance(ta, at_pixel_edges=True) if ta.any() else None
-        dtb = signed_distance(tb, at_pixel_edges=True) if tb.any() else None
-        for k in range(ka + 1, kb):
-            existing = current.slices.get(k)
-            if existing is not None and existing.status != "interpolated":
-                continue
-            t = (k - ka) / (kb - ka)
-            mask = ((1 - t) * da + t * db) < 0
-            if not mask.any():
-                reports.append(_slice_report(k, None, "empty", pixel_mm, f"slice {k}: interpolation is empty"))
-                continue
-            tendon = []
-            if dta is not None or dtb is not None:
-                big = np.float32(1e6)
-                tm = ((1 - t) * (dta if dta is not None else big) + t * (dtb if dtb is not None else big)) < 0
-                tendon = frame.regions(tm & mask) if (tm & mask).any() else []
-            outline = SliceOutline(
-                regions=frame.regions(mask),
-                tendon=tendon,
-                status="interpolated",
-                author=default_author(),
-                time=now_stamp(),
-            )
-            current = current.with_slice(k, outline)
-            reports.append(
-                _slice_report(k, outline, "interpolated", pixel_mm, f"slice {k}: interpolated between {ka} and {kb}")
-            )
-    return current, reports
-
-
-# -- the workflow ---------------------------------------------------------------------
-@dataclass(frozen=True)
-class SeedWorkflowResult:
-    """Outlines made from one seed, per-slice reports and the user actions it took."""
-
-    outlines: MuscleOutlines
-    reports: list
-    actions: int
-    action_log: list = field(default_factory=list)
-
-
-def cut_keeping(
-    outline: SliceOutline, polyline, keep: np.ndarray, shape: tuple[int, int]
-) -> tuple[SliceOutline, np.ndarray]:
-    """Cut ``outline`` along ``polyline``, keeping the side that overlaps ``keep`` most.
-
-    The cut a user draws on a propagated slice: the side to keep is the one
-    that continues the muscle's outline of the previous slice (``keep``, an
-    ``(H, W)`` bool mask). Returns the cut outline (status ``"edited"``) and
-    the removed side as an ``(H, W)`` bool mask, the touching neighbour to
-    track along (the ``rival`` of :func:`propagate_outline`).
-    """
-    p = check_polyline(polyline)
-    mask = rasterize(outline, shape)
-    line = _polyline_mask(p, Frame(0, 0, tuple(shape)))
-    kept = cut_mask(mask, line, np.asarray(keep, bool) & mask)
-    if not kept.any() or kept.sum() == mask.sum():
-        raise MuscleBenchError("the cut line does not divide the outline; draw it across the whole join")
-    tendon = rasterize_tendon(outline, shape) & kept if outline.tendon else None
-    return outline_from_mask(kept, tendon_mask=tendon, status="edited"), mask & ~kept
-
-
-def outline_muscle_from_seed(
-    study,
-    muscle: str,
-    seed: dict,
-    *,
-    threshold: Threshold = DEFAULT_THRESHOLD,
-    rough: RoughOutlineParams | None = None,
-    params: PropagateParams = PropagateParams(),
-    cut: tuple | None = None,
-    others=(),
-    save: bool = True,
-    tendon_sample: dict | None = None,
-) -> SeedWorkflowResult:
-    """Outline a whole muscle as a user would: one seed click, propagation both ways.
-
-    Parameters
-    ----------
-    study : Study
-    muscle : str
-    seed : dict
-        ``{"slice": k, "x": col, "y": row}``, the click.
-    threshold, rough, params
-        The threshold, rough-outline and propagation options.
-    cut : (slice, polyline, keep_xy), optional
-        One cut the user draws on ``slice`` across the join with a touching
-        muscle. On the seed's slice the side of ``keep_xy`` (default: the
-        seed) is kept; on another slice, reached by propagation, the side
-        that continues the previous slice's outline (``keep_xy`` may be
-        ``None``). From there on, the removed side is tracked along as the
-        touching neighbour, so the shared border follows the cut.
-    others : sequence of MuscleOutlines
-        Muscles outlined already: their outlines are barriers.
-    save : bool
-        Write ``outlines/<muscle>.json`` at the end.
-    tendon_sample : dict, optional
-        ``{"slice": k, "x": col, "y": row}``, a click on the muscle's lighter
-        tendon (any slice): tendon-coloured pixels are accepted as well,
-        which carries the outline into the tendinous ends, and mark its
-        tendon part.
-
-    Returns
-    -------
-    SeedWorkflowResult
-        ``actions`` counts the user's actions: the seed click, the tendon
-        sample, each propagation command and the cut.
-    """
-    rough = rough or RoughOutlineParams(threshold=threshold)
-    shape = study.shape
-    log: list[str] = []
-    tendon = None
-    if tendon_sample is not None:
-        kt = int(tendon_sample["slice"])
-        study._check_index(kt)
-        tendon = sample_tendon_colour(
-            study.image(kt), (tendon_sample["x"], tendon_sample["y"]), prefilter=rough.threshold.prefilter
-        )
-        log.append(f"tendon colour sample on slice {kt} at ({tendon_sample['x']}, {tendon_sample['y']})")
-    k0 = int(seed["slice"])
-    log.insert(0, f"seed click on slice {k0} at ({seed['x']}, {seed['y']})")
-    first = rough_outline(study.image(k0), (seed["x"], seed["y"]), params=rough, tendon=tendon)
-    exclude = other_muscles_mask(study, k0, others)
-    outline = first.outline
-    if exclude is not None:
-        mask = rasterize(outline, shape) & ~exclude
-        tendon_mask = rasterize_tendon(outline, shape) if outline.tendon else None
-        outline = outline_from_mask(_best_component(mask, mask), tendon_mask=tendon_mask, status="edited")
-    outlines = MuscleOutlines(muscle, {k0: outline})
-    reports = [_slice_report(k0, outline, "edited", study.pixel_mm, f"slice {k0}: rough outline from the seed")]
-    cut_slice = int(cut[0]) if cut is not None else None
-    rival = None
-    if cut_slice == k0:
-        keep_xy = cut[2] if len(cut) > 2 and cut[2] is not None else (seed["x"], seed["y"])
-        keep = np.zeros(shape, bool)
-        r, c = check_seed(shape, keep_xy)
-        keep[r, c] = True
-        outline, rival = cut_keeping(outline, cut[1], keep, shape)
-        outlines = outlines.with_slice(k0, outline)
-        log.append(f"cut on slice {k0}")
-        reports[-1] = _slice_report(k0, outline, "edited", study.pixel_mm, f"slice {k0}: rough outline, cut")
-    options = dict(threshold=threshold, params=params, others=others, tendon=tendon, reference=first.reference)
-    for stop in (study.n_slices - 1, 0):
-        if stop == k0:
-            continue
-        log.append(f"propagate from {k0} to {stop}")
-        pending = cut if cut_slice is not None and cut_slice != k0 and (cut_slice - k0) * (stop - k0) > 0 else None
-        outlines, part = _propagate_with_cut(study, outlines, k0, stop, pending, rival, options, log)
-        reports.extend(part)
-    if save:
-        save_outlines(study, outlines)
-    reports.sort(key=lambda r: r["slice"])
-    return SeedWorkflowResult(outlines, reports, len(log), log)
-
-
-def _propagate_with_cut(study, outlines, start, stop, cut, rival, options, log):
-    """Propagate; if a pending cut lies on the way, stop there, cut, then carry on tracking the removed side."""
-    if cut is None:
-        return propagate_muscle(study, outlines, start=start, stop=stop, rival=rival, **options)
-    cut_slice = int(cut[0])
-    outlines, reports = propagate_muscle(study, outlines, start=start, stop=cut_slice, rival=rival, **options)
-    if cut_slice not in outlines.slices or (reports and reports[-1]["status"] == "stopped"):
-        return outlines, reports
-    step = 1 if cut_slice > start else -1
-    keep = rasterize(outlines.slices[cut_slice - step], study.shape)
-    cut_done, rival = cut_keeping(outlines.slices[cut_slice], cut[1], keep, study.shape)
-    outlines = outlines.with_slice(cut_slice, cut_done)
-    log.append(f"cut on slice {cut_slice}")
-    reports[-1] = _slice_report(
-        cut_slice, cut_done, "edited", study.pixel_mm, f"slice {cut_slice}: propagated, then cut"
-    )
-    if cut_slice != stop:
-        log.append(f"propagate from {cut_slice} to {stop}")
-        outlines, more = propagate_muscle(study, outlines, start=cut_slice, stop=stop, rival=rival, **options)
-        reports.extend(more)
-    return outlines, reports

@@ -120,7 +120,7 @@ def subtract_lasso(outline: SliceOutline, polygon) -> SliceOutline:
     return replace_mask(outline, mask, frame, "subtracting the lasso")
 
 
-def _polyline_mask(polyline: np.ndarray, frame: Frame) -> np.ndarray:
+def polyline_mask(polyline: np.ndarray, frame: Frame) -> np.ndarray:
     """8-connected pixel line along ``polyline``: it separates 4-connected areas."""
     line = np.zeros(frame.shape, np.uint8)
     pts = np.round(np.asarray(polyline, float) - frame.offset).astype(np.int32)
@@ -167,7 +167,7 @@ def cut_outline(outline: SliceOutline, polyline, seed) -> SliceOutline:
     p = check_polyline(polyline)
     frame = frame_for(outline, p, np.asarray(seed, float).reshape(1, 2))
     mask = frame.rasterize(outline.regions)
-    line = _polyline_mask(p, frame)
+    line = polyline_mask(p, frame)
     sr, sc = frame.local_rc(seed)
     keep = np.zeros_like(mask)
     keep[max(sr - 1, 0) : sr + 2, max(sc - 1, 0) : sc + 2] = True

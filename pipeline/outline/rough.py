@@ -315,7 +315,7 @@ def rough_outline(
             f"the threshold accepts {100 * component.sum() / (h * w):.0f}% of the slice, reaching its border: "
             "it accepts nearly everything; narrow it"
         )
-    mask = _fill_small_holes(component, filled, params.fill_holes_px)
+    mask = fill_small_holes(component, filled, params.fill_holes_px)
     retrace = False
     if params.neck_px > 0:
         seed_px = np.zeros_like(mask)
@@ -355,7 +355,7 @@ def _component(mask: np.ndarray, seed_rc: tuple[int, int]) -> np.ndarray:
     return work == 2
 
 
-def _fill_small_holes(component: np.ndarray, filled: np.ndarray, max_area: float) -> np.ndarray:
+def fill_small_holes(component: np.ndarray, filled: np.ndarray, max_area: float) -> np.ndarray:
     """Fill the parts of ``filled`` outside ``component`` up to ``max_area`` px each."""
     if max_area <= 0:
         return component

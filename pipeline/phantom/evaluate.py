@@ -243,7 +243,7 @@ def outline_phantom_muscle(study, muscle: str, *, truth=None, save: bool = False
         "slices_outlined", "slices_in_truth", "actions", "action_log", "cut_slice",
         "slices": [...]}``.
     """
-    from pipeline.outline.propagate import outline_muscle_from_seed
+    from pipeline.outline.workflow import outline_muscle_from_seed
     from pipeline.phantom.truth import load_truth
 
     truth = truth if truth is not None else load_truth(study)

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from pipeline.outline.propagate import interpolate_outlines, propagate_muscle
+from pipeline.outline.interpolate import interpolate_outlines
+from pipeline.outline.propagate import propagate_muscle
 from pipeline.outline.rough import rough_outline
 
 

@@ -2,8 +2,7 @@
 
 import numpy as np
 
-from pipeline.io.outlines import MuscleOutlines
-from pipeline.outline.propagate import interpolate_outlines, propagate_outline
+from pipeline.outline.propagate import propagate_outline
 from pipeline.outline.raster import outline_from_mask, rasterize
 from pipeline.phantom.evaluate import dice
 
@@ -28,15 +27,6 @@ def test_propagation_follows_a_moving_muscle_and_stops_when_it_ends():
     assert step.outline.status == "propagated"
     gone = propagate_outline(_image(np.zeros(shape, bool)), outline_from_mask(m0), previous_image=_image(m0))
     assert not gone.ok and "stopped" in gone.message
-
-
-def test_interpolation_between_two_edited_slices():
-    shape = (60, 60)
-    a, b = _ellipse(shape, 30, 30, 10, 10), _ellipse(shape, 30, 30, 20, 20)
-    o = MuscleOutlines("m", {0: outline_from_mask(a), 2: outline_from_mask(b)})
-    filled, reports = interpolate_outlines(o, shape)
-    assert [r["slice"] for r in reports] == [1]
-    assert dice(rasterize(filled.slices[1], shape), _ellipse(shape, 30, 30, 15, 15)) > 0.95
 
 
 def test_an_ending_muscle_keeps_its_tip_not_the_neighbour_spreading_into_its_place():

@@ -6,7 +6,8 @@ import pytest
 from pipeline.errors import MuscleBenchError
 from pipeline.io.outlines import MuscleOutlines
 from pipeline.io.truth import TISSUES
-from pipeline.outline.propagate import interpolate_outlines, propagate_outline
+from pipeline.outline.interpolate import interpolate_outlines
+from pipeline.outline.propagate import propagate_outline
 from pipeline.outline.raster import outline_from_mask, rasterize, rasterize_tendon
 from pipeline.outline.refine import cut_necks
 from pipeline.outline.rough import rough_outline
@@ -120,7 +121,7 @@ def test_cut_line_from_the_shared_border_separates_the_pair(phantom_study, truth
     k = 22
     union = (truth.labels[k] == long_.label) | (truth.labels[k] == lateral.label)
     line = shared_border_polyline(truth.labels[k], long_.label, lateral.label)
-    from pipeline.outline.propagate import cut_keeping
+    from pipeline.outline.workflow import cut_keeping
 
     keep = np.zeros(phantom_study.shape, bool)
     keep[long_.seed["y"], long_.seed["x"]] = True
