@@ -1,5 +1,7 @@
 """Shape-based interpolation between two outlined slices."""
 
+import numpy as np
+
 from pipeline.io.outlines import MuscleOutlines
 from pipeline.outline.interpolate import interpolate_outlines
 from pipeline.outline.raster import outline_from_mask, rasterize
