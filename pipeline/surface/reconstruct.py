@@ -44,15 +44,10 @@ from pipeline.io.meshes import (
     write_seg_nrrd,
     write_vtp,
 )
-from pipeline.surface.decimation import (
-    PREREDUCED_SEARCH_STEPS,
-    DecimationParams,
-    QuadricSequence,
-    decimate_mesh,
-    prereduce,
-)
+from pipeline.surface.decimation import DecimationParams, decimate_mesh
 from pipeline.surface.extract import SurfaceParams, extract_surface
 from pipeline.surface.mesh import LARGE_MESH_TRIANGLES, mesh_topology, mesh_volume, surface_distances
+from pipeline.surface.quadric import PREREDUCED_SEARCH_STEPS, QuadricSequence, prereduce
 from pipeline.surface.smoothing import SmoothingParams, smooth_mesh
 from pipeline.surface.volume import MuscleVolume, VolumeParams, crop_mask_stack
 
