@@ -1,6 +1,6 @@
 # MuscleBench: two commands do everything.
 #   make run    set up .venv and open the workbench (the phantom study when there is none)
-#   make test   set up .venv and run the whole suite (GUI tests under Xvfb when there is no display)
+#   make test   set up .venv, lint (imports, ruff, mypy on pipeline) and run the whole suite (GUI tests under Xvfb when there is no display)
 #   make test-fast  the unit tests alone (no GUI, nothing slow), in under 30 seconds
 #   make bench  run the benchmarks, print their figures and write them to docs/benchmarks.md
 
@@ -34,6 +34,7 @@ lint: $(STAMP)
 	$(BIN)/lint-imports
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/mypy
 
 test: sysdeps $(STAMP) lint
 	QT_API=pyside6 $(XRUN) $(BIN)/python -m pytest -q -p no:cacheprovider $(PYTEST_ARGS)

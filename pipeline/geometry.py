@@ -138,7 +138,7 @@ def cardinal_weights(t: np.ndarray, *, tension: float = 0.5) -> np.ndarray:
     t = t.astype(dtype)[..., None]
     hermite = np.concatenate([t**3, t**2, t, np.ones_like(t)], axis=-1) @ CARDINAL_MATRIX.astype(dtype)
     h1, h2, m1, m2 = (hermite[..., i] for i in range(4))
-    s = dtype.type(tension)
+    s = np.asarray(tension, dtype)
     return np.stack([-s * m1, h1 - s * m2, h2 + s * m1, s * m2], axis=-1)
 
 

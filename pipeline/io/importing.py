@@ -11,6 +11,7 @@ import shutil
 import struct
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 from PIL import Image, UnidentifiedImageError
@@ -151,7 +152,7 @@ def _copy_images(files: list[Path], out: Path, params: ImportParams, is_raw: boo
     image_files: list[str] = []
     shape: tuple[int, int] | None = None
     for k, path in enumerate(files):
-        if is_raw:
+        if is_raw and params.raw is not None:
             if path.stat().st_size != params.raw.nbytes:
                 raise FormatError(
                     path,
@@ -163,7 +164,7 @@ def _copy_images(files: list[Path], out: Path, params: ImportParams, is_raw: boo
         else:
             size = _image_size(path)
         if params.shrink:
-            image = load_raw_rgb(path, params.raw) if is_raw else load_image(path)
+            image = load_raw_rgb(path, params.raw) if is_raw and params.raw is not None else load_image(path)
             image = image[::2, ::2]
             rel = f"images/slice_{k:04d}.png"
             copied.append(out / rel)
@@ -191,7 +192,7 @@ def _new_study(out, src, name, params, is_raw, image_files, shape) -> Study:
         pixel_mm=params.study_pixel_mm,
         slice_spacing_mm=params.study_spacing_mm,
         image_files=image_files,
-        shape=shape,
+        shape=cast(tuple[int, int], shape),
         raw=params.raw if (is_raw and not params.shrink) else None,
         meta={
             "imported_from": str(src.resolve()),

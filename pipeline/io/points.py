@@ -14,6 +14,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal, overload
 
 import numpy as np
 
@@ -210,6 +211,18 @@ def _numbers(tokens: _Tokens, count: int, section: str, line: int) -> np.ndarray
     return values
 
 
+@overload
+def _keyword(
+    tokens: _Tokens, expected: tuple[str, ...], *, allow_end: Literal[False] = False, names: str | None = None
+) -> tuple[str, int]: ...
+
+
+@overload
+def _keyword(
+    tokens: _Tokens, expected: tuple[str, ...], *, allow_end: bool, names: str | None = None
+) -> tuple[str, int] | None: ...
+
+
 def _keyword(
     tokens: _Tokens, expected: tuple[str, ...], *, allow_end: bool = False, names: str | None = None
 ) -> tuple[str, int] | None:
@@ -282,7 +295,9 @@ def _parse(path: str, text: str) -> list[Plane]:
         if declared[0] < 1:
             raise FormatError(path, first[1], f"expected at least 1 plane after 'numplanes', got {declared[0]}")
     planes: list[Plane] = []
-    item = _keyword(tokens, ("tendon", "offset"), names=None if declared else "'numplanes', 'tendon' or 'offset'")
+    item: tuple[str, int] | None = _keyword(
+        tokens, ("tendon", "offset"), names=None if declared else "'numplanes', 'tendon' or 'offset'"
+    )
     while item is not None:
         planes.append(_read_plane(tokens, item))
         item = _keyword(tokens, ("tendon", "offset"), allow_end=True)

@@ -10,12 +10,15 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import TYPE_CHECKING, Iterable, Sequence
 from xml.sax.saxutils import quoteattr
 
 from pipeline.errors import MuscleBenchError
 from pipeline.io.atomic import atomic_write_text
 from pipeline.io.meshes import write_vtp
+
+if TYPE_CHECKING:
+    import pyvista as pv
 
 
 def safe_stem(name: str) -> str:
@@ -51,7 +54,7 @@ def write_pvd(path: str | Path, entries: Iterable[tuple[float, int, str]]) -> Pa
 
 
 def write_series(
-    folder: str | Path, stem: str, times: Sequence[float], frames: Iterable[Sequence[tuple[str, object]]]
+    folder: str | Path, stem: str, times: Sequence[float], frames: Iterable[Sequence[tuple[str, pv.PolyData]]]
 ) -> Path:
     """Write a series: per frame, a ``.vtp`` per named part, and the index.
 

@@ -1046,7 +1046,7 @@ def pose_stack(
     warnings: list[tuple[str, ...]] = [()] * m
     folded = np.any(np.diff(positions, axis=1) <= 0, axis=1)
     if np.any(folded):
-        for k in np.flatnonzero(folded):
+        for k in np.flatnonzero(folded).tolist():
             warnings[k] = (
                 f"{stack.wireframes[k].name}: the tendons ({stack.tendon_length[k]:.2f} mm at rest) do not fit in the "
                 f"new length {length[k]:.2f} mm; every slice was scaled to it",

@@ -600,20 +600,21 @@ def build_wireframe(muscle: PointsMuscle, *, lat: int = 20, long: int = 20, alph
     tangents = np.gradient(centroids, axis=0)
     tangents = _unit(tangents)
 
-    loops, normals = [], []
+    loops: list[np.ndarray] = []
+    normal_rows: list[np.ndarray] = []
     for plane, tangent in zip(muscle.planes, tangents):
         loop = order_loop(plane, tangent)
         loops.append(loop)
-        normals.append(_unit(newell_normal(loop)))
-    normals = np.array(normals)
+        normal_rows.append(_unit(newell_normal(loop)))
+    normals = np.array(normal_rows)
 
     first = normals[0]
-    references = [_unit(np.cross(first, np.eye(3)[np.argmin(np.abs(first))]))]
+    reference_rows = [_unit(np.cross(first, np.eye(3)[np.argmin(np.abs(first))]))]
     for j in range(1, len(normals)):
-        carried = _minimal_rotation(normals[j - 1], normals[j]) @ references[-1]
+        carried = _minimal_rotation(normals[j - 1], normals[j]) @ reference_rows[-1]
         carried = carried - (carried @ normals[j]) * normals[j]
-        references.append(_unit(carried))
-    references = np.array(references)
+        reference_rows.append(_unit(carried))
+    references = np.array(reference_rows)
 
     rings = np.array(
         [

@@ -27,8 +27,11 @@ MASK_SOURCES = (OUTLINES, TRUTH)
 class LabelledTruth(Protocol):
     """What a mask source needs of a phantom's truth (its files, or the loaded truth)."""
 
-    labels: np.ndarray
-    tendon: np.ndarray
+    @property
+    def labels(self) -> np.ndarray: ...
+
+    @property
+    def tendon(self) -> np.ndarray: ...
 
     def label_of(self, muscle: str) -> int: ...
 

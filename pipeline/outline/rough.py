@@ -274,7 +274,8 @@ def rough_outline(
         if reference is None and th.needs_reference:
             pale = None if tendon is None else lab_distance_below(filtered, tendon.mean_lab, tendon.distance)
             within = getattr(th, "reference_within", None)
-            reference = seed_reference(filtered, (lr, lc), th.radius, exclude=pale, within=within)
+            radius = int(getattr(th, "radius"))  # every method that needs a reference has a seed patch
+            reference = seed_reference(filtered, (lr, lc), radius, exclude=pale, within=within)
         accepted, pale = accept_with_tendon(filtered, th, reference, tendon)
         if not accepted[lr, lc]:
             rgb = tuple(int(v) for v in image[sr, sc])

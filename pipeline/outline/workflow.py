@@ -138,7 +138,7 @@ def outline_muscle_from_seed(
     reports = [slice_report(k0, outline, "edited", study.pixel_mm, f"slice {k0}: rough outline from the seed")]
     cut_slice = int(cut[0]) if cut is not None else None
     rival = None
-    if cut_slice == k0:
+    if cut is not None and cut_slice == k0:
         keep_xy = cut[2] if len(cut) > 2 and cut[2] is not None else (seed["x"], seed["y"])
         keep = np.zeros(shape, bool)
         r, c = check_seed(shape, keep_xy)

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.errors import MuscleBenchError
-from pipeline.phantom.shapes import FAR_MM, MuscleShape, PolarShape, Vessel, harmonic_sum
+from pipeline.phantom.shapes import FAR_MM, MuscleShape, PolarShape, Vessel, harmonic_sum, pair, rgb
 
 
 @dataclass(frozen=True)
@@ -216,7 +216,7 @@ class Anatomy:
             length_mm=float(obj["length_mm"]),
             arm=PolarShape.from_json(obj["arm"]),
             skin_mm=float(obj["skin_mm"]),
-            fat_mm=tuple(float(v) for v in obj["fat_mm"]),
+            fat_mm=pair(obj["fat_mm"]),
             fat_harmonics=np.asarray(obj["fat_harmonics"], float).reshape(-1, 3),
             humerus=PolarShape.from_json(obj["humerus"]),
             cortex_mm=float(obj["cortex_mm"]),
@@ -296,7 +296,7 @@ def build_anatomy(recipe: dict, seed: int) -> Anatomy:
             harmonics=harmonics(m["harmonics"]),
             profile=tuple(m["profile"]),
         )
-        colour = tuple(int(c) for c in np.clip(base + np.asarray(m["shade"], float), 0, 255))
+        colour = rgb(np.clip(base + np.asarray(m["shade"], float), 0, 255))
         muscles.append(
             MuscleShape(
                 name=m["name"],
@@ -313,8 +313,8 @@ def build_anatomy(recipe: dict, seed: int) -> Anatomy:
         Vessel(
             v["name"],
             k * np.asarray(v["centre"], float) + mid + rng.normal(0.0, 0.5 * jit["centre_mm"], 2),
-            tuple(k * float(r) for r in v["radius"]),
-            tuple(int(c) for c in v["colour"]),
+            pair(v["radius"], k),
+            rgb(v["colour"]),
         )
         for v in recipe["vessels"]
     )
@@ -323,7 +323,7 @@ def build_anatomy(recipe: dict, seed: int) -> Anatomy:
         length_mm=length,
         arm=arm,
         skin_mm=float(arm_r["skin_mm"]),
-        fat_mm=tuple(k * float(f) for f in arm_r["fat_mm"]),
+        fat_mm=pair(arm_r["fat_mm"], k),
         fat_harmonics=np.asarray(arm_r["fat_harmonics"], float).reshape(-1, 3),
         humerus=humerus,
         cortex_mm=k * float(bone_r["cortex_mm"]),

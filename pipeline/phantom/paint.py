@@ -183,8 +183,8 @@ def paint_slice(
     put("fat", fat * (1 - 0.7 * septa) + col("fat_septum") * 0.7 * septa)
     put("connective", fat - col("fat") + col("connective"))
     put("skin", col("skin") + grain * 8.0)
-    put("cortex", col("cortex") + _unit_noise(rng, cshape, 0.8)[..., None] * np.float32([9, 9, 7]))
-    put("marrow", col("marrow") + _unit_noise(rng, cshape, 1.5 * mm)[..., None] * np.float32([18, 12, 9]))
+    put("cortex", col("cortex") + _unit_noise(rng, cshape, 0.8)[..., None] * np.array([9, 9, 7], np.float32))
+    put("marrow", col("marrow") + _unit_noise(rng, cshape, 1.5 * mm)[..., None] * np.array([18, 12, 9], np.float32))
     band = _unit_noise(rng, cshape, 0.9 * mm)
     perimysium = (np.clip(1 - np.abs(band) / 0.12, 0, 1) * np.clip(_unit_noise(rng, cshape, 3.0 * mm) + 0.4, 0, 1))[
         ..., None
@@ -207,7 +207,7 @@ def paint_slice(
     if ten.any():
         soft = cv2.GaussianBlur(ten.astype(np.float32), (0, 0), 0.8)
         weight = np.where(lab > 0, np.clip(soft * 1.6 - 0.2, 0, 1), 0.0)[..., None]
-        pale = col("tendon") + _unit_noise(rng, cshape, 1.0)[..., None] * np.float32([9, 9, 9])
+        pale = col("tendon") + _unit_noise(rng, cshape, 1.0)[..., None] * np.array([9, 9, 9], np.float32)
         crop[:] = crop * (1 - weight) + pale * weight
     put("fascia", col("fascia") + grain * 6.0)
     vessel = t == TISSUES["vessel"]

@@ -18,6 +18,18 @@ from pipeline.errors import MuscleBenchError
 FAR_MM = 1.0e3
 
 
+def rgb(values) -> tuple[int, int, int]:
+    """Three integers (a colour) from a recipe's or a file's list."""
+    r, g, b = (int(v) for v in values)
+    return r, g, b
+
+
+def pair(values, scale: float = 1.0) -> tuple[float, float]:
+    """Two numbers (a range, two radii) from a list, times ``scale``."""
+    a, b = (scale * float(v) for v in values)
+    return a, b
+
+
 def harmonic_sum(cos_t, sin_t, orders, a, b):
     """``sum_n a_n cos(n t) + b_n sin(n t)`` from ``cos t`` and ``sin t``."""
     total = np.zeros(np.shape(cos_t))
@@ -241,7 +253,7 @@ class MuscleShape:
             z_bottom=float(obj["z_bottom"]),
             tendon_superior=float(obj["tendon_superior"]),
             tendon_inferior=float(obj["tendon_inferior"]),
-            colour=tuple(int(c) for c in obj["colour"]),
+            colour=rgb(obj["colour"]),
         )
 
 
@@ -272,6 +284,6 @@ class Vessel:
         return cls(
             str(obj["name"]),
             np.asarray(obj["centre"], float),
-            tuple(float(r) for r in obj["radius"]),
-            tuple(int(c) for c in obj["colour"]),
+            pair(obj["radius"]),
+            rgb(obj["colour"]),
         )

@@ -216,7 +216,7 @@ def _seed_pixel(labels: np.ndarray, tendon: np.ndarray, label: int, k0: int, k1:
     middle slice, or on the slice where that distance is largest when the
     middle one is thin."""
     middle = (k0 + k1) // 2
-    best = None
+    best: tuple[float, int, int, int] | None = None
     for k in [middle, *range(k0, k1 + 1)]:
         dist = ndimage.distance_transform_edt(np.pad((labels[k] == label) & ~tendon[k], 1))[1:-1, 1:-1]
         row, col = np.unravel_index(int(np.argmax(dist)), dist.shape)
@@ -224,6 +224,7 @@ def _seed_pixel(labels: np.ndarray, tendon: np.ndarray, label: int, k0: int, k1:
             best = (float(dist[row, col]), k, int(col), int(row))
         if k == middle and best[0] >= 8:
             break
+    assert best is not None  # the loop ran at least once
     return {"slice": best[1], "x": best[2], "y": best[3]}
 
 

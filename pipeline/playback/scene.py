@@ -23,7 +23,7 @@ import io
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable, Iterator, Sequence
+from typing import Callable, Generator, Iterable, Iterator, Sequence, cast
 
 import numpy as np
 
@@ -35,6 +35,7 @@ from pipeline.model.measures import measure_stack, pose_mesh
 from pipeline.model.pose import (
     MODES,
     PoseStack,
+    WireframeStack,
     load_materials,
     pose_stack,
     stack_wireframes,
@@ -432,7 +433,7 @@ class FrameInputs:
     index: int
     time_s: float
     names: tuple[str, ...]
-    stack: object
+    stack: WireframeStack
     origins: np.ndarray
     insertions: np.ndarray
     origin_rotations: list | None
@@ -656,7 +657,7 @@ def prepare_scene_mesh(
     index = min(max(int(index), 0), scene.params.frames - 1)
     if skipped[index]:
         index = int(np.argmin(skipped))
-    return SceneMesh(scene.frame(index).poses)
+    return SceneMesh(cast(PoseStack, scene.frame(index).poses))
 
 
 def _grid_lines(n_muscles: int, n_long: int, n_lat: int, stride: int) -> np.ndarray:
@@ -716,7 +717,7 @@ def measures_table(
     scene: Scene, *, progress: ProgressFn | None = None, cancelled: CancelledFn | None = None
 ) -> list[dict]:
     """Per frame and chosen muscle: length, volumes, and whether the frame was skipped."""
-    rows = []
+    rows: list[dict] = []
     f = scene.params.frames
     for i in range(f):
         _check_cancel(cancelled)
@@ -736,7 +737,7 @@ def measures_table(
                 for n in scene.chosen
             )
         else:
-            for m in measure_stack(frame.poses):
+            for m in measure_stack(cast(PoseStack, frame.poses)):
                 rows.append({"frame": i, "time_s": frame.time_s, "muscle": m.name, **m.as_dict(), "skipped": 0})
         if progress is not None:
             progress("measuring frames", (i + 1) / f)
@@ -802,7 +803,7 @@ def play_frames(scene: Scene, *, what: str, cancelled: CancelledFn | None = None
     if skipped.all():
         raise MuscleBenchError(f"{what}: expected at least one frame the model can pose, got every frame skipped")
     first = scene.frame(int(np.argmin(skipped)))
-    mesh = SceneMesh(first.poses)
+    mesh = SceneMesh(cast(PoseStack, first.poses))
 
     def frames() -> Iterator[Frame]:
         poses = first.poses
@@ -851,7 +852,7 @@ class FrameWriter:
         self.stem = stem
         self.files: list[Path] = []
         self.count = 0
-        self._writer = None
+        self._writer: Generator[None, np.ndarray | None, None] | None = None
         self._tmp: Path | None = None
         if not self.movie:
             self.target.mkdir(parents=True, exist_ok=True)
@@ -894,7 +895,7 @@ class FrameWriter:
         if self.movie and self._writer is not None:
             self._writer.close()
             self._writer = None
-            os.replace(self._tmp, self.target)
+            os.replace(cast(Path, self._tmp), self.target)
             self.files = [self.target]
         return list(self.files)
 

@@ -416,7 +416,7 @@ def auto_slice(
         line = line[::-1].copy()
     check_slice_order(slices)
     warnings = tuple(f"plane {k}: {w}" for k, c in enumerate(slices) for w in c.warnings)
-    if split:
+    if split and direction is not None:
         warnings += (
             f"the muscle does not run along the axis {np.round(direction, 4).tolist()}: {split} of {m} planes "
             "across it cut it in two or more pieces; the axis only pulls the planes' tilt",

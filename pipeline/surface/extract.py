@@ -192,7 +192,7 @@ def extract_surface(volume: MuscleVolume, *, params: SurfaceParams = SurfacePara
             field = refine_slice_fields(
                 field,
                 factor=factor,
-                outlined=mask.reshape(mask.shape[0], -1).any(axis=1),
+                outlined=np.asarray(mask.reshape(mask.shape[0], -1).any(axis=1)),
                 valid_above=valid_above,
                 end_slopes=slopes,
             )
@@ -248,31 +248,37 @@ def _vtk_surface(volume: np.ndarray, params: SurfaceParams) -> tuple[np.ndarray,
     image = pv.ImageData(dimensions=(w, h, k))
     image.point_data["mask"] = volume.reshape(-1).view(np.uint8) if volume.dtype == bool else volume.reshape(-1)
     image.point_data.active_scalars_name = "mask"
+    from vtkmodules.vtkCommonExecutionModel import vtkPolyDataAlgorithm
+
+    alg: vtkPolyDataAlgorithm
     if params.method in ("flying-edges", "shape-based"):
         from vtkmodules.vtkFiltersCore import vtkFlyingEdges3D
 
-        alg = vtkFlyingEdges3D()
-        alg.SetValue(0, 0.0 if params.method == "shape-based" else params.level)
-        alg.ComputeNormalsOff()
-        alg.ComputeGradientsOff()
-        alg.ComputeScalarsOff()
+        edges = vtkFlyingEdges3D()
+        edges.SetValue(0, 0.0 if params.method == "shape-based" else params.level)
+        edges.ComputeNormalsOff()
+        edges.ComputeGradientsOff()
+        edges.ComputeScalarsOff()
+        alg = edges
     elif params.method == "discrete-flying-edges":
         from vtkmodules.vtkFiltersGeneral import vtkDiscreteFlyingEdges3D
 
-        alg = vtkDiscreteFlyingEdges3D()
-        alg.SetValue(0, 1)
-        alg.ComputeNormalsOff()
-        alg.ComputeGradientsOff()
-        alg.ComputeScalarsOff()
+        discrete = vtkDiscreteFlyingEdges3D()
+        discrete.SetValue(0, 1)
+        discrete.ComputeNormalsOff()
+        discrete.ComputeGradientsOff()
+        discrete.ComputeScalarsOff()
+        alg = discrete
     else:
         from vtkmodules.vtkFiltersCore import vtkSurfaceNets3D
 
-        alg = vtkSurfaceNets3D()
-        alg.SetValue(0, 1)
-        alg.SetBackgroundLabel(0)
-        alg.SetOutputMeshTypeToTriangles()
-        alg.SetSmoothing(params.nets_iterations > 0)
-        alg.SetNumberOfIterations(max(params.nets_iterations, 1))
+        nets = vtkSurfaceNets3D()
+        nets.SetValue(0, 1)
+        nets.SetBackgroundLabel(0)
+        nets.SetOutputMeshTypeToTriangles()
+        nets.SetSmoothing(params.nets_iterations > 0)
+        nets.SetNumberOfIterations(max(params.nets_iterations, 1))
+        alg = nets
     alg.SetInputData(image)
     alg.Update()
     out = pv.wrap(alg.GetOutput())

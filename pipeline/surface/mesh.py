@@ -4,6 +4,8 @@ distances to it; shared by extraction, smoothing, decimation and evaluation.
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import pyvista as pv
 from scipy import sparse
@@ -19,7 +21,7 @@ LARGE_MESH_TRIANGLES = 600_000
 
 def polydata(points: np.ndarray, faces: np.ndarray) -> pv.PolyData:
     """A pyvista triangle mesh from ``(N, 3)`` points and ``(M, 3)`` faces."""
-    return pv.PolyData.from_regular_faces(np.asarray(points, dtype=float), np.asarray(faces, dtype=np.int64))
+    return pv.PolyData.from_regular_faces(np.asarray(points, dtype=float), np.asarray(faces, dtype=int))
 
 
 def triangles_of(mesh: pv.PolyData) -> np.ndarray:
@@ -29,7 +31,7 @@ def triangles_of(mesh: pv.PolyData) -> np.ndarray:
     try:
         faces = mesh.regular_faces
     except ValueError:  # faces of mixed sizes
-        faces = np.zeros((0, 0))
+        faces = np.zeros((0, 0), dtype=int)
     if faces.ndim != 2 or faces.shape[1] != 3:
         raise MuscleBenchError("mesh must hold triangles only (triangulate it first)")
     return np.asarray(faces, dtype=np.int64)
@@ -251,7 +253,8 @@ class SurfaceDistance:
         q = np.asarray(points, dtype=float).reshape(-1, 3)
         if q.shape[0] == 0:
             return np.zeros((0, 3)), np.zeros(0)
-        _, cp = self._mesh.find_closest_cell(q, return_closest_point=True)
+        found = cast(tuple, self._mesh.find_closest_cell(q, return_closest_point=True))
+        cp = found[1]
         cp = np.asarray(cp, dtype=float).reshape(-1, 3)
         return cp, np.linalg.norm(cp - q, axis=1)
 

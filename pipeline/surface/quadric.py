@@ -5,6 +5,8 @@ measures of a trial and the next count of the search.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import pyvista as pv
 
@@ -216,7 +218,9 @@ def same_topology(candidate: pv.PolyData, reference: dict) -> bool:
     return topo["closed"] == reference["closed"] and topo["manifold"] and topo["euler"] == reference["euler"]
 
 
-def next_count(search: list[dict], tolerance_mm: float, rejected: int, accepted: int, *, prior: list[dict] = ()) -> int:
+def next_count(
+    search: list[dict], tolerance_mm: float, rejected: int, accepted: int, *, prior: Sequence[dict] = ()
+) -> int:
     """The count whose distance the last two trials predict is 0.9 of the tolerance.
 
     After the first trial, the other point is the ``prior`` trial nearest to

@@ -132,7 +132,7 @@ def check_mask_stack(mask_stack: np.ndarray) -> tuple[np.ndarray, list[str]]:
     if mask.ndim != 3:
         raise MuscleBenchError(f"mask stack must be (slices, rows, cols), got shape {mask.shape}")
     mask = mask.astype(bool, copy=False)
-    per_slice = mask.reshape(mask.shape[0], -1).any(axis=1)
+    per_slice = np.asarray(mask.reshape(mask.shape[0], -1).any(axis=1))
     outlined = np.flatnonzero(per_slice)
     if outlined.size == 0:
         raise MuscleBenchError("no outlines: the muscle has no pixel on any slice")
@@ -211,7 +211,7 @@ def crop_mask_stack(
     cropped = a @ shift
     if params.interpolation > 1:
         box, cropped = interpolate_slices(box, cropped, factor=params.interpolation)
-    return MuscleVolume(mask=box, affine=cropped, offset=tuple(int(v) for v in lo), warnings=tuple(warnings))
+    return MuscleVolume(mask=box, affine=cropped, offset=(int(lo[0]), int(lo[1]), int(lo[2])), warnings=tuple(warnings))
 
 
 def signed_distance_slices(mask: np.ndarray, *, pixel_mm: tuple[float, float] = (1.0, 1.0)) -> np.ndarray:
@@ -483,7 +483,8 @@ def cap_field(
     end, exponent = taper
     inside = d > 0
     if centre is None:
-        centre = tuple(float(v) for v in ndimage.center_of_mass(inside))
+        cy, cx = ndimage.center_of_mass(inside)
+        centre = (float(cy), float(cx))
     gauge = section_gauge(d, centre, pixel_mm=pixel_mm)
     rim = np.float32(exponent * peak / end)
     out = np.minimum(d, 0.0) - rim
@@ -500,7 +501,8 @@ def _last_radii(areas: np.ndarray, cap: int, last: int) -> tuple[float, float, f
     idx = [last, last + step, last + 2 * step]
     if not all(0 <= i < areas.size and areas[i] > 0 for i in idx):
         return None
-    return tuple(float(np.sqrt(areas[i] / np.pi)) for i in idx)
+    r0, r1, r2 = (float(np.sqrt(areas[i] / np.pi)) for i in idx)
+    return r0, r1, r2
 
 
 @dataclass(frozen=True)
@@ -535,10 +537,12 @@ def end_tapers(mask: np.ndarray) -> dict[tuple[int, int], EndTaper]:
     k = mask.shape[0]
     areas = np.count_nonzero(mask.reshape(k, -1), axis=1)
     tapers: dict[tuple[int, int], EndTaper] = {}
-    for cap in np.flatnonzero(areas == 0):
+    for cap in np.flatnonzero(areas == 0).tolist():
         for last in (cap - 1, cap + 1):
             radii = _last_radii(areas, cap, last)
-            fitted = end_taper(radii) if radii is not None else None
+            if radii is None:
+                continue
+            fitted = end_taper(radii)
             if fitted is None:
                 continue
             centre = closing_point(mask[last], mask[2 * last - cap], radii[1] / radii[0])
@@ -641,9 +645,9 @@ def slice_distance_volume(
     if end_cap not in END_CAPS:
         raise MuscleBenchError(f"end cap must be one of {', '.join(END_CAPS)}, got {end_cap!r}")
     k, h, w = mask.shape
-    rows_in = mask.any(axis=2)
-    cols_in = mask.any(axis=1)
-    outlined = rows_in.any(axis=1)
+    rows_in = np.asarray(mask.any(axis=2))
+    cols_in = np.asarray(mask.any(axis=1))
+    outlined = np.asarray(rows_in.any(axis=1))
     if end_cap != "taper":
         tapers = {}
     elif tapers is None:
@@ -688,14 +692,14 @@ def slice_distance_volume(
     # keeps their fields bit for bit what they were, since OpenCV's precise
     # transform moves by an ulp with what was allocated before it.
     boxes: dict[int, tuple[slice, slice]] = {}
-    for s in np.flatnonzero(outlined):
+    for s in np.flatnonzero(outlined).tolist():
         boxes[s] = rs, cs = box(s)
         inside = np.ascontiguousarray(mask[s, rs, cs])
         signed = distance(inside)
         signed -= distance(~inside)
         signed *= pixel_mm
         field[s, rs, cs] = signed
-    for s in np.flatnonzero(~outlined):
+    for s in np.flatnonzero(~outlined).tolist():
         near = [t for t in (s - 1, s + 1) if 0 <= t < k and outlined[t]]
         if near:
             boxes[s] = rs, cs = box(s)
