@@ -1,2 +1,2 @@
 """The synthetic phantom study with its ground truth, and the evaluation of
-outlines against that truth (SPEC section 9)."""
+outlines against that truth."""

@@ -1,6 +1,6 @@
 """Outlines against the phantom's ground truth: Dice and contour distance.
 
-The phantom (SPEC section 9) knows every muscle's label image, so the
+The phantom knows every muscle's label image, so the
 outlining tools are measured, not guessed: per slice the Dice coefficient of
 the filled outline against the truth, and the mean distance between their
 borders in mm; per muscle the mean and worst over the slices where either

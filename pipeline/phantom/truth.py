@@ -65,9 +65,8 @@ class PhantomMuscle:
         muscle's actual cross-sections, the ones clipped by the humerus, the
         fascia, the vessels and its neighbours, not the centre of its analytic
         shape: where a neighbour takes one side of the shape the muscle's mass
-        steps sideways (the deltoid's centroids lie up to 12 mm off its shape's
-        centre), and planes perpendicular to the shape's centre would tilt
-        against the muscle itself (by up to 18 degrees on the deltoid).
+        steps sideways, and planes perpendicular to the shape's centre would
+        tilt against the muscle itself.
 
         The horizontal cross-sections are integrated exactly as
         :meth:`Anatomy.area_mm2` does (polar rays about the shape's centre) on
@@ -76,12 +75,11 @@ class PhantomMuscle:
         may end before its shape does) and is the least-squares polynomial of
         degree ``CENTRELINE_DEGREE`` in ``z`` of their centroids, weighted by
         their areas. The degree is 1, a straight line through the muscle's
-        mass: the phantom's shapes bend by at most 8 degrees, while the
-        centroids of the small sections near the tips swing sideways with
-        every clip (by 30 to 75 degrees of slope), and a cubic or a smoothing
-        spline through them tilted the reference planes near the tips by 30
-        to 45 degrees, where a section's area changes by tens of percent per
-        degree. It is computed once per muscle (about a second).
+        mass: the phantom's shapes bend little, while the centroids of the
+        small sections near the tips swing sideways with every clip, and a
+        curve through them would tilt the reference planes near the tips,
+        where a section's area changes most with a tilt. It is computed once
+        per muscle.
         """
         m = self.shape
         s = (np.arange(CENTRELINE_LEVELS) + 0.5) / CENTRELINE_LEVELS

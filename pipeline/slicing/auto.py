@@ -51,13 +51,12 @@ class AutoSliceParams:
         centreline, through slab centroids of the surface, 1 to 9.
     end_inset : float
         Distance of the end planes from the tips, as a fraction of the
-        tip-to-tip length, in (0, 0.25). The default, 5%, keeps them "just
-        inside the tips" where a cross-section still means something: a
-        spindle's area vanishes at its tip like a power of the distance, so
-        closer in the area of a slice changes by tens of percent for a
-        degree of tilt or a millimetre of shift, while the volume left out
-        beyond both end planes stays under about 1.5% (phantom, seed 0).
-        A blunt end keeps its plane nearer (see ``end_volume``).
+        tip-to-tip length, in (0, 0.25). The default keeps them just inside
+        the tips, where a cross-section still means something: a spindle's
+        area vanishes at its tip like a power of the distance, so closer in
+        the area of a slice changes greatly for a small tilt or shift, while
+        the volume left beyond the end planes stays small. A blunt end keeps
+        its plane nearer (see ``end_volume``).
     end_volume : float
         At most this fraction of the volume is left beyond each end plane,
         in (0, 0.25): where ``end_inset`` would leave more (a blunt end,
@@ -65,22 +64,17 @@ class AutoSliceParams:
         towards the tip until it leaves this much (the volume beyond is the
         integral of the surface's cross-sections between the plane and the
         tip). The model built from the planes ends at the end planes, so this
-        bounds the volume it loses there: the phantom's deltoid left 2.7% of
-        its volume beyond its broad superior end plane (model volume -3.2%),
-        1.0% with the default (-1.6%); the spindles' planes stay put.
+        bounds the volume it loses there; a spindle's planes stay put.
     smoothing : float
         Weight of the bending penalty of the refined centreline, >= 0
         (see :func:`auto_slice`); larger is straighter. Bending is penalised
         by the tilt it gives the planes across each section (``r^2`` times
         the curvature, ``r`` the section radius but not less than the
         muscle's area-weighted mean one, so thin tips bend no more easily
-        than the body), so with the default the centroids of a 5 mm tube
-        bent through 90 degrees on a 40 mm radius lie within 0.01 mm of its
-        arc (the planes next to its ends tilt by 5 to 8 degrees, the end
-        planes in its round tips by 10), while a wide muscle's centreline does not
-        follow the sideways steps of its centroids where a neighbour or a
-        bone clips it (they tilted planes by up to 20 degrees and made wide
-        neighbouring planes cross).
+        than the body): a thin bent tube's centroids stay on its arc, while
+        a wide muscle's centreline does not follow the sideways steps of its
+        centroids where a neighbour or a bone clips it, which would tilt its
+        wide planes into each other.
     axis_weight : float
         With an ``axis`` given to :func:`auto_slice`, the weight of the
         penalty on the centreline's local tilt away from the muscle's
@@ -92,14 +86,9 @@ class AutoSliceParams:
         than about a third of its length has no stable perpendicular: tilted
         planes reach towards its belly on one side and its tip on the other,
         so their centroids slide the way that tilts the refitted line
-        further (the phantom's deltoid turned from the vertical to 78
-        degrees in four passes, the brachialis settled at 22 degrees); the
-        mean-tangent condition stops that turn. Pulled towards the axis
-        itself instead, the deltoid, whose line is 7.9 degrees off the
-        vertical, settled 3.5 to 5.3 degrees off its line (area errors +3.5%
-        to -2.0%); held to the direction alone with this weight 0 it settled,
-        but with the weight 0 the phantom's triceps medial's planes
-        follow its centroids at its thin origin 6 degrees further (-3.5%).
+        further; the mean-tangent condition stops that turn. Pulling towards
+        the axis itself would tilt a muscle whose line is off the axis, and
+        with no penalty a thin origin's planes follow its sideways centroids.
         When some plane across the axis cuts the surface in two or more
         pieces (a muscle bending back along the axis) there is no such
         direction: the penalty then pulls towards the axis itself, without

@@ -74,9 +74,7 @@ class Centreline:
         wide muscle's centreline ignores the sideways steps of its centroids,
         and the thin sections near a muscle's tips, whose areas change most
         with a tilt and whose centroids slide sideways with every clip, cannot
-        bend its ends more sharply than its belly could bend (with the local
-        radius there, the planes at the phantom's triceps medial's thin
-        origin followed its centroids to 15 degrees from its line: -11% area).
+        bend its ends more sharply than its belly could bend.
         The axis term does the same for a tilt away from the axis.
         """
         s = np.asarray(param, float) - param[0]

@@ -72,7 +72,7 @@ class DecimationParams:
         Quadric: an accepted trial whose distance is at least this fraction
         of the tolerance ends the search (the distance is a step function of
         the count, so closing the bracket further mostly buys trials, each a
-        replay and two measures, for a few percent fewer triangles); 1.0:
+        replay and two measures, for few fewer triangles); 1.0:
         only the bracket or ``search_steps`` end it.
     """
 

@@ -1,8 +1,8 @@
-"""Surfaces from a muscle's binary volume, and the measures of a mesh.
+"""Surfaces from a muscle's binary volume (a mesh's measures are :mod:`pipeline.surface.mesh`).
 
 The thesis (section 2.2.6) used marching cubes (Lorensen and Cline 1987);
-VTK's flying edges builds the same triangles many times faster, and surface
-nets is offered as the third method. Every method runs on the voxel grid and
+VTK's flying edges builds the same triangles in compiled, threaded code, and
+surface nets is offered as the third method. Every method runs on the voxel grid and
 the vertices are then mapped to world millimetres by the volume's affine, so
 an anisotropic, flipped (z decreasing with k) grid needs no special case;
 triangles are wound so that normals point outward. The volume is empty on
@@ -135,7 +135,7 @@ class SurfaceResult:
 
 
 def enable_vtk_threads() -> None:
-    """Let VTK's SMP filters use threads (1.5x faster flying edges on 2 cores)."""
+    """Let VTK's SMP filters (flying edges among them) use threads."""
     from vtkmodules.vtkCommonCore import vtkSMPTools
 
     if vtkSMPTools.GetBackend() != "STDThread":
@@ -297,9 +297,8 @@ def _already_merged(out: pv.PolyData, params: SurfaceParams) -> bool:
     Flying edges puts one point on each grid edge the level crosses, so its
     points are distinct unless the field takes the level exactly at a grid
     point (then the point has integer grid coordinates, which is what is
-    tested); otherwise cleaning would only renumber them, which on a million
-    vertices costs half a second. Smaller surfaces are always cleaned, so
-    their vertex order stays what it was.
+    tested); otherwise cleaning would only renumber them, which on a large
+    surface is a noticeable cost. Smaller surfaces are always cleaned.
     """
     if params.method not in ("flying-edges", "shape-based") or out.n_cells <= LARGE_MESH_TRIANGLES:
         return False

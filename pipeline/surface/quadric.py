@@ -96,18 +96,16 @@ class QuadricSequence:
 PREREDUCED_TRIANGLES = 150_000
 
 #: Most trials of each set's search on a pre-reduced mesh: every trial there
-#: is a fresh collapse run (no replay), and after three the counts differ by
-#: a few percent.
+#: is a fresh collapse run (no replay), and later trials change the count little.
 PREREDUCED_SEARCH_STEPS = 3
 
 
 def prereduce(mesh: pv.PolyData, *, triangles: int = PREREDUCED_TRIANGLES) -> tuple[pv.PolyData, float]:
     """One quadric run of a large mesh down to ``triangles``, and its distance.
 
-    On a million-vertex surface (a 0.33 mm grid over a whole muscle) the
-    recorded collapse sequence, its replays and every trial's measures cost
-    minutes; one plain run to a few hundred thousand triangles costs a few
-    seconds and moves the surface by a few hundredths of a millimetre. The
+    On a very large surface the recorded collapse sequence, its replays and
+    every trial's measures are slow; one plain run to a few hundred thousand
+    triangles is quick and moves the surface very little. The
     high and low sets are then searched on the reduced mesh, within their
     tolerances less this distance, so that by the triangle inequality they
     stay within their tolerances of the input.

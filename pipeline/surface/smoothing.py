@@ -11,7 +11,7 @@ products and solved together.
 With ``patch_points`` set, each patch is represented by the means of the
 vertices in cells of a grid about ``radius * sqrt(pi / patch_points)`` wide
 (the same surface sampled evenly over the whole patch, a few dozen points
-instead of hundreds), which is several times faster and as accurate; with
+instead of hundreds), which is faster and as accurate; with
 ``patch_points=None`` every vertex within the radius enters the fit, exactly
 as the thesis describes. Windowed-sinc smoothing (Taubin 1995, what 3D
 Slicer uses) is the alternative.
