@@ -87,6 +87,23 @@ def self_intersection(ring: np.ndarray) -> tuple[int, int] | None:
     return int(i[k]), int(j[k])
 
 
+def loop_moments(loop: np.ndarray, normal: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """Signed area about ``normal``, area centroid and mean (the offset) of a closed planar loop ``(N, 3)``.
+
+    The area and centroid are those of the loop's fan tessellation about its
+    mean, so they hold for any simple loop, convex or not.
+    """
+    offset = loop.mean(axis=0)
+    rel = loop - offset
+    nxt = np.roll(rel, -1, axis=0)
+    areas = 0.5 * np.cross(rel, nxt) @ normal
+    total = float(areas.sum())
+    if total == 0.0:
+        return 0.0, offset, offset
+    centroid = offset + (areas[:, None] * (rel + nxt)).sum(axis=0) / (3.0 * total)
+    return total, centroid, offset
+
+
 # -- distance fields --------------------------------------------------------
 def signed_distance(
     mask: np.ndarray, *, sampling: float | tuple[float, ...] | None = None, at_pixel_edges: bool = False

@@ -31,6 +31,7 @@ from scipy.spatial import ConvexHull
 
 from pipeline.slicing.auto import auto_slice
 from pipeline.slicing.planes import plane_frame, slice_mesh
+from pipeline.surface.mesh import signed_volume
 
 
 def bent_capsule(
@@ -88,15 +89,10 @@ def bent_capsule(
     cap1 = np.column_stack([np.full(around, pole1), idx[-1], nxt[-1]])
     faces = np.concatenate([quads, cap0, cap1])
     mesh = pv.PolyData.from_regular_faces(points, faces)
-    if mesh.volume < 0 or _signed_volume(points, faces) < 0:
+    if mesh.volume < 0 or signed_volume(points, faces) < 0:
         mesh = pv.PolyData.from_regular_faces(points, faces[:, ::-1])
     dense = np.linspace(0.0, angle, 2001)
     return mesh, bend_radius * np.column_stack([np.cos(dense), np.zeros_like(dense), -np.sin(dense)])
-
-
-def _signed_volume(points: np.ndarray, faces: np.ndarray) -> float:
-    a, b, c = (points[faces[:, k]] for k in range(3))
-    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
 def run(quick: bool = False) -> dict:

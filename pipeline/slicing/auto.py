@@ -13,6 +13,7 @@ import numpy as np
 import pyvista as pv
 
 from pipeline.errors import MuscleBenchError
+from pipeline.geometry import loop_moments
 from pipeline.io.points import Plane, PointsMuscle
 from pipeline.slicing.axis import principal_axis
 from pipeline.slicing.centreline import END_STEPS, SAMPLES, Centreline, fit_centreline
@@ -22,7 +23,6 @@ from pipeline.slicing.planes import (
     check_slice_order,
     cut_plane,
     line_of_action,
-    loop_moments,
     plane_loops,
     prepare_surface,
     unit_vector,

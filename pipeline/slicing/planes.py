@@ -27,6 +27,7 @@ from scipy.sparse.csgraph import connected_components, depth_first_order
 from skimage.measure import points_in_poly
 
 from pipeline.errors import MuscleBenchError
+from pipeline.geometry import loop_moments
 from pipeline.io.points import Plane
 
 __all__ = [
@@ -266,19 +267,6 @@ def _drop_repeats(loop: np.ndarray, eps: float) -> np.ndarray:
     step = np.linalg.norm(loop - np.roll(loop, 1, axis=0), axis=1)
     keep = step > eps
     return loop[keep] if keep.any() else loop[:1]
-
-
-def loop_moments(loop: np.ndarray, normal: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """Signed area (about ``normal``), tessellation centroid and offset of a loop."""
-    offset = loop.mean(axis=0)
-    rel = loop - offset
-    nxt = np.roll(rel, -1, axis=0)
-    areas = 0.5 * np.cross(rel, nxt) @ normal
-    total = float(areas.sum())
-    if total == 0.0:
-        return 0.0, offset, offset
-    centroid = offset + (areas[:, None] * (rel + nxt)).sum(axis=0) / (3.0 * total)
-    return total, centroid, offset
 
 
 def cut_plane(

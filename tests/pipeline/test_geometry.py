@@ -4,6 +4,7 @@ import pytest
 from pipeline.geometry import (
     cardinal_segments,
     cardinal_weights,
+    loop_moments,
     point_in_ring,
     ring_signed_area,
     self_intersection,
@@ -51,3 +52,14 @@ def test_catmull_rom_weights_sum_to_one_and_pass_through_the_points():
     p = [np.array([[float(i), 2.0 * i]]) for i in range(4)]
     out = cardinal_segments(*p, t.astype(float)[:, None])
     np.testing.assert_allclose(out[:, 0], np.column_stack([1 + t, 2 + 2 * t]), atol=1e-6)
+
+
+def test_loop_moments_give_the_area_and_centroid_of_a_non_convex_loop():
+    # an L of three unit squares in the plane z = 2, anticlockwise seen from +z
+    xy = np.array([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], float)
+    loop = np.column_stack([xy, np.full(len(xy), 2.0)])
+    area, centroid, offset = loop_moments(loop, np.array([0.0, 0.0, 1.0]))
+    assert area == pytest.approx(3.0)
+    np.testing.assert_allclose(centroid, [5 / 6, 5 / 6, 2.0])
+    np.testing.assert_allclose(offset, loop.mean(axis=0))
+    assert loop_moments(loop, np.array([0.0, 0.0, -1.0]))[0] == pytest.approx(-3.0)
