@@ -18,7 +18,6 @@ import pyvista as pv
 
 from pipeline.errors import MuscleBenchError
 from pipeline.surface.mesh import (
-    LARGE_MESH_TRIANGLES,
     face_components,
     keep_largest_component,
     polydata,
@@ -292,15 +291,14 @@ def _vtk_surface(volume: np.ndarray, params: SurfaceParams) -> tuple[np.ndarray,
 
 
 def _already_merged(out: pv.PolyData, params: SurfaceParams) -> bool:
-    """Whether a large flying-edges surface can skip ``clean``.
+    """Whether a flying-edges surface can skip ``clean``.
 
     Flying edges puts one point on each grid edge the level crosses, so its
     points are distinct unless the field takes the level exactly at a grid
     point (then the point has integer grid coordinates, which is what is
-    tested); otherwise cleaning would only renumber them, which on a large
-    surface is a noticeable cost. Smaller surfaces are always cleaned.
+    tested); otherwise cleaning would only renumber them.
     """
-    if params.method not in ("flying-edges", "shape-based") or out.n_cells <= LARGE_MESH_TRIANGLES:
+    if params.method not in ("flying-edges", "shape-based"):
         return False
     # a point of flying edges sits on a grid point exactly when the field
     # takes the level there: test the points, not the whole field
