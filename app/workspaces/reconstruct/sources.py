@@ -6,8 +6,11 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.errors import CancelledError, MuscleBenchError
-from pipeline.outline.masks import TRUTH as SOURCE_TRUTH
+from pipeline.outline.masks import OUTLINES, TRUTH
 from pipeline.surface.reconstruct import ReconstructParams, reconstruct, write_reconstruction
+
+#: The sources the workspace offers, as :class:`pipeline.outline.masks.MaskSource` names them.
+SOURCE_OUTLINES, SOURCE_TRUTH = OUTLINES, TRUTH
 
 
 def muscle_mask_stack(study, muscle: str, source: str, truth=None) -> np.ndarray:
