@@ -88,8 +88,14 @@ def trace_border(accepted: np.ndarray, start_rc: tuple[int, int]) -> np.ndarray:
     rows, cols = np.flatnonzero(piece.any(axis=1)), np.flatnonzero(piece.any(axis=0))
     top, left = int(rows[0]), int(cols[0])
     crop = np.pad(piece[top : rows[-1] + 1, left : cols[-1] + 1], 1)
+    # The rejected side is 8-connected, so the rejected pixel above the start
+    # lies outside the piece or in one of its holes, and no 2x2 square of the
+    # contour search mixes two rejected regions: filling every other rejected
+    # region leaves that one border as it is and spares tracing the others.
+    above = _rejected_region(crop, (r0 - top, c0 - left + 1))
+    shape = ~above if above[0, 0] else ~above & ~_rejected_region(crop, (0, 0))
     start = np.array([r0 - top + 0.5, c0 - left + 1.0])  # (row, col) of the top edge's midpoint in ``crop``
-    for contour in find_contours(crop.astype(np.uint8), 0.5, fully_connected="low"):
+    for contour in find_contours(shape.astype(np.uint8), 0.5, fully_connected="low"):
         at = np.flatnonzero(np.all(np.abs(contour[:-1] - start) < 1e-9, axis=1))
         if at.size:
             ring = np.roll(contour[:-1], -int(at[0]), axis=0)
@@ -346,6 +352,14 @@ def rough_outline(
         component_px=int(component.sum()),
         window=(rows.start, rows.stop, cols.start, cols.stop),
     )
+
+
+def _rejected_region(accepted: np.ndarray, rc: tuple[int, int]) -> np.ndarray:
+    """The 8-connected region of rejected pixels holding ``rc`` (row, col)."""
+    work = (~accepted).astype(np.uint8)
+    ff = np.zeros((work.shape[0] + 2, work.shape[1] + 2), np.uint8)
+    cv2.floodFill(work, ff, (int(rc[1]), int(rc[0])), 2, flags=8)
+    return work == 2
 
 
 def _component(mask: np.ndarray, seed_rc: tuple[int, int]) -> np.ndarray:
