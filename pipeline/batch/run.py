@@ -44,12 +44,12 @@ def check_steps(steps: Sequence[str]) -> tuple[str, ...]:
 
 def _reconstruct(study, muscle: str, params) -> dict:
     from pipeline.io.outlines import load_outlines
-    from pipeline.outline.masks import outline_mask_stack
+    from pipeline.outline.masks import OUTLINES, MaskSource
     from pipeline.surface.reconstruct import reconstruct, write_reconstruction
 
     if not load_outlines(study, muscle).slices:
         raise MuscleBenchError(f"{muscle}: no outlines to reconstruct from")
-    rec = reconstruct(outline_mask_stack(study, muscle), study.affine, params)
+    rec = reconstruct(MaskSource(study, muscle, OUTLINES).muscle_masks(), study.affine, params)
     paths = write_reconstruction(study, muscle, rec)
     low = rec.stages[-1]
     return {
@@ -74,13 +74,13 @@ def _low_mesh(study, muscle: str):
 
 def _slice(study, muscle: str, planes: int) -> dict:
     from pipeline.io.points import write_points
-    from pipeline.outline.masks import outline_mask_stack, tendon_mask_stack
-    from pipeline.slicing.planes import auto_slice, tendon_fractions
+    from pipeline.outline.masks import OUTLINES, MaskSource
+    from pipeline.slicing.auto import auto_slice
+    from pipeline.slicing.tendon import tendon_fractions
 
     result = auto_slice(_low_mesh(study, muscle), planes)
-    tendon = tendon_fractions(
-        result.slices, tendon_mask_stack(study, muscle), outline_mask_stack(study, muscle), study.affine
-    )
+    masks = MaskSource(study, muscle, OUTLINES)
+    tendon = tendon_fractions(result.slices, masks.tendon_masks(), masks.muscle_masks(), study.affine)
     out = write_points(study.points_dir / f"{muscle}.points", result.to_muscle(muscle, tendon))
     points = result.to_muscle(muscle, tendon)
     return {
@@ -94,11 +94,12 @@ def _slice(study, muscle: str, planes: int) -> dict:
 
 def _evaluate(study, muscle: str) -> dict:
     """Against the phantom's truth when there is one, else the low mesh against the outlined voxels."""
-    from pipeline.outline.masks import outline_mask_stack
-    from pipeline.surface.extract import mesh_volume
+    from pipeline.io.truth import has_truth
+    from pipeline.outline.masks import OUTLINES, MaskSource
+    from pipeline.surface.mesh import mesh_volume
 
     low = _low_mesh(study, muscle)
-    if study.synthetic and (Path(study.root) / "truth").is_dir():
+    if study.synthetic and has_truth(study):
         from pipeline.phantom.evaluate import evaluate_muscle
         from pipeline.phantom.truth import load_truth
         from pipeline.surface.reconstruct import evaluate_mesh
@@ -111,7 +112,7 @@ def _evaluate(study, muscle: str) -> dict:
             "outlines": entry,
             "mesh": evaluate_mesh(low, truth.muscle(muscle).surface()),
         }
-    voxels = int(np.count_nonzero(outline_mask_stack(study, muscle)))
+    voxels = int(np.count_nonzero(MaskSource(study, muscle, OUTLINES).muscle_masks()))
     voxel_mm3 = study.pixel_mm**2 * study.slice_spacing_mm
     outlined = voxels * voxel_mm3
     volume = abs(float(mesh_volume(low.triangulate())))

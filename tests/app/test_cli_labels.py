@@ -11,7 +11,7 @@ from app.cli import main
 from pipeline.io.labels import write_labels
 from pipeline.io.outlines import load_outlines
 from pipeline.io.study import Study
-from pipeline.outline.masks import outline_mask_stack
+from pipeline.outline.masks import OUTLINES, MaskSource
 from pipeline.surface.voxelize import voxelize_meshes
 
 
@@ -53,7 +53,7 @@ def test_from_labels_then_export_and_import_round_trip(seg_file, tmp_path, capsy
         new = load_outlines(study, name)
         assert new.slices.keys() == old.slices.keys()
         assert all(new.slices[k].regions == old.slices[k].regions for k in new.slices)
-        assert np.array_equal(outline_mask_stack(study, name), lm.mask(name))
+        assert np.array_equal(MaskSource(study, name, OUTLINES).muscle_masks(), lm.mask(name))
 
 
 def test_import_refuses_another_grid_and_resamples_when_asked(seg_file, tmp_path, capsys):
@@ -75,7 +75,7 @@ def test_import_refuses_another_grid_and_resamples_when_asked(seg_file, tmp_path
     # without --names a NIfTI's labels are label_1...; the ITK-SNAP file written beside it names them
     assert [m["name"] for m in out["muscles"]] == ["label_1"]
     study = Study.load(tmp_path / "s")
-    moved = outline_mask_stack(study, "label_1")
+    moved = MaskSource(study, "label_1", OUTLINES).muscle_masks()
     assert np.array_equal(moved[:, :, 3:], lm.mask("biceps")[:, :, :-3])
     code, out, _ = run_json(
         [

@@ -8,7 +8,7 @@ from app.main_window import MainWindow
 from pipeline.io.labels import LabelMap, read_labels, write_labels
 from pipeline.io.outlines import load_outlines
 from pipeline.outline.labels import study_from_labels
-from pipeline.outline.masks import outline_mask_stack
+from pipeline.outline.masks import OUTLINES, MaskSource
 from pipeline.surface.voxelize import voxelize_meshes
 
 
@@ -31,7 +31,7 @@ def test_export_then_import_a_shifted_map_is_one_undo_step(label_window, qtbot, 
     back = read_labels(tmp_path / "out.seg.nrrd")
     assert np.array_equal(back.mask("biceps"), lm.mask("biceps"))
 
-    before = outline_mask_stack(study, "biceps")
+    before = MaskSource(study, "biceps", OUTLINES).muscle_masks()
     shifted = lm.affine.copy()
     shifted[0, 3] += 1.0  # two pixels to the left
     write_labels(tmp_path / "shifted.nii.gz", LabelMap(lm.layers, shifted, lm.segments, "shifted"))
@@ -40,15 +40,15 @@ def test_export_then_import_a_shifted_map_is_one_undo_step(label_window, qtbot, 
     window.labels.import_labels(tmp_path / "shifted.nii.gz")
     qtbot.waitUntil(lambda: window.labels.task is None, timeout=30000)
     assert asked and "origin" in asked[0] and "--resample" not in asked[0]
-    assert np.array_equal(outline_mask_stack(study, "biceps"), before)  # refused: nothing changed
+    assert np.array_equal(MaskSource(study, "biceps", OUTLINES).muscle_masks(), before)  # refused: nothing changed
 
     monkeypatch.setattr(window.labels, "ask_resample", lambda message: True)
     window.labels.import_labels(tmp_path / "shifted.nii.gz")
     qtbot.waitUntil(lambda: window.labels.task is None and window.labels.last_plan is not None, timeout=30000)
     qtbot.waitUntil(lambda: window.document.undo_stack.count() == 1, timeout=30000)
-    moved = outline_mask_stack(study, "label_1")
+    moved = MaskSource(study, "label_1", OUTLINES).muscle_masks()
     assert np.array_equal(moved[:, :, 2:], before[:, :, :-2])
     assert {s.status for s in load_outlines(study, "label_1").slices.values()} == {"imported"}
     window.document.undo_stack.undo()
     assert not load_outlines(study, "label_1").slices
-    assert np.array_equal(outline_mask_stack(study, "biceps"), before)
+    assert np.array_equal(MaskSource(study, "biceps", OUTLINES).muscle_masks(), before)

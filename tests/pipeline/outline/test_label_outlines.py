@@ -11,7 +11,7 @@ from pipeline.io.labels import read_labels, write_labels
 from pipeline.io.outlines import load_outlines
 from pipeline.io.study import Study
 from pipeline.outline.labels import labels_from_study, plan_label_import, save_label_import, study_from_labels
-from pipeline.outline.masks import outline_mask_stack
+from pipeline.outline.masks import OUTLINES, MaskSource
 from pipeline.surface.voxelize import voxelize_meshes
 
 
@@ -41,7 +41,7 @@ def test_study_from_labels_keeps_the_geometry_colours_and_outlines(balls_map, tm
     np.testing.assert_allclose(reopened.affine, lm.affine)
     assert json.loads((tmp_path / "s" / "study.json").read_text())["space"].startswith("left-posterior-superior")
     for s in lm.segments:
-        assert np.array_equal(outline_mask_stack(reopened, s.name), lm.mask(s))
+        assert np.array_equal(MaskSource(reopened, s.name, OUTLINES).muscle_masks(), lm.mask(s))
         assert {o.status for o in load_outlines(reopened, s.name).slices.values()} == {"imported"}
     k, r, c = np.argwhere(lm.mask("brachialis") & ~lm.mask("biceps"))[0]
     assert tuple(reopened.image(k)[r, c]) == tuple(int(round(255 * v)) for v in lm.segment("brachialis").color)
@@ -79,4 +79,4 @@ def test_import_replaces_changed_slices_and_keeps_a_copy(balls_map, tmp_path):
     assert plan.replaced("biceps") == [k] and plan.replaced("brachialis") == []
     save_label_import(study, plan)
     assert (study.outlines_dir / ".biceps.before-import.json").is_file()
-    assert outline_mask_stack(study, "biceps")[k].sum() == 16
+    assert MaskSource(study, "biceps", OUTLINES).muscle_masks()[k].sum() == 16
