@@ -19,7 +19,7 @@ from app.bench.model import find_real_meshes
 from pipeline.model.measures import pose_mesh, self_intersecting_faces
 from pipeline.model.pose import pose
 from pipeline.model.wireframe import build_wireframe
-from pipeline.slicing.planes import auto_slice
+from pipeline.slicing.auto import auto_slice
 
 OUT = Path(__file__).resolve().parents[1] / "docs" / "screenshots" / "model-flex-before-after.png"
 MUSCLE = "VHF_Left_Muscle_Semitendinosus_smooth.stl"

@@ -294,7 +294,7 @@ def fidelity(quick: bool = False) -> dict:
     synthetic oblique-plane muscle (:func:`make_oblique_muscle`)."""
     import pyvista as pv
 
-    from pipeline.slicing.planes import auto_slice
+    from pipeline.slicing.auto import auto_slice
 
     frames = 5 if quick else 13
     result: dict = {"resolution": f"{FIDELITY_RES}x{FIDELITY_RES}", "frames_per_trajectory": frames}

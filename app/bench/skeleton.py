@@ -53,7 +53,7 @@ def real_library(shared: Path) -> list:
     muscles (20 planes along z), as ``musclebench slice`` makes them."""
     import pyvista as pv
 
-    from pipeline.slicing.planes import auto_slice
+    from pipeline.slicing.auto import auto_slice
 
     meshes = sorted((shared / "real-meshes").glob("*.stl"))
     return [auto_slice(pv.read(m), 20, axis=(0, 0, 1)).to_muscle(m.stem.split("_")[3]) for m in meshes]

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import cast
 
 import numpy as np
 
@@ -240,7 +241,7 @@ def measure(p: Pose, *, density_g_cm3: float = MUSCLE_DENSITY_G_CM3) -> Measures
         line_of_action=p.centres,
         density_g_cm3=density,
         _surface=p.vertices,
-        _caps=p.cap_points,
+        _caps=cast(np.ndarray, p.cap_points),
     )
 
 
@@ -270,7 +271,7 @@ def pose_mesh(p: Pose, *, caps: bool = True):
         faces.append(np.stack([np.full(n_lat, c0), np.roll(first, -1), first], axis=-1))
         faces.append(np.stack([np.full(n_lat, c1), last, np.roll(last, -1)], axis=-1))
         ends = p.slice_normals[[0, -1]] * np.array([[-1.0], [1.0]])
-        points = np.vstack([points, p.cap_points])
+        points = np.vstack([points, cast(np.ndarray, p.cap_points)])
         normals = np.vstack([normals, ends])
         tendon = np.concatenate([tendon, p.tendon[[0, -1]]])
         rgb = np.vstack([rgb, p.rgb[[0, -1], 0]])

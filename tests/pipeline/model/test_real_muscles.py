@@ -11,7 +11,7 @@ from app.bench.model import find_real_meshes
 from pipeline.model.measures import pose_mesh, self_intersecting_faces
 from pipeline.model.pose import pose
 from pipeline.model.wireframe import build_wireframe
-from pipeline.slicing.planes import auto_slice
+from pipeline.slicing.auto import auto_slice
 
 MESH = "VHF_Left_Muscle_RectusFemoris_smooth.stl"
 

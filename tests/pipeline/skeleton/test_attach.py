@@ -9,7 +9,7 @@ from pipeline.model.synthetic_library import make_synthetic_library
 from pipeline.model.wireframe import build_wireframe
 from pipeline.phantom.truth import load_truth
 from pipeline.skeleton.attach import attach, attach_library, parse_muscle_map, resolve_map
-from pipeline.slicing.planes import auto_slice
+from pipeline.slicing.auto import auto_slice
 
 pytestmark = pytest.mark.slow  # needs OpenSim and arm26 loaded
 

@@ -101,7 +101,7 @@ def test_a_thick_real_muscle_over_the_humeral_head_keeps_its_volume_and_stays_ou
     import pyvista as pv
 
     from pipeline.skeleton.posing import SkeletonRig
-    from pipeline.slicing.planes import auto_slice
+    from pipeline.slicing.auto import auto_slice
 
     mesh = pv.read(shared_data / "real-meshes" / "VHF_Left_Muscle_RectusFemoris_smooth.stl")
     muscle = auto_slice(mesh, 14, axis=(0, 0, 1), tol_mm=0.5).to_muscle("RectusFemoris")
