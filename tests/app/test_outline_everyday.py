@@ -59,7 +59,7 @@ def test_undoing_a_rough_outline_takes_its_seed_away(phantom_window, qtbot):
     press(qtbot, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
     assert ws.current_outline() is None and not ws.seed_marker.isVisible()
     # a threshold change no longer re-runs the undone seed
-    ws.threshold_panel.lab_distance.set_value(ws.threshold_panel.lab_distance.value() + 2)
+    ws.threshold_panel.slider("lab", "distance").set_value(ws.threshold_panel.slider("lab", "distance").value() + 2)
     ws.threshold_panel.flush()
     qtbot.wait(200)
     assert ws._rough_task is None and ws.current_outline() is None and w.document.undo_stack.index() == 0
@@ -95,17 +95,17 @@ def test_a_distance_that_collapses_the_outline_keeps_the_good_one(qtbot, tmp_pat
     seed = (390, 275)  # the arm's muscle
     w.document.set_muscle("Biceps brachii")
     ws.set_step(1)
-    ws.threshold_panel.lab_distance.set_value(40.0)
+    ws.threshold_panel.slider("lab", "distance").set_value(40.0)
     ws.threshold_panel.flush()
     ws.place_seed(*seed)  # the click, at exactly this pixel: the outcome at 42.5 depends on it
     qtbot.waitUntil(lambda: ws._rough_task is None, timeout=15000)
     good = ws.current_outline()
     assert good is not None and rasterize(good, study.shape)[seed[1], seed[0]] and 20000 < good.area_px < 40000
-    slider = ws.threshold_panel.lab_distance.slider
+    slider = ws.threshold_panel.slider("lab", "distance").slider
     slider.setFocus()
     for _ in range(5):  # 0.5 per step: 40 -> 42.5
         qtbot.keyClick(slider, Qt.Key.Key_Right)
-    assert ws.threshold_panel.lab_distance.value() == 42.5
+    assert ws.threshold_panel.slider("lab", "distance").value() == 42.5
     ws.threshold_panel.flush()
     qtbot.waitUntil(lambda: ws._rough_task is None and "kept" in ws.messages[-1], timeout=20000)
     assert "would jump from" in ws.messages[-1]
