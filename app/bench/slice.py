@@ -4,7 +4,7 @@ its accuracy on the phantom's muscles.
 
 The baseline only cuts (VTK's cutter, one call per plane, no loop ordering,
 centroids or refinement), so the ratio says how many of those plain cut
-sweeps one complete :func:`pipeline.slicing.planes.auto_slice` costs.
+sweeps one complete :func:`pipeline.slicing.auto.auto_slice` costs.
 
 ``python -m app.bench.slice phantom [--planes N] [--resolution MM] [--study DIR]
 [--principal] [--json]`` prints the accuracy table of :func:`phantom_table`:
@@ -29,7 +29,9 @@ import pyvista as pv
 from scipy.interpolate import CubicSpline
 from scipy.spatial import ConvexHull
 
-from pipeline.slicing.planes import auto_slice, plane_frame, slice_mesh
+from pipeline.slicing.auto import auto_slice
+from pipeline.slicing.planes import plane_frame, slice_mesh
+from pipeline.surface.mesh import signed_volume
 
 
 def bent_capsule(
@@ -87,15 +89,10 @@ def bent_capsule(
     cap1 = np.column_stack([np.full(around, pole1), idx[-1], nxt[-1]])
     faces = np.concatenate([quads, cap0, cap1])
     mesh = pv.PolyData.from_regular_faces(points, faces)
-    if mesh.volume < 0 or _signed_volume(points, faces) < 0:
+    if mesh.volume < 0 or signed_volume(points, faces) < 0:
         mesh = pv.PolyData.from_regular_faces(points, faces[:, ::-1])
     dense = np.linspace(0.0, angle, 2001)
     return mesh, bend_radius * np.column_stack([np.cos(dense), np.zeros_like(dense), -np.sin(dense)])
-
-
-def _signed_volume(points: np.ndarray, faces: np.ndarray) -> float:
-    a, b, c = (points[faces[:, k]] for k in range(3))
-    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
 def run(quick: bool = False) -> dict:
@@ -175,7 +172,7 @@ def slicing_accuracy(
 ) -> dict:
     """Auto-slice one true muscle surface and measure the result against its truth.
 
-    ``axis`` is passed to :func:`pipeline.slicing.planes.auto_slice` (default z: the
+    ``axis`` is passed to :func:`pipeline.slicing.auto.auto_slice` (default z: the
     phantom's muscles run along the arm; ``None``: the principal axis).
 
     Returns
@@ -232,7 +229,8 @@ def phantom_table(
     a temporary folder unless ``study_root`` holds one), on its exact surface
     sampled at ``resolution_mm``."""
     from pipeline.io.study import Study
-    from pipeline.phantom.generate import load_truth, make_phantom_study
+    from pipeline.phantom.generate import make_phantom_study
+    from pipeline.phantom.truth import load_truth
 
     with tempfile.TemporaryDirectory() as tmp:
         study = Study.load(study_root) if study_root else make_phantom_study(Path(tmp) / "phantom", seed=seed)

@@ -12,6 +12,7 @@ import argparse
 import sys
 
 from app.cli import UsageError, add_command, add_json_flag, emit
+from pipeline.io.meshes import export_format_names
 from pipeline.surface.decimation import DECIMATION_METHODS
 from pipeline.surface.extract import SURFACE_METHODS
 from pipeline.surface.smoothing import SMOOTHING_METHODS
@@ -54,26 +55,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--thesis", action="store_true", help="every stage exactly as the thesis (mc, exact patch fit, Schroeder)"
     )
-    p.add_argument("--export", default="", metavar="FMTS", help="also export the low mesh: comma list of stl,ply,obj")
+    p.add_argument(
+        "--export",
+        default="",
+        metavar="FMTS",
+        help=f"also export the low mesh: comma list of {','.join(export_format_names())}",
+    )
     p.add_argument("--from-truth", action="store_true", help="use the phantom's truth labels instead of the outlines")
     add_json_flag(p)
     p.set_defaults(func=run)
 
 
 def _mask_stack(args: argparse.Namespace, study):
-    if args.from_truth:
-        from pipeline.phantom.generate import load_truth
+    from pipeline.outline.masks import MaskSource
 
-        if not study.synthetic:
-            raise UsageError(f"{study.root}: --from-truth needs a phantom study (this one is not synthetic)")
-        truth = load_truth(study)
-        by_name = {m.name: m for m in truth.muscles}
-        if args.muscle not in by_name:
-            raise UsageError(f"no muscle {args.muscle!r} in the phantom's truth; it has {', '.join(by_name)}")
-        return truth.labels == by_name[args.muscle].label
-    from pipeline.outline.masks import outline_mask_stack
-
-    return outline_mask_stack(study, args.muscle)
+    kind = MaskSource.truth if args.from_truth else MaskSource.outlines
+    return kind(study, args.muscle).muscle_masks()
 
 
 def run(args: argparse.Namespace) -> int:

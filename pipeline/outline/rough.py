@@ -1,12 +1,12 @@
 """The rough outline: one click inside a muscle gives its border (thesis 2.2.5).
 
-Exactly as the thesis' editor: from the seed a ray runs anterior (up the
-image, towards smaller rows); the first pixel outside the colour threshold
-starts the outline, and the border between accepted and rejected pixels is
-followed from there, to the right, until it closes. The border is followed
-along pixel edges with the accepted side on the right (clockwise on screen);
-the outline runs through the midpoints of those edges, so it encloses
-exactly the accepted pixels it surrounds.
+As the thesis' editor: from the seed a ray runs anterior (up the image,
+towards smaller rows); the first pixel outside the colour threshold starts
+the outline, and the border between accepted and rejected pixels is
+followed from there, to the right, until it closes. The border runs along
+pixel edges with the accepted side on the right (clockwise on screen),
+through the midpoints of those edges (a marching-squares contour), so it
+encloses exactly the accepted pixels it surrounds.
 
 When the first rejected pixel belongs to a rejected island inside the muscle
 (a septum, a vessel the threshold leaves out), the followed border turns
@@ -25,8 +25,10 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+from skimage.measure import find_contours
 
 from pipeline.errors import MuscleBenchError
+from pipeline.geometry import point_in_ring, ring_signed_area
 from pipeline.io.outlines import (
     Region,
     SliceOutline,
@@ -34,28 +36,27 @@ from pipeline.io.outlines import (
     drop_collinear,
     now_stamp,
 )
+from pipeline.outline.colour import ColourReference, lab_distance_below, prefilter_image, seed_reference
+from pipeline.outline.frame import Frame
 from pipeline.outline.raster import rasterize_rings, regions_from_mask
-from pipeline.outline.refine import Frame, cut_necks, simplify_outline, smooth_mask
+from pipeline.outline.refine import cut_necks, simplify_outline, smooth_mask
 from pipeline.outline.threshold import (
     DEFAULT_THRESHOLD,
-    ColourReference,
-    LabThreshold,
-    NeighbourhoodBoxThreshold,
-    RGBBoxThreshold,
     TendonColour,
     Threshold,
     accept_with_tendon,
-    lab_distance_below,
-    prefilter_image,
-    seed_reference,
+    is_threshold,
 )
-
-#: Moves (d_row, d_col) east, south, west, north: clockwise on screen.
-_MOVES = ((0, 1), (1, 0), (0, -1), (-1, 0))
 
 
 def trace_border(accepted: np.ndarray, start_rc: tuple[int, int]) -> np.ndarray:
     """Follow the border of accepted pixels from the top edge of ``start_rc``.
+
+    The border is scikit-image's marching-squares contour of the accepted
+    pixels at level 0.5 with the rejected side fully connected, whose
+    vertices are the midpoints of the pixel edges between accepted and
+    rejected pixels; the contour through the start pixel's top edge is the
+    one followed.
 
     Parameters
     ----------
@@ -82,37 +83,24 @@ def trace_border(accepted: np.ndarray, start_rc: tuple[int, int]) -> np.ndarray:
         raise MuscleBenchError(f"the border must start on an accepted pixel, got (col {c0}, row {r0})")
     if r0 > 0 and accepted[r0 - 1, c0]:
         raise MuscleBenchError(f"pixel (col {c0}, row {r0}) has an accepted pixel above it: not a border")
-    w2 = w + 2
-    buf = np.pad(accepted, 1).astype(np.uint8).tobytes()
-    moves = (1, w2, -1, -w2)
-    start = (r0 + 1) * w2 + (c0 + 1)
-    p, d = start, 0
-    cells: list[int] = []
-    dirs: list[int] = []
-    limit = 4 * h * w + 8
-    while True:
-        cells.append(p)
-        dirs.append(d)
-        ahead = p + moves[d]
-        if buf[ahead]:
-            left = (d - 1) & 3
-            diagonal = ahead + moves[left]
-            if buf[diagonal]:
-                p, d = diagonal, left
-            else:
-                p = ahead
-        else:
-            d = (d + 1) & 3
-        if p == start and d == 0:
-            break
-        if len(cells) > limit:  # pragma: no cover - the walk always closes on a finite grid
-            raise MuscleBenchError("the border did not close")
-    cells_a = np.asarray(cells)
-    out_side = (np.asarray(dirs) - 1) & 3
-    step = np.asarray(_MOVES, float)[out_side]
-    rows = cells_a // w2 - 1 + 0.5 * step[:, 0]
-    cols = cells_a % w2 - 1 + 0.5 * step[:, 1]
-    return np.column_stack([cols, rows])
+    # only the start pixel's 4-connected piece can hold its border
+    piece = _component(accepted, (r0, c0))
+    rows, cols = np.flatnonzero(piece.any(axis=1)), np.flatnonzero(piece.any(axis=0))
+    top, left = int(rows[0]), int(cols[0])
+    crop = np.pad(piece[top : rows[-1] + 1, left : cols[-1] + 1], 1)
+    # The rejected side is 8-connected, so the rejected pixel above the start
+    # lies outside the piece or in one of its holes, and no 2x2 square of the
+    # contour search mixes two rejected regions: filling every other rejected
+    # region leaves that one border as it is and spares tracing the others.
+    above = _rejected_region(crop, (r0 - top, c0 - left + 1))
+    shape = ~above if above[0, 0] else ~above & ~_rejected_region(crop, (0, 0))
+    start = np.array([r0 - top + 0.5, c0 - left + 1.0])  # (row, col) of the top edge's midpoint in ``crop``
+    for contour in find_contours(shape.astype(np.uint8), 0.5, fully_connected="low"):
+        at = np.flatnonzero(np.all(np.abs(contour[:-1] - start) < 1e-9, axis=1))
+        if at.size:
+            ring = np.roll(contour[:-1], -int(at[0]), axis=0)
+            return np.column_stack([ring[:, 1] + left - 1, ring[:, 0] + top - 1])
+    raise MuscleBenchError(f"no border passes above pixel (col {c0}, row {r0})")  # pragma: no cover
 
 
 def ray_starts(accepted: np.ndarray, seed_rc: tuple[int, int]) -> np.ndarray:
@@ -130,13 +118,7 @@ def ray_starts(accepted: np.ndarray, seed_rc: tuple[int, int]) -> np.ndarray:
 
 def _encloses(ring: np.ndarray, seed_rc: tuple[int, int]) -> bool:
     """Whether the traced ``ring`` ((x, y) rows) goes around pixel ``seed_rc``, or through it."""
-    point = (float(seed_rc[1]), float(seed_rc[0]))
-    return cv2.pointPolygonTest(np.ascontiguousarray(ring, np.float32).reshape(-1, 1, 2), point, False) >= 0
-
-
-def _ring_area(ring: np.ndarray) -> float:
-    x, y = ring[:, 0], ring[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    return point_in_ring(np.array([seed_rc[1], seed_rc[0]], float), ring)
 
 
 @dataclass(frozen=True)
@@ -177,7 +159,7 @@ class RoughOutlineParams:
     neck_px: int = 2
 
     def __post_init__(self) -> None:
-        if not isinstance(self.threshold, (RGBBoxThreshold, NeighbourhoodBoxThreshold, LabThreshold)):
+        if not is_threshold(self.threshold):
             raise MuscleBenchError(f"threshold must be a threshold object, got {type(self.threshold).__name__}")
         for name in ("fill_holes_px", "smooth_px", "simplify_px"):
             v = getattr(self, name)
@@ -297,8 +279,9 @@ def rough_outline(
         lr, lc = sr - rows.start, sc - cols.start
         if reference is None and th.needs_reference:
             pale = None if tendon is None else lab_distance_below(filtered, tendon.mean_lab, tendon.distance)
-            within = th.distance if isinstance(th, LabThreshold) else None
-            reference = seed_reference(filtered, (lr, lc), th.radius, exclude=pale, within=within)
+            within = getattr(th, "reference_within", None)
+            radius = int(getattr(th, "radius"))  # every method that needs a reference has a seed patch
+            reference = seed_reference(filtered, (lr, lc), radius, exclude=pale, within=within)
         accepted, pale = accept_with_tendon(filtered, th, reference, tendon)
         if not accepted[lr, lc]:
             rgb = tuple(int(v) for v in image[sr, sc])
@@ -309,7 +292,7 @@ def rough_outline(
         border = None
         for start_row in ray_starts(accepted, (lr, lc)):
             ring = trace_border(accepted, (int(start_row), lc))
-            if _ring_area(ring) > 0 and _encloses(ring, (lr, lc)):
+            if ring_signed_area(ring) > 0 and _encloses(ring, (lr, lc)):
                 border, start_r = ring, int(start_row)
                 break
         if border is None:
@@ -339,7 +322,7 @@ def rough_outline(
             f"the threshold accepts {100 * component.sum() / (h * w):.0f}% of the slice, reaching its border: "
             "it accepts nearly everything; narrow it"
         )
-    mask = _fill_small_holes(component, filled, params.fill_holes_px)
+    mask = fill_small_holes(component, filled, params.fill_holes_px)
     retrace = False
     if params.neck_px > 0:
         seed_px = np.zeros_like(mask)
@@ -371,6 +354,14 @@ def rough_outline(
     )
 
 
+def _rejected_region(accepted: np.ndarray, rc: tuple[int, int]) -> np.ndarray:
+    """The 8-connected region of rejected pixels holding ``rc`` (row, col)."""
+    work = (~accepted).astype(np.uint8)
+    ff = np.zeros((work.shape[0] + 2, work.shape[1] + 2), np.uint8)
+    cv2.floodFill(work, ff, (int(rc[1]), int(rc[0])), 2, flags=8)
+    return work == 2
+
+
 def _component(mask: np.ndarray, seed_rc: tuple[int, int]) -> np.ndarray:
     """The 4-connected component of ``mask`` holding ``seed_rc``."""
     work = mask.astype(np.uint8)
@@ -379,7 +370,7 @@ def _component(mask: np.ndarray, seed_rc: tuple[int, int]) -> np.ndarray:
     return work == 2
 
 
-def _fill_small_holes(component: np.ndarray, filled: np.ndarray, max_area: float) -> np.ndarray:
+def fill_small_holes(component: np.ndarray, filled: np.ndarray, max_area: float) -> np.ndarray:
     """Fill the parts of ``filled`` outside ``component`` up to ``max_area`` px each."""
     if max_area <= 0:
         return component

@@ -38,26 +38,16 @@ from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.io.atomic import temporary_path
 from pipeline.io.meshes import (
     EXPORT_FORMATS,
+    export_format_names,
     export_mesh,
     write_label_nrrd,
     write_seg_nrrd,
     write_vtp,
 )
-from pipeline.surface.decimation import (
-    LARGE_MESH_TRIANGLES,
-    PREREDUCED_SEARCH_STEPS,
-    DecimationParams,
-    QuadricSequence,
-    decimate_mesh,
-    prereduce,
-)
-from pipeline.surface.extract import (
-    SurfaceParams,
-    extract_surface,
-    mesh_topology,
-    mesh_volume,
-    surface_distances,
-)
+from pipeline.surface.decimation import DecimationParams, decimate_mesh
+from pipeline.surface.extract import SurfaceParams, extract_surface
+from pipeline.surface.mesh import LARGE_MESH_TRIANGLES, mesh_topology, mesh_volume, surface_distances
+from pipeline.surface.quadric import PREREDUCED_SEARCH_STEPS, QuadricSequence, prereduce
 from pipeline.surface.smoothing import SmoothingParams, smooth_mesh
 from pipeline.surface.volume import MuscleVolume, VolumeParams, crop_mask_stack
 
@@ -233,7 +223,7 @@ def reconstruct(
     ----------
     mask_stack : (K, H, W) array_like of bool
         The muscle's voxels on the study grid: from its outlines
-        (:func:`pipeline.outline.masks.outline_mask_stack`) or a phantom's truth.
+        (:class:`pipeline.outline.masks.MaskSource`) or a phantom's truth.
     affine : (4, 4) array_like
         The study's affine, ``[col, row, k, 1]`` to world mm.
     params : ReconstructParams
@@ -443,7 +433,7 @@ def write_reconstruction(
     formats = tuple(f".{f.lower().lstrip('.')}" for f in export)
     bad = [f for f in formats if f not in EXPORT_FORMATS]
     if bad:
-        raise MuscleBenchError(f"export formats must be among stl, ply, obj, got {', '.join(bad)}")
+        raise MuscleBenchError(f"export formats must be among {', '.join(export_format_names())}, got {', '.join(bad)}")
     missing = [n for n in MESH_NAMES if n not in rec.meshes]
     if missing:
         raise MuscleBenchError(f"reconstruction lacks the {', '.join(missing)} mesh")

@@ -31,7 +31,7 @@ def phantom(phantom_master, tmp_path):
 
 @pytest.fixture
 def truth(phantom):
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     return load_truth(phantom)
 
@@ -245,7 +245,7 @@ def test_threshold_retune_merges_into_the_seed_step(editor, qtbot, phantom, trut
     k = m.seed["slice"]
     seed_click(qtbot, window, ws, m.name, k, m.seed["x"], m.seed["y"])
     first = ws.current_outline(k)
-    ws.threshold_panel.lab_distance.set_value(6.0)
+    ws.threshold_panel.slider("lab", "distance").set_value(6.0)
     ws.threshold_panel.flush()
     qtbot.waitUntil(lambda: ws.current_outline(k).area_px != first.area_px, timeout=10000)
     assert ws.current_outline(k).area_px < first.area_px
@@ -339,7 +339,7 @@ def test_threshold_panel_starts_at_the_pipeline_default(editor):
 
     window, ws = editor
     assert ws.threshold_panel.threshold() == DEFAULT_THRESHOLD
-    assert ws.threshold_panel.lab_distance.value() == DEFAULT_THRESHOLD.distance
+    assert ws.threshold_panel.slider("lab", "distance").value() == DEFAULT_THRESHOLD.distance
 
 
 def test_propagate_and_interpolate_mark_the_strip(editor, qtbot, phantom, truth):
@@ -506,7 +506,7 @@ def test_tendon_colour_click_carries_the_outline_into_the_tendon(small_editor, q
 
     from app.workspaces.slice_editor import load_tendon_colour
     from pipeline.outline.raster import rasterize_tendon
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     window, ws = small_editor
     study = small_phantom_copy
@@ -571,7 +571,7 @@ def test_tendon_colour_click_carries_the_outline_into_the_tendon(small_editor, q
 
 
 def test_tendon_colour_click_on_dark_muscle_changes_nothing(small_editor, qtbot, small_phantom_copy):
-    from pipeline.phantom.generate import load_truth
+    from pipeline.phantom.truth import load_truth
 
     window, ws = small_editor
     study = small_phantom_copy

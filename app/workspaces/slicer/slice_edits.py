@@ -2,8 +2,8 @@
 
 :class:`SliceEdits` is mixed into
 :class:`~app.workspaces.slicer.workspace.SlicerWorkspace`. Slices are added,
-moved, deleted, reversed, auto-placed (:func:`pipeline.slicing.planes.auto_slice`
-in a worker), given tendon values (:func:`pipeline.slicing.planes.tendon_fractions`)
+moved, deleted, reversed, auto-placed (:func:`pipeline.slicing.auto.auto_slice`
+in a worker), given tendon values (:func:`pipeline.slicing.tendon.tendon_fractions`)
 and exported (:func:`pipeline.io.points.write_points`).
 """
 
@@ -123,7 +123,7 @@ class SliceEdits:
             self._push(ReplaceSlicesCommand(self.slice_set, flipped, "Swap origin and insertion"))
 
     def start_auto_slice(self, n_planes: int):
-        """Run :func:`pipeline.slicing.planes.auto_slice` with ``n_planes`` in a worker;
+        """Run :func:`pipeline.slicing.auto.auto_slice` with ``n_planes`` in a worker;
         the result replaces the slices (one undo step) and stays editable."""
         if self.mesh is None:
             show_error(self, "Cannot auto-slice", "no mesh to slice: choose a muscle with a mesh first")
@@ -168,7 +168,7 @@ class SliceEdits:
         if len(self.slice_set) == 0:
             return
         with error_dialog(self, "Cannot measure the tendon", wait_cursor=True):
-            from pipeline.slicing.planes import tendon_fractions
+            from pipeline.slicing.tendon import tendon_fractions
 
             study = self.document.study
             tendon, muscle = self._tendon_masks()
@@ -178,15 +178,16 @@ class SliceEdits:
 
     def _tendon_masks(self):
         from pipeline.io.outlines import list_outlined_muscles
-        from pipeline.outline.masks import outline_mask_stack, tendon_mask_stack
+        from pipeline.outline.masks import OUTLINES, MaskSource
 
         study = self.document.study
         if self.muscle in list_outlined_muscles(study):
-            return tendon_mask_stack(study, self.muscle), outline_mask_stack(study, self.muscle)
-        if self.truth is not None and self.muscle in {m.name for m in self.truth.muscles}:
-            labels = self.truth.labels == self.truth.muscle(self.muscle).label
-            return self.truth.tendon & labels, labels
-        raise MuscleBenchError(f"muscle {self.muscle!r} has no outlines in this study to measure its tendon from")
+            source = MaskSource(study, self.muscle, OUTLINES)
+        elif self.truth is not None and self.muscle in {m.name for m in self.truth.muscles}:
+            source = MaskSource.truth(study, self.muscle, truth=self.truth)
+        else:
+            raise MuscleBenchError(f"muscle {self.muscle!r} has no outlines in this study to measure its tendon from")
+        return source.tendon_masks(), source.muscle_masks()
 
     def export_points(self) -> Path | None:
         """Write ``points/<muscle>.points`` (atomically) and tell the document."""
