@@ -186,3 +186,62 @@ def run(quick: bool = False) -> dict:
         )
         results["large_volume"] = json.loads(done.stdout.strip().splitlines()[-1])
     return results
+
+
+def _large_study(root: Path, *, slices: int = 1000, shape=(1216, 2048), muscle_slices: int = 801) -> tuple[str, int]:
+    """A study.json of ``slices`` 2048 x 1216 slices (no images: reconstruction
+    reads only the outlines) and one muscle outlined on ``muscle_slices`` of
+    them, a spindle up to 120 px in radius. Returns the muscle and its outlined
+    voxel count."""
+    from pipeline.io.outlines import MuscleOutlines, Region, SliceOutline, save_outlines
+    from pipeline.io.study import Study
+
+    study = Study(
+        root=root,
+        name="large",
+        pixel_mm=0.33,
+        slice_spacing_mm=1.0,
+        image_files=[f"images/slice_{k:04d}.png" for k in range(slices)],
+        shape=shape,
+    )
+    root.mkdir(parents=True, exist_ok=True)
+    study.save()
+    first = (slices - muscle_slices) // 2
+    angles = np.linspace(0, 2 * np.pi, 180, endpoint=False)
+    outlined = {}
+    for i in range(muscle_slices):
+        t = (i + 0.5) / muscle_slices
+        radius = 6.0 + 114.0 * np.sin(np.pi * t) ** 0.7
+        cx, cy = 900.0 + 40.0 * t, 600.0 - 30.0 * t
+        ring = np.column_stack([cx + radius * np.cos(angles), cy + 0.8 * radius * np.sin(angles)])
+        outlined[first + i] = SliceOutline([Region(ring)], status="edited", author="bench", time="")
+    save_outlines(study, MuscleOutlines("spindle", outlined))
+    return "spindle", muscle_slices
+
+
+def large_study_case() -> dict:
+    """``reconstruct`` of an 801-slice muscle on a 1000-slice 2048 x 1216 study,
+    from its outlines through the CLI's own code path (mask box, chain, write):
+    seconds and peak resident memory (getrusage). Run in a fresh process (see
+    :func:`run`) so the peak is this case's alone."""
+    from app.cli import main
+
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp) / "large"
+        muscle, n = _large_study(root)
+        rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        t = time.perf_counter()
+        code = main(["reconstruct", str(root), muscle, "--json"])
+        seconds = time.perf_counter() - t
+        import pyvista as pv
+
+        volume = pv.read(root / "meshes" / f"{muscle}_low.vtp").volume
+    return {
+        "study": "1000 slices of 2048 x 1216",
+        "muscle_slices": n,
+        "exit": code,
+        "seconds": seconds,
+        "low_volume_mm3": volume,
+        "rss_before_mb": rss_before,
+        "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    }

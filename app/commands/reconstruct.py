@@ -70,10 +70,10 @@ def _mask_stack(args: argparse.Namespace, study):
         by_name = {m.name: m for m in truth.muscles}
         if args.muscle not in by_name:
             raise UsageError(f"no muscle {args.muscle!r} in the phantom's truth; it has {', '.join(by_name)}")
-        return truth.labels == by_name[args.muscle].label
-    from pipeline.outline.masks import outline_mask_stack
+        return truth.labels == by_name[args.muscle].label, (0, 0, 0)
+    from pipeline.outline.masks import outline_mask_box
 
-    return outline_mask_stack(study, args.muscle)
+    return outline_mask_box(study, args.muscle)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -100,9 +100,9 @@ def run(args: argparse.Namespace) -> int:
             interpolation=args.interpolate,
         )
     export = tuple(f for f in (s.strip() for s in args.export.split(",")) if f)
-    mask = _mask_stack(args, study)
+    mask, origin = _mask_stack(args, study)
     try:
-        rec = reconstruct(mask, study.affine, params)
+        rec = reconstruct(mask, study.affine, params, origin=origin, full_shape=(study.n_slices, *study.shape))
     except ValueError as exc:
         raise UsageError(f"{args.muscle}: {exc}") from exc
     paths = write_reconstruction(study, args.muscle, rec, export=export)

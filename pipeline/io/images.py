@@ -8,6 +8,7 @@ the file.
 
 from __future__ import annotations
 
+import io
 import re
 import warnings
 from dataclasses import dataclass
@@ -17,6 +18,7 @@ import cv2
 import numpy as np
 
 from pipeline.errors import FormatError, MuscleBenchError
+from pipeline.io.validate import MAX_IMAGE_PIXELS, read_bytes
 
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg")
 RAW_SUFFIXES = (".raw", ".rgb")
@@ -39,8 +41,10 @@ class RawLayout:
     planar: bool = True
 
     def __post_init__(self) -> None:
-        if self.width <= 0 or self.height <= 0:
-            raise MuscleBenchError(f"raw size must be positive, got {self.width}x{self.height}")
+        if self.width <= 0 or self.height <= 0 or self.width * self.height > MAX_IMAGE_PIXELS:
+            raise MuscleBenchError(
+                f"raw size must be positive and at most {MAX_IMAGE_PIXELS} pixels, got {self.width}x{self.height}"
+            )
 
     @property
     def nbytes(self) -> int:
@@ -95,12 +99,66 @@ def to_rgb8(image: np.ndarray, *, source: str = "image") -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
+#: Largest image file read, in bytes (an uncompressed 64 M pixel RGBA TIFF).
+MAX_IMAGE_BYTES = 4 * MAX_IMAGE_PIXELS + (1 << 20)
+
+
+def image_header(path: str | Path, data: bytes | None = None) -> tuple[int, int]:
+    """``(width, height)`` of an image file from its header alone, refusing
+    sizes over :data:`~pipeline.io.validate.MAX_IMAGE_PIXELS` (a
+    decompression bomb) before anything is decoded."""
+    from PIL import Image
+
+    if data is None:
+        data = read_bytes(path, limit=MAX_IMAGE_BYTES, what="image file")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            with Image.open(io.BytesIO(data)) as im:
+                width, height = im.size
+    except Image.DecompressionBombError:
+        raise FormatError(
+            path,
+            None,
+            f"expected an image of at most {MAX_IMAGE_PIXELS} pixels, got a far larger one (a decompression bomb?)",
+        ) from None
+    except (OSError, ValueError, SyntaxError):
+        raise FormatError(path, None, "expected a PNG, TIFF or JPEG image, got a file no decoder reads") from None
+    if width * height > MAX_IMAGE_PIXELS or width < 1 or height < 1:
+        raise FormatError(path, None, f"expected an image of 1 to {MAX_IMAGE_PIXELS} pixels, got {width}x{height}")
+    return width, height
+
+
+def verify_image(path: str | Path) -> tuple[int, int]:
+    """Decode the whole image once and return ``(width, height)``.
+
+    A truncated or damaged file is refused here, naming it, instead of
+    failing later on first use.
+    """
+    from PIL import Image
+
+    data = read_bytes(path, limit=MAX_IMAGE_BYTES, what="image file")
+    size = image_header(path, data)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            with Image.open(io.BytesIO(data)) as im:
+                im.load()
+    except (OSError, ValueError, SyntaxError) as exc:
+        raise FormatError(path, None, f"expected a complete image, got a damaged or truncated file ({exc})") from None
+    return size
+
+
 def load_image(path: str | Path) -> np.ndarray:
-    """Load a PNG, TIFF or JPEG file as ``(H, W, 3) uint8`` RGB."""
+    """Load a PNG, TIFF or JPEG file as ``(H, W, 3) uint8`` RGB.
+
+    The size is checked from the header (:func:`image_header`) before the
+    pixels are decoded.
+    """
     path = Path(path)
-    if not path.is_file():
-        raise FormatError(path, None, "no such image file")
-    data = np.fromfile(path, dtype=np.uint8)
+    raw = read_bytes(path, limit=MAX_IMAGE_BYTES, what="image file")
+    image_header(path, raw)
+    data = np.frombuffer(raw, dtype=np.uint8)
     img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
     if img is None:
         raise FormatError(path, None, "expected a PNG, TIFF or JPEG image, got a file no decoder reads")
@@ -128,9 +186,8 @@ def decode_raw_rgb(data: bytes | np.ndarray, layout: RawLayout, *, source: str =
 def load_raw_rgb(path: str | Path, layout: RawLayout) -> np.ndarray:
     """Load a raw 24-bit RGB file (planar or interleaved)."""
     path = Path(path)
-    if not path.is_file():
-        raise FormatError(path, None, "no such raw image file")
-    return decode_raw_rgb(np.fromfile(path, dtype=np.uint8), layout, source=str(path))
+    data = read_bytes(path, limit=max(layout.nbytes, MAX_IMAGE_BYTES), what="raw image file")
+    return decode_raw_rgb(data, layout, source=str(path))
 
 
 def save_png(path: str | Path, image: np.ndarray) -> Path:

@@ -19,7 +19,6 @@ writes ``space origin`` and ``space directions``, and used everywhere.
 
 from __future__ import annotations
 
-import json
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -32,6 +31,17 @@ from pipeline.errors import FormatError, MuscleBenchError
 from pipeline.geometry import WORLD_SPACE
 from pipeline.io.atomic import atomic_write_json
 from pipeline.io.images import RawLayout, load_image, load_raw_rgb, save_png
+from pipeline.io.validate import (
+    MAX_IMAGE_PIXELS,
+    MAX_SLICES,
+    check_version,
+    checked,
+    finite_array,
+    inside,
+    load_json,
+    show,
+    study_folder,
+)
 
 STUDY_FILE = "study.json"
 FORMAT_NAME = "musclebench-study"
@@ -150,9 +160,7 @@ class Study:
 
     # -- folders ----------------------------------------------------------
     def _folder(self, name: str) -> Path:
-        path = self.root / name
-        path.mkdir(parents=True, exist_ok=True)
-        return path
+        return study_folder(self.root, name)
 
     @property
     def outlines_dir(self) -> Path:
@@ -173,8 +181,7 @@ class Study:
     # -- images -----------------------------------------------------------
     def image_path(self, k: int) -> Path:
         self._check_index(k)
-        p = Path(self.image_files[k])
-        return p if p.is_absolute() else self.root / p
+        return inside(self.root, self.image_files[k], source=self.root / STUDY_FILE, what=f"image of slice {k}")
 
     def _check_index(self, k: int) -> None:
         if not 0 <= int(k) < self.n_slices:
@@ -224,60 +231,77 @@ class Study:
 
     @classmethod
     def load(cls, root: str | Path, *, cache_bytes: int = DEFAULT_CACHE_BYTES) -> "Study":
-        """Open the study in folder ``root`` (reads ``study.json`` only)."""
+        """Open the study in folder ``root`` (reads ``study.json`` only).
+
+        Every field is checked before use (:mod:`pipeline.io.validate`): its
+        type, a finite value in range, image sizes and counts within the
+        stated limits, and every image path inside the folder. Opening also
+        finishes or removes what an interrupted save left behind
+        (:func:`pipeline.io.lock.recover`).
+        """
+        from pipeline.io.lock import recover
+
         root = Path(root)
         path = root / STUDY_FILE
         if not path.is_file():
             raise FormatError(path, None, "no study here (study.json is missing)")
-        try:
-            obj = json.loads(path.read_text(encoding="utf-8"))
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise FormatError(path, getattr(exc, "lineno", None), f"expected JSON, got {exc}") from None
+        obj = load_json(path, what="study.json file")
         if not isinstance(obj, dict) or obj.get("format") != FORMAT_NAME:
+            got = obj.get("format") if isinstance(obj, dict) else type(obj).__name__
+            raise FormatError(path, None, f"expected a {FORMAT_NAME} file, got format {show(got)}")
+        check_version(path, obj, FORMAT_VERSION)
+        pixel = checked(path, obj, "pixel_mm", float, lo=1e-4, hi=1e3)
+        spacing = checked(path, obj, "slice_spacing_mm", float, lo=1e-4, hi=1e4)
+        shape = checked(path, obj, "shape", list)
+        if len(shape) != 2 or any(isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 65535 for v in shape):
+            raise FormatError(
+                path, None, f"field 'shape': expected [rows, columns], two whole numbers 1..65535, got {show(shape)}"
+            )
+        if shape[0] * shape[1] > MAX_IMAGE_PIXELS:
+            raise FormatError(
+                path, None, f"field 'shape': expected images of at most {MAX_IMAGE_PIXELS} pixels, got {show(shape)}"
+            )
+        images = checked(path, obj, "images", list)
+        if not 1 <= len(images) <= MAX_SLICES:
+            raise FormatError(path, None, f"field 'images': expected 1 to {MAX_SLICES} image paths, got {len(images)}")
+        for i, rel in enumerate(images):
+            inside(root, rel, source=path, what=f"field 'images' entry {i}")
+        directions = finite_array(path, obj.get("space_directions"), shape=(3, 3), what="field 'space_directions'")
+        origin = finite_array(path, obj.get("space_origin"), shape=(3,), what="field 'space_origin'")
+        if not np.allclose(directions, np.diag([pixel, pixel, -spacing]), atol=1e-9):
             raise FormatError(
                 path,
                 None,
-                f"expected a {FORMAT_NAME} file, got format "
-                f"{obj.get('format') if isinstance(obj, dict) else type(obj).__name__!r}",
+                f"field 'space_directions': {directions.tolist()} disagree with pixel_mm and slice_spacing_mm",
             )
-        if int(obj.get("version", 0)) > FORMAT_VERSION:
-            raise FormatError(
-                path,
-                None,
-                f"expected format version <= {FORMAT_VERSION}, got {obj.get('version')} (made by a newer MuscleBench)",
-            )
-        try:
-            directions = np.asarray(obj["space_directions"], float)
-            origin = np.asarray(obj["space_origin"], float)
-            pixel = float(obj["pixel_mm"])
-            spacing = float(obj["slice_spacing_mm"])
-            for label, value in (("pixel size", pixel), ("slice spacing", spacing)):
-                if not np.isfinite(value) or value <= 0:
-                    raise MuscleBenchError(f"{label} must be a positive number of mm, got {value}")
-            if directions.shape != (3, 3) or origin.shape != (3,) or not np.all(np.isfinite(origin)):
-                raise ValueError("space_directions must be 3x3 and space_origin 3 finite numbers")
-            expected = np.diag([pixel, pixel, -spacing])
-            if not np.allclose(directions, expected, atol=1e-9):
-                raise ValueError(f"space_directions {directions.tolist()} disagree with pixel_mm and slice_spacing_mm")
-            study = cls(
-                root=root,
-                name=str(obj["name"]),
-                pixel_mm=pixel,
-                slice_spacing_mm=spacing,
-                image_files=[str(f) for f in obj["images"]],
-                shape=tuple(obj["shape"]),
-                z0_mm=float(origin[2]),
-                origin_xy_mm=(float(origin[0]), float(origin[1])),
-                synthetic=bool(obj.get("synthetic", False)),
-                raw=RawLayout.from_json(obj["raw"]) if obj.get("raw") else None,
-                thresholds=dict(obj.get("thresholds") or {}),
-                meta=dict(obj.get("meta") or {}),
-                cache_bytes=cache_bytes,
-            )
-        except MuscleBenchError as exc:
-            raise FormatError(path, None, str(exc).split(": ", 1)[-1]) from None
-        except (KeyError, TypeError, ValueError) as exc:
-            raise FormatError(path, None, f"expected a complete study description, got a problem with {exc}") from None
+        raw = checked(path, obj, "raw", dict, default=None)
+        if raw is not None:
+            width = checked(path, raw, "width", int, lo=1, hi=65535, where="raw ")
+            height = checked(path, raw, "height", int, lo=1, hi=65535, where="raw ")
+            layout = checked(path, raw, "layout", str, default="planar", where="raw ")
+            if layout not in ("planar", "interleaved") or [height, width] != shape:
+                raise FormatError(
+                    path,
+                    None,
+                    f"field 'raw': expected a {shape[1]}x{shape[0]} planar or interleaved layout, got {show(raw)}",
+                )
+            raw = RawLayout(width, height, layout == "planar")
+        study = cls(
+            root=root,
+            name=checked(path, obj, "name", str),
+            pixel_mm=pixel,
+            slice_spacing_mm=spacing,
+            image_files=list(images),
+            shape=tuple(shape),
+            z0_mm=float(origin[2]),
+            origin_xy_mm=(float(origin[0]), float(origin[1])),
+            synthetic=checked(path, obj, "synthetic", bool, default=False),
+            raw=raw,
+            thresholds=checked(path, obj, "thresholds", dict, default={}),
+            meta=checked(path, obj, "meta", dict, default={}),
+            cache_bytes=cache_bytes,
+        )
+        recover(study.root)
         return study
 
     @classmethod

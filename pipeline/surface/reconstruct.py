@@ -226,6 +226,8 @@ def reconstruct(
     *,
     progress: Progress | None = None,
     cancelled: Callable[[], bool] | None = None,
+    origin: tuple[int, int, int] = (0, 0, 0),
+    full_shape: tuple[int, ...] | None = None,
 ) -> Reconstruction:
     """Build a muscle's raw, smoothed, high- and low-resolution meshes.
 
@@ -243,6 +245,11 @@ def reconstruct(
     cancelled : callable, optional
         Checked between stages and inside the long loops; when it returns
         True the chain stops with :class:`~pipeline.errors.CancelledError`.
+    origin, full_shape : keyword-only
+        Where ``mask_stack`` lies in the study's stack when it is only the box
+        holding the muscle (:func:`pipeline.outline.masks.outline_mask_box`),
+        so a large study is never held whole (see
+        :func:`pipeline.surface.volume.crop_mask_stack`).
 
     Returns
     -------
@@ -268,7 +275,7 @@ def reconstruct(
     _check_cancel(cancelled, "volume")
     report("volume", 0.0)
     t = time.perf_counter()
-    volume = crop_mask_stack(mask_stack, affine, params=params.volume)
+    volume = crop_mask_stack(mask_stack, affine, params=params.volume, origin=origin, full_shape=full_shape)
     stages = [
         _stage(
             "volume",

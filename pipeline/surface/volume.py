@@ -105,13 +105,21 @@ def check_affine(affine: np.ndarray) -> np.ndarray:
     return a
 
 
-def check_mask_stack(mask_stack: np.ndarray) -> tuple[np.ndarray, list[str]]:
+def check_mask_stack(
+    mask_stack: np.ndarray, *, origin: tuple[int, int, int] = (0, 0, 0), full_shape: tuple[int, ...] | None = None
+) -> tuple[np.ndarray, list[str]]:
     """Check a muscle's mask stack before a surface is built on it.
 
     Parameters
     ----------
     mask_stack : (K, H, W) array_like of bool
         Inside the muscle, slice by slice.
+    origin : (3,) tuple of int, keyword-only
+        ``(k, row, col)`` of ``mask_stack[0, 0, 0]`` in the study's stack when
+        ``mask_stack`` is a box of it (:func:`pipeline.outline.masks.outline_mask_box`).
+    full_shape : (3,) tuple of int, keyword-only
+        The study's stack shape (default: the box is the whole stack); only
+        the box's faces on the stack's border count as the border.
 
     Returns
     -------
@@ -131,6 +139,8 @@ def check_mask_stack(mask_stack: np.ndarray) -> tuple[np.ndarray, list[str]]:
     if mask.ndim != 3:
         raise MuscleBenchError(f"mask stack must be (slices, rows, cols), got shape {mask.shape}")
     mask = mask.astype(bool, copy=False)
+    if mask.size == 0:
+        raise MuscleBenchError("no outlines: the muscle has no pixel on any slice")
     per_slice = mask.reshape(mask.shape[0], -1).any(axis=1)
     outlined = np.flatnonzero(per_slice)
     if outlined.size == 0:
@@ -155,15 +165,18 @@ def check_mask_stack(mask_stack: np.ndarray) -> tuple[np.ndarray, list[str]]:
         pairs = ", ".join(f"{k} and {k + 1}" for k in apart[:5]) + (" ..." if apart.size > 5 else "")
         raise MuscleBenchError(f"the outlines on slices {pairs} do not overlap: the surface would fall apart there")
     warnings = []
+    full = tuple(mask.shape) if full_shape is None else tuple(int(v) for v in full_shape)
+    at_start = [int(o) == 0 for o in origin]
+    at_end = [int(o) + n == f for o, n, f in zip(origin, mask.shape, full)]
     edges = {
-        "first slice": mask[0],
-        "last slice": mask[-1],
-        "top row": mask[:, 0, :],
-        "bottom row": mask[:, -1, :],
-        "left column": mask[:, :, 0],
-        "right column": mask[:, :, -1],
+        "first slice": (at_start[0], mask[0]),
+        "last slice": (at_end[0], mask[-1]),
+        "top row": (at_start[1], mask[:, 0, :]),
+        "bottom row": (at_end[1], mask[:, -1, :]),
+        "left column": (at_start[2], mask[:, :, 0]),
+        "right column": (at_end[2], mask[:, :, -1]),
     }
-    touched = [name for name, face in edges.items() if face.any()]
+    touched = [name for name, (border, face) in edges.items() if border and face.any()]
     if touched:
         warnings.append(
             "the muscle touches the border of the images (" + ", ".join(touched) + "): "
@@ -173,7 +186,12 @@ def check_mask_stack(mask_stack: np.ndarray) -> tuple[np.ndarray, list[str]]:
 
 
 def crop_mask_stack(
-    mask_stack: np.ndarray, affine: np.ndarray, *, params: VolumeParams = VolumeParams()
+    mask_stack: np.ndarray,
+    affine: np.ndarray,
+    *,
+    params: VolumeParams = VolumeParams(),
+    origin: tuple[int, int, int] = (0, 0, 0),
+    full_shape: tuple[int, ...] | None = None,
 ) -> MuscleVolume:
     """Crop a muscle's mask stack to its bounding box plus a margin.
 
@@ -185,6 +203,9 @@ def crop_mask_stack(
         The study's affine, ``[col, row, k, 1]`` to world mm.
     params : VolumeParams
         Margin and shape-based interpolation.
+    origin, full_shape : keyword-only
+        Where ``mask_stack`` lies in the study's stack when it is a box of it
+        (see :func:`check_mask_stack`); the offset returned is in the study.
 
     Returns
     -------
@@ -193,7 +214,7 @@ def crop_mask_stack(
         grid; the world positions of the kept voxels do not change.
     """
     a = check_affine(affine)
-    mask, warnings = check_mask_stack(mask_stack)
+    mask, warnings = check_mask_stack(mask_stack, origin=origin, full_shape=full_shape)
     nz = [np.flatnonzero(mask.any(axis=axes)) for axes in ((1, 2), (0, 2), (0, 1))]
     lo = np.array([idx[0] for idx in nz]) - params.margin
     hi = np.array([idx[-1] for idx in nz]) + params.margin + 1
@@ -205,6 +226,7 @@ def crop_mask_stack(
         box = np.pad(box, pad)
     else:
         box = box.copy()
+    lo = lo + np.asarray(origin, int)
     shift = np.eye(4)
     shift[:3, 3] = lo[::-1]
     cropped = a @ shift

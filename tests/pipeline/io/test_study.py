@@ -69,7 +69,7 @@ def test_bad_study_files_name_the_file(tmp_path):
     obj = json.loads((s.root / "study.json").read_text())
     obj["pixel_mm"] = -1
     (s.root / "study.json").write_text(json.dumps(obj))
-    with pytest.raises(FormatError, match="pixel size must be a positive"):
+    with pytest.raises(FormatError, match="field 'pixel_mm': expected a number from"):
         Study.load(s.root)
     obj["pixel_mm"] = 1
     obj["space_directions"] = [[2, 0, 0], [0, 1, 0], [0, 0, -1]]
