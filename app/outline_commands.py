@@ -25,7 +25,7 @@ from pipeline.io.outlines import (
     apply_edit,
     load_outlines,
     outlines_path,
-    save_outlines,
+    update_outlines,
 )
 
 #: Command ids for ``mergeWith`` (Qt requires a non-negative int).
@@ -71,10 +71,13 @@ class OutlineStore(QObject):
         edit does not start from the slice's current state.
         """
         muscle = edits[0].muscle
-        outlines = self.get(muscle)
-        for edit in reversed(edits) if undo else edits:
-            outlines = apply_edit(outlines, edit, undo=undo)
-        save_outlines(self.study, outlines)
+
+        def change(outlines: MuscleOutlines) -> MuscleOutlines:
+            for edit in reversed(edits) if undo else edits:
+                outlines = apply_edit(outlines, edit, undo=undo)
+            return outlines
+
+        outlines = update_outlines(self.study, muscle, change)
         self._cache[muscle] = (self._stamp(muscle), outlines)
         self.document.outlinesChanged.emit(muscle)
         return outlines

@@ -29,8 +29,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     study = Study.load(args.study)
-    outlines, reports = interpolate_outlines(load_outlines(study, args.muscle), study.shape, pixel_mm=study.pixel_mm)
-    save_outlines(study, outlines)
+    base = load_outlines(study, args.muscle)
+    outlines, reports = interpolate_outlines(base, study.shape, pixel_mm=study.pixel_mm)
+    save_outlines(study, outlines, base=base)
     emit(
         args,
         {"muscle": args.muscle, "slices": reports},

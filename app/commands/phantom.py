@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from app.cli import add_command, add_json_flag, emit
+from pipeline.io.staging import staged_folder
+from pipeline.io.study import Study
 from pipeline.phantom.generate import load_truth, make_phantom_study, phantom_summary
 
 
@@ -40,7 +43,13 @@ def _text(summary: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    study = make_phantom_study(args.out, seed=args.seed, slices=args.slices, size=args.size)
+    out = Path(args.out)
+    if out.is_dir() and any(out.iterdir()):
+        study = make_phantom_study(out, seed=args.seed, slices=args.slices, size=args.size)
+    else:
+        with staged_folder(out) as staging:
+            make_phantom_study(staging, seed=args.seed, slices=args.slices, size=args.size)
+        study = Study.load(out)
     summary = phantom_summary(study, load_truth(study))
     emit(args, summary, lambda: _text(summary))
     return 0

@@ -43,7 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     study = Study.load(args.study)
-    outlines = load_outlines(study, args.muscle)
+    base = outlines = load_outlines(study, args.muscle)
     if args.start not in outlines.slices:
         raise UsageError(f"{args.muscle} has no outline on slice {args.start}; outline it first")
     others = [load_outlines(study, m) for m in list_outlined_muscles(study) if m != args.muscle]
@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         others=others,
         tendon=tendon,
     )
-    save_outlines(study, outlines)
+    save_outlines(study, outlines, base=base)
     result = {"muscle": args.muscle, "slices": reports}
     emit(args, result, lambda: "\n".join(r["message"] for r in reports))
     return 0

@@ -8,12 +8,10 @@ same and update the pixel size and slice spacing accordingly.
 from __future__ import annotations
 
 import shutil
-import struct
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, UnidentifiedImageError
 
 from pipeline.errors import FormatError, MuscleBenchError
 from pipeline.io.images import (
@@ -24,7 +22,9 @@ from pipeline.io.images import (
     load_raw_rgb,
     natural_key,
     save_png,
+    verify_image,
 )
+from pipeline.io.staging import staged_folder
 from pipeline.io.study import Study, is_study
 
 
@@ -89,23 +89,6 @@ def find_sources(src: str | Path, *, raw: bool) -> list[Path]:
     return files
 
 
-def _image_size(path: Path) -> tuple[int, int]:
-    """The (width, height) of image ``path``, checked to be whole.
-
-    PIL's ``verify`` reads every chunk of a PNG without decoding its pixels,
-    so a truncated file is caught at import rather than when it is shown.
-    """
-    try:
-        with Image.open(path) as im:
-            size = im.size
-            im.verify()
-        return size
-    except (OSError, ValueError, SyntaxError, struct.error) as exc:
-        if isinstance(exc, UnidentifiedImageError):  # not a format PIL reads: let the loader decide
-            return tuple(load_image(path).shape[1::-1])
-        raise FormatError(path, None, f"a damaged or incomplete image ({exc})") from None
-
-
 def import_study(
     src: str | Path, out: str | Path, params: ImportParams = ImportParams(), *, name: str | None = None
 ) -> Study:
@@ -113,12 +96,22 @@ def import_study(
 
     Sources are copied unchanged unless ``shrink`` asks for new pixels; raw
     frames are kept raw (the study records their layout) so a 1,000-slice
-    stack imports by copying files.
+    stack imports by copying files. Every image is decoded once on the way
+    (:func:`pipeline.io.images.verify_image`), so a truncated or oversized
+    file is refused here, naming it. The study is built in a hidden sibling
+    folder and renamed to ``out`` when complete: a failed import leaves
+    nothing behind. ``out`` must be new or empty.
     """
     out = Path(out)
     if is_study(out):
         raise MuscleBenchError(f"{out}: a study is already there; choose another folder")
     src = Path(src)
+    with staged_folder(out) as staging:
+        _import_into(src, staging, params, name=name or src.stem)
+    return Study.load(out)
+
+
+def _import_into(src: Path, out: Path, params: ImportParams, *, name: str) -> Study:
     is_raw = params.raw is not None or (src.is_file() and src.suffix.lower() in RAW_SUFFIXES)
     if is_raw and params.raw is None:
         raise MuscleBenchError(f"{src}: raw RGB files need their size: give --raw WIDTHxHEIGHT[:planar|:interleaved]")
@@ -161,7 +154,7 @@ def _copy_images(files: list[Path], out: Path, params: ImportParams, is_raw: boo
                 )
             size = (params.raw.width, params.raw.height)
         else:
-            size = _image_size(path)
+            size = verify_image(path)
         if params.shrink:
             image = load_raw_rgb(path, params.raw) if is_raw else load_image(path)
             image = image[::2, ::2]
@@ -187,7 +180,7 @@ def _copy_images(files: list[Path], out: Path, params: ImportParams, is_raw: boo
 def _new_study(out, src, name, params, is_raw, image_files, shape) -> Study:
     study = Study(
         root=out,
-        name=name or src.stem,
+        name=name,
         pixel_mm=params.study_pixel_mm,
         slice_spacing_mm=params.study_spacing_mm,
         image_files=image_files,

@@ -19,7 +19,6 @@ it; the GUI's undo command wraps the two.
 from __future__ import annotations
 
 import getpass
-import json
 import re
 from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
@@ -30,6 +29,7 @@ import numpy as np
 from pipeline.errors import FormatError, MuscleBenchError
 from pipeline.geometry import ring_signed_area
 from pipeline.io.atomic import atomic_write_json
+from pipeline.io.validate import check_version, checked, finite_array, inside, load_json, show
 
 #: How an outline came to be.
 STATUSES = ("edited", "propagated", "interpolated", "truth", "imported")
@@ -332,66 +332,169 @@ def outlines_to_json(outlines: MuscleOutlines) -> dict:
     }
 
 
-def _region_from_json(obj, where: str) -> Region:
+#: Most slices, regions per slice and vertices per ring an outlines file may hold.
+MAX_OUTLINE_SLICES = 20_000
+MAX_REGIONS = 1_000
+MAX_RING_VERTICES = 1_000_000
+
+
+def _ring_from_json(value, where: str, source) -> np.ndarray:
+    if not isinstance(value, list) or len(value) > MAX_RING_VERTICES:
+        raise FormatError(
+            source, None, f"{where}: expected a list of at most {MAX_RING_VERTICES} [x, y] vertices, got {show(value)}"
+        )
+    return finite_array(source, value, shape=(None, 2), what=where)
+
+
+def _region_from_json(obj, where: str, source) -> Region:
     if not isinstance(obj, dict) or "outer" not in obj:
-        raise ValueError(f"{where}: expected an object with 'outer' and 'holes', got {str(obj)[:60]}")
-    return Region(np.asarray(obj["outer"], float), [np.asarray(h, float) for h in obj.get("holes", [])])
+        raise FormatError(source, None, f"{where}: expected an object with 'outer' and 'holes', got {show(obj)}")
+    holes = checked(source, obj, "holes", list, default=[], where=f"{where} ")
+    if len(holes) > MAX_REGIONS:
+        raise FormatError(source, None, f"{where}: expected at most {MAX_REGIONS} holes, got {len(holes)}")
+    try:
+        return Region(
+            _ring_from_json(obj["outer"], f"{where} outer", source),
+            [_ring_from_json(h, f"{where} hole {i}", source) for i, h in enumerate(holes)],
+        )
+    except FormatError:
+        raise
+    except MuscleBenchError as exc:
+        raise FormatError(source, None, f"{where}: {exc}") from None
+
+
+def _regions(source, s: dict, key: str, where: str) -> list:
+    parts = checked(source, s, key, list, default=[] if key == "tendon" else None, where=f"{where} ")
+    if len(parts) > MAX_REGIONS:
+        raise FormatError(source, None, f"{where} {key}: expected at most {MAX_REGIONS} regions, got {len(parts)}")
+    label = "region" if key == "regions" else "tendon"
+    return [_region_from_json(r, f"{where} {label} {i}", source) for i, r in enumerate(parts)]
 
 
 def outlines_from_json(obj, *, source: str | Path = "outlines") -> MuscleOutlines:
-    """Parse the JSON object written by :func:`outlines_to_json`."""
+    """Parse the JSON object written by :func:`outlines_to_json`.
+
+    Every field is checked (:mod:`pipeline.io.validate`): the version, slice
+    numbers, statuses, and each vertex finite and within
+    :data:`~pipeline.io.validate.MAX_COORDINATE` pixels.
+    """
     if not isinstance(obj, dict) or obj.get("format") != FORMAT_NAME:
         got = obj.get("format") if isinstance(obj, dict) else type(obj).__name__
-        raise FormatError(source, None, f"expected a {FORMAT_NAME} file, got format {got!r}")
-    if int(obj.get("version", 0)) > FORMAT_VERSION:
-        raise FormatError(source, None, f"expected version <= {FORMAT_VERSION}, got {obj.get('version')}")
+        raise FormatError(source, None, f"expected a {FORMAT_NAME} file, got format {show(got)}")
+    check_version(source, obj, FORMAT_VERSION)
+    muscle = checked(source, obj, "muscle", str)
+    raw_slices = checked(source, obj, "slices", dict, default={})
+    if len(raw_slices) > MAX_OUTLINE_SLICES:
+        raise FormatError(source, None, f"expected at most {MAX_OUTLINE_SLICES} slices, got {len(raw_slices)}")
     slices = {}
-    try:
-        for key, s in dict(obj.get("slices") or {}).items():
-            if not re.fullmatch(r"\d+", str(key)):
-                raise ValueError(f"slice key: expected a slice number, got {key!r}")
-            where = f"slice {key}"
-            slices[int(key)] = SliceOutline(
-                regions=[_region_from_json(r, f"{where} region {i}") for i, r in enumerate(s["regions"])],
-                tendon=[_region_from_json(r, f"{where} tendon {i}") for i, r in enumerate(s.get("tendon", []))],
-                status=str(s.get("status", "edited")),
-                author=str(s.get("author", "")),
-                time=str(s.get("time", "")),
+    for key, s in raw_slices.items():
+        if not re.fullmatch(r"\d{1,6}", str(key)):
+            raise FormatError(source, None, f"slice key: expected a slice number, got {show(key)}")
+        where = f"slice {key}"
+        if not isinstance(s, dict):
+            raise FormatError(source, None, f"{where}: expected an object, got {show(s)}")
+        status = checked(source, s, "status", str, default="edited", where=f"{where} ")
+        if status not in STATUSES:
+            raise FormatError(
+                source, None, f"{where} 'status': expected one of {', '.join(STATUSES)}, got {show(status)}"
             )
-        return MuscleOutlines(str(obj["muscle"]), slices)
-    except (KeyError, TypeError, ValueError) as exc:
-        raise FormatError(source, None, f"expected complete outlines, got a problem with {exc}") from None
+        slices[int(key)] = SliceOutline(
+            regions=_regions(source, s, "regions", where),
+            tendon=_regions(source, s, "tendon", where),
+            status=status,
+            author=checked(source, s, "author", str, default="", where=f"{where} "),
+            time=checked(source, s, "time", str, default="", where=f"{where} "),
+        )
+    try:
+        return MuscleOutlines(muscle, slices)
+    except MuscleBenchError as exc:
+        raise FormatError(source, None, str(exc)) from None
 
 
 def load_outlines(study, muscle: str) -> MuscleOutlines:
     """Read ``outlines/<muscle>.json``; no file yet gives empty outlines."""
     path = outlines_path(study, muscle)
-    if not path.is_file():
+    if not path.exists() and not path.is_symlink():
         return MuscleOutlines(muscle, {})
-    try:
-        obj = json.loads(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError as exc:
-        raise FormatError(path, None, f"expected UTF-8 JSON, got {exc}") from None
-    except json.JSONDecodeError as exc:
-        raise FormatError(path, exc.lineno, f"expected JSON, got {exc.msg}") from None
-    outlines = outlines_from_json(obj, source=path)
+    inside(study.root, path.relative_to(study.root).as_posix(), source=path, what="outlines file")
+    outlines = outlines_from_json(load_json(path, what="outlines file"), source=path)
     if outlines.muscle != muscle:
         raise FormatError(path, None, f"expected outlines of {muscle!r}, got {outlines.muscle!r}")
     return outlines
 
 
-def save_outlines(study, outlines: MuscleOutlines) -> Path:
-    """Write ``outlines/<muscle>.json`` atomically (temporary file, then rename)."""
+def _write_outlines(study, outlines: MuscleOutlines) -> Path:
     return atomic_write_json(outlines_path(study, outlines.muscle), outlines_to_json(outlines), indent=None)
 
 
-def commit_edit(study, outlines: MuscleOutlines, edit: OutlineEdit, *, undo: bool = False) -> MuscleOutlines:
-    """Apply (or undo) ``edit`` and save at once: nothing the user did is lost."""
-    result = apply_edit(outlines, edit, undo=undo)
-    save_outlines(study, result)
+def changed_slices(base: MuscleOutlines, outlines: MuscleOutlines) -> dict[int, SliceOutline | None]:
+    """The slices ``outlines`` changed from ``base``: new outline, or ``None`` for a removed one."""
+    changes: dict[int, SliceOutline | None] = {}
+    for k, s in outlines.slices.items():
+        if base.slices.get(k) != s:
+            changes[k] = s
+    for k in base.slices:
+        if k not in outlines.slices:
+            changes[k] = None
+    return changes
+
+
+def update_outlines(study, muscle: str, change) -> MuscleOutlines:
+    """Read-modify-write of ``outlines/<muscle>.json`` under the study's lock.
+
+    ``change(current)`` gets the outlines on disk as they are now (another
+    process may have saved since this one read them) and returns the new
+    outlines, which are written atomically before the lock is released, so
+    two edits never overwrite each other.
+    """
+    from pipeline.io.lock import study_lock
+
+    with study_lock(study.root):
+        current = load_outlines(study, muscle)
+        result = change(current)
+        if result.muscle != muscle:
+            raise MuscleBenchError(f"outlines of {result.muscle!r} cannot be saved as {muscle!r}")
+        _write_outlines(study, result)
     return result
+
+
+def save_outlines(study, outlines: MuscleOutlines, *, base: MuscleOutlines | None = None) -> Path:
+    """Write ``outlines/<muscle>.json`` atomically under the study's lock.
+
+    With ``base`` (the outlines as read before the work that made
+    ``outlines``), only the slices changed since ``base`` are applied, to the
+    file as it is now: work saved meanwhile by another process on other
+    slices is kept. Without ``base`` the file is replaced whole.
+    """
+    if base is None:
+        update_outlines(study, outlines.muscle, lambda current: outlines)
+    else:
+        changes = changed_slices(base, outlines)
+
+        def merge(current: MuscleOutlines) -> MuscleOutlines:
+            slices = dict(current.slices)
+            for k, s in changes.items():
+                if s is None:
+                    slices.pop(k, None)
+                else:
+                    slices[k] = s
+            return MuscleOutlines(outlines.muscle, slices)
+
+        update_outlines(study, outlines.muscle, merge)
+    return outlines_path(study, outlines.muscle)
+
+
+def commit_edit(study, outlines: MuscleOutlines, edit: OutlineEdit, *, undo: bool = False) -> MuscleOutlines:
+    """Apply (or undo) ``edit`` to the outlines on disk and save at once.
+
+    The edit is applied to the file's current state under the study's lock
+    (``outlines`` names the muscle), so another process's saves are kept and
+    returned; an edit whose slice another process changed is refused with a
+    message (see :func:`apply_edit`).
+    """
+    return update_outlines(study, outlines.muscle, lambda current: apply_edit(current, edit, undo=undo))
 
 
 def list_outlined_muscles(study) -> list[str]:
     """Names of the muscles that have an outlines file in ``study``."""
-    return sorted(p.stem for p in study.outlines_dir.glob("*.json") if not p.name.startswith("."))
+    return sorted(p.stem for p in study.outlines_dir.glob("*.json") if not p.name.startswith(".") and p.stem.strip())

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import re
+from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,6 +20,7 @@ import numpy as np
 
 from pipeline.errors import FormatError, MuscleBenchError
 from pipeline.io.atomic import atomic_write_text
+from pipeline.io.validate import MAX_COORDINATE, MAX_POINTS_BYTES, MAX_POINTS_PER_PLANE, decode_text, read_bytes
 
 
 @dataclass
@@ -145,29 +147,45 @@ def crossing_planes(muscle: PointsMuscle) -> list[tuple[int, int]]:
 _KEYWORDS = ("numplanes", "tendon", "offset", "matrix", "centroid", "points")
 _FLOAT_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
 _INT_RE = re.compile(r"\+?\d+", re.ASCII)
+_TOKEN_RE = re.compile(r"\S+")
 _NON_FINITE = {"nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"}
 #: Two points closer than this (mm) count as the same (a loop's closing point).
 _CLOSING_TOL_MM = 1e-6
+#: The smallest cross-section a plane may enclose: a plane below it is refused
+#: (identical or collinear points) instead of giving NaN downstream.
+MIN_PLANE_AREA_MM2 = 1e-6
 
 
 class _Tokens:
-    """Whitespace-separated tokens of a ``.points`` file with their line numbers."""
+    """Whitespace-separated tokens of a ``.points`` file with their line
+    numbers, found one at a time so the file is never held as a token list."""
 
     def __init__(self, path: str, text: str):
         self.path = path
-        self.items: list[tuple[str, int]] = [
-            (tok, lineno) for lineno, line in enumerate(text.split("\n"), start=1) for tok in line.split()
-        ]
-        self.pos = 0
-        self.last_line = self.items[-1][1] if self.items else 1
+        self._text = text
+        self._matches = _TOKEN_RE.finditer(text)
+        self._line = 1
+        self._pos = 0
+        self.last_line = 1
+        self._ahead = self._scan()
+
+    def _scan(self) -> tuple[str, int] | None:
+        m = next(self._matches, None)
+        if m is None:
+            self.last_line = self._line
+            return None
+        self._line += self._text.count("\n", self._pos, m.start())
+        self._pos = m.start()
+        self.last_line = self._line
+        return m.group(), self._line
 
     def peek(self) -> tuple[str, int] | None:
-        return self.items[self.pos] if self.pos < len(self.items) else None
+        return self._ahead
 
     def next(self) -> tuple[str, int] | None:
-        item = self.peek()
+        item = self._ahead
         if item is not None:
-            self.pos += 1
+            self._ahead = self._scan()
         return item
 
     def error(self, item: tuple[str, int] | None, expected: str) -> FormatError:
@@ -198,6 +216,8 @@ def _number(tokens: _Tokens, item: tuple[str, int] | None, what: str) -> float:
     value = float(item[0])
     if not math.isfinite(value):
         raise tokens.error(item, f"a finite number for {what}")
+    if abs(value) > MAX_COORDINATE:
+        raise tokens.error(item, f"a number within +-{MAX_COORDINATE:g} for {what}")
     return value
 
 
@@ -254,7 +274,11 @@ def _read_plane(tokens: _Tokens, first: tuple[str, int]) -> Plane:
     centroid = _numbers(tokens, 3, "centroid", line)
     _, line = _keyword(tokens, ("points",))
     n = _count(tokens, "points", line)
-    coords: list[float] = []
+    if n > MAX_POINTS_PER_PLANE:
+        raise FormatError(
+            tokens.path, line, f"expected at most {MAX_POINTS_PER_PLANE} points in a plane, got 'points {n}'"
+        )
+    coords = array("d")
     while (item := tokens.peek()) is not None and not _is_keyword(item[0]) and len(coords) < 3 * n:
         coords.append(_number(tokens, tokens.next(), f"the {n} points of 'points {n}' (line {line})"))
     if len(coords) < 3 * n:
@@ -265,10 +289,18 @@ def _read_plane(tokens: _Tokens, first: tuple[str, int]) -> Plane:
     item = tokens.peek()
     if item is not None and _is_number(item[0]):
         raise tokens.error(item, f"{n} rows of x y z as 'points {n}' (line {line}) says, or the next plane")
-    points = np.array(coords, float).reshape(n, 3)
-    distinct = n - 1 if n > 1 and np.linalg.norm(points[-1] - points[0]) <= _CLOSING_TOL_MM else n
+    points = np.frombuffer(coords, float).reshape(n, 3).copy()
+    distinct = len(np.unique(np.round(points / _CLOSING_TOL_MM), axis=0)) if n else 0
     if distinct < 3:
         raise FormatError(tokens.path, line, f"expected at least 3 distinct points after 'points', got {distinct}")
+    area = polygon_area_mm2(points)
+    if not area >= MIN_PLANE_AREA_MM2:
+        raise FormatError(
+            tokens.path,
+            line,
+            f"expected points enclosing an area of at least {MIN_PLANE_AREA_MM2:g} mm^2, got {area:.3g} mm^2 "
+            "(the points are identical or in a line)",
+        )
     return Plane(points=points, offset=offset, matrix=matrix, centroid=centroid, tendon=tendon)
 
 
@@ -317,7 +349,7 @@ def parse_points(text: str, *, name: str = "muscle", path: str | Path = "<text>"
         a non-number, NaN or infinity, fewer than 3 points, a missing or
         unknown section, a truncated file or a tendon value outside [0, 1].
     """
-    return PointsMuscle(name=name, planes=_parse(str(path), text))
+    return PointsMuscle(name=name, planes=_parse(str(path), text.removeprefix("\ufeff")))
 
 
 def read_points(path: str | Path) -> PointsMuscle:
@@ -329,18 +361,12 @@ def read_points(path: str | Path) -> PointsMuscle:
     Raises
     ------
     FormatError
-        When the file cannot be read, is not UTF-8 text, or breaks the format.
+        When the file cannot be read, is not a regular file, is larger than
+        :data:`~pipeline.io.validate.MAX_POINTS_BYTES`, is not UTF-8 text (a
+        byte-order mark is allowed), or breaks the format.
     """
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise FormatError(path, None, f"expected a readable .points file, got {exc.strerror or exc}") from exc
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        raise FormatError(path, line, f"expected UTF-8 text, got byte 0x{data[exc.start]:02x}") from exc
+    text = decode_text(path, read_bytes(path, limit=MAX_POINTS_BYTES, what=".points file"))
     return parse_points(text, name=path.stem, path=path)
 
 
@@ -405,6 +431,11 @@ def _check_plane(muscle: str, index: int, plane: Plane) -> None:
             raise MuscleBenchError(f"{where}: expected finite {attr}, got NaN or infinity")
     if len(plane.points) < 3:
         raise MuscleBenchError(f"{where}: expected at least 3 points, got {len(plane.points)}")
+    if len(plane.points) > MAX_POINTS_PER_PLANE:
+        raise MuscleBenchError(f"{where}: expected at most {MAX_POINTS_PER_PLANE} points, got {len(plane.points)}")
+    for attr in ("points", "offset", "matrix", "centroid"):
+        if np.abs(np.asarray(getattr(plane, attr), float)).max() > MAX_COORDINATE:
+            raise MuscleBenchError(f"{where}: expected {attr} within +-{MAX_COORDINATE:g}, got a larger number")
     if not (math.isfinite(plane.tendon) and 0.0 <= plane.tendon <= 1.0):
         raise MuscleBenchError(f"{where}: expected a tendon value between 0 and 1, got {plane.tendon}")
 

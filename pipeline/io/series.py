@@ -16,6 +16,7 @@ from xml.sax.saxutils import quoteattr
 from pipeline.errors import MuscleBenchError
 from pipeline.io.atomic import atomic_write_text
 from pipeline.io.meshes import write_vtp
+from pipeline.io.staging import staged_folder
 
 
 def safe_stem(name: str) -> str:
@@ -70,9 +71,18 @@ def write_series(
     -------
     Path
         The ``.pvd`` index; frames are ``<part>_<frame:04d>.vtp`` beside it.
+
+    The series appears whole or not at all (:func:`pipeline.io.staging.staged_folder`):
+    ``folder`` must be new, empty, or hold only a previous series, which the
+    new one replaces.
     """
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    with staged_folder(folder, replaces=(".vtp", ".pvd")) as staging:
+        _write_frames(staging, stem, times, frames)
+    return folder / f"{safe_stem(stem)}.pvd"
+
+
+def _write_frames(folder: Path, stem: str, times: Sequence[float], frames) -> Path:
     entries = []
     count = 0
     for k, (time, parts) in enumerate(zip(times, frames)):

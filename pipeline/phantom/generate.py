@@ -51,7 +51,6 @@ The recipe (names, sizes, colours) is ``resources/phantom_recipe.json``.
 from __future__ import annotations
 
 import io
-import json
 import zipfile
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -64,6 +63,7 @@ from scipy import ndimage
 from pipeline.errors import FormatError, MuscleBenchError
 from pipeline.io.atomic import atomic_write_bytes, atomic_write_json
 from pipeline.io.study import Study
+from pipeline.io.validate import load_json, load_npz_arrays
 
 TRUTH_FORMAT = "musclebench-phantom-truth"
 TRUTH_VERSION = 1
@@ -1277,10 +1277,7 @@ def load_truth(study: Study) -> PhantomTruth:
         raise FormatError(
             path, None, f"expected the truth of a phantom study, got no {MUSCLES_FILE} (is {study.name!r} a phantom?)"
         )
-    try:
-        obj = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FormatError(path, getattr(exc, "lineno", None), f"expected JSON, got {exc}") from None
+    obj = load_json(path, what="phantom truth file")
     if not isinstance(obj, dict) or obj.get("format") != TRUTH_FORMAT:
         raise FormatError(
             path, None, f"expected a {TRUTH_FORMAT} file, got {obj.get('format') if isinstance(obj, dict) else obj!r}"
@@ -1303,19 +1300,16 @@ def load_truth(study: Study) -> PhantomTruth:
             )
             for e in obj["muscles"]
         ]
-    except (KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
         raise FormatError(path, None, f"expected a complete phantom description, got a problem with {exc}") from None
     labels_path = folder / LABELS_FILE
-    try:
-        with np.load(labels_path, allow_pickle=False) as npz:
-            labels, tendon, tissue = npz["labels"], npz["tendon"].astype(bool), npz["tissue"]
-    except FileNotFoundError:
-        raise FormatError(labels_path, None, "expected the phantom's label images, got no file") from None
-    except (KeyError, ValueError, OSError, zipfile.BadZipFile) as exc:
-        raise FormatError(labels_path, None, f"expected labels, tendon and tissue arrays, got {exc}") from None
-    expected = (study.n_slices, *study.shape)
-    if labels.shape != expected or tendon.shape != expected or tissue.shape != expected:
-        raise FormatError(labels_path, None, f"expected arrays of shape {expected}, got {labels.shape}")
+    arrays = load_npz_arrays(
+        labels_path,
+        ("labels", "tendon", "tissue"),
+        shape=(study.n_slices, *study.shape),
+        dtypes={"labels": ("uint8",), "tendon": ("bool", "uint8"), "tissue": ("uint8",)},
+    )
+    labels, tendon, tissue = arrays["labels"], arrays["tendon"].astype(bool), arrays["tissue"]
     return PhantomTruth(
         labels=labels, tendon=tendon, tissue=tissue, muscles=muscles, anatomy=anatomy, seed=int(obj.get("seed", 0))
     )

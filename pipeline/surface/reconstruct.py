@@ -36,6 +36,7 @@ import pyvista as pv
 
 from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.io.atomic import temporary_path
+from pipeline.io.lock import commit_renames, study_lock
 from pipeline.io.meshes import (
     EXPORT_FORMATS,
     export_mesh,
@@ -434,10 +435,12 @@ def write_reconstruction(
     Writes ``<muscle>_raw.vtp``, ``_smoothed``, ``_high`` and ``_low`` (each
     with the parameters and reports of its stages in the field data), the
     label volume as ``<muscle>.seg.nrrd`` and ``<muscle>.nrrd``, and the low
-    mesh in every ``export`` format (``"stl"``, ``"ply"``, ``"obj"``). Every
-    file goes to a temporary name first; only when all are written are they
-    renamed into place, and on any error or cancel the temporaries are
-    removed, so nothing is left half-way.
+    mesh in every ``export`` format (``"stl"``, ``"ply"``, ``"obj"``). Under
+    the study's write lock, every file goes to a temporary name first; only
+    when all are written are they renamed into place as one set behind a
+    journal (:func:`pipeline.io.lock.commit_renames`), so a crash at any
+    moment leaves the old set or the new one once the study is opened again;
+    on any error or cancel the temporaries are removed.
 
     Returns
     -------
@@ -459,6 +462,15 @@ def write_reconstruction(
     for f in formats:
         targets[f[1:]] = folder / f"{muscle}_low{f}"
     staged: list[tuple[Path, Path]] = []
+    with study_lock(study.root):
+        _stage_files(rec, muscle, targets, formats, staged, cancelled)
+        commit_renames(folder, staged)
+    return targets
+
+
+def _stage_files(rec, muscle, targets, formats, staged, cancelled) -> None:
+    """Write every file of the set to a temporary name, listed in ``staged``;
+    on any error or cancel the temporaries are removed."""
     try:
         for name in MESH_NAMES:
             _check_cancel(cancelled, f"writing {name}")
@@ -482,9 +494,6 @@ def write_reconstruction(
         for tmp, _ in staged:
             tmp.unlink(missing_ok=True)
         raise
-    for tmp, target in staged:
-        os.replace(tmp, target)
-    return targets
 
 
 def _temporary_named(path: Path, suffix: str) -> Path:
