@@ -44,13 +44,45 @@ class UsageError(MuscleBenchError):
 
 
 def emit(args: argparse.Namespace, obj: dict[str, Any], text: str | Callable[[], str] | None = None) -> None:
-    """Print ``obj`` as one JSON object with ``--json``, else ``text``."""
-    if getattr(args, "json", False):
-        print(json.dumps(obj, default=_json_default))
-    elif text is not None:
-        print(text() if callable(text) else text)
+    """Print ``obj`` as one JSON object with ``--json``, else ``text``.
+
+    The JSON is always valid: a NaN or infinity becomes ``null`` and is named
+    in a warning on stderr (:func:`finite_json`).
+    """
+    if getattr(args, "json", False) or text is None:
+        clean, bad = finite_json(obj)
+        for where in bad:
+            print(
+                f"musclebench {args.command}: warning: {where} is not a finite number; written as null", file=sys.stderr
+            )
+        print(json.dumps(clean, default=_json_default, allow_nan=False, indent=None if args.json else 2))
     else:
-        print(json.dumps(obj, indent=2, default=_json_default))
+        print(text() if callable(text) else text)
+
+
+def finite_json(obj: Any, where: str = "") -> tuple[Any, list[str]]:
+    """``obj`` with every non-finite number replaced by ``None``, and the
+    paths (``files[0].planes[2].area_mm2``) of those replaced."""
+    import math
+
+    bad: list[str] = []
+    value = _json_default(obj) if type(obj).__module__ == "numpy" else obj
+    if isinstance(value, float) and not math.isfinite(value):
+        return None, [where or "the result"]
+    if isinstance(value, dict):
+        out = {}
+        for k, v in value.items():
+            out[k], more = finite_json(v, f"{where}.{k}" if where else str(k))
+            bad += more
+        return out, bad
+    if isinstance(value, (list, tuple)):
+        out = []
+        for i, v in enumerate(value):
+            item, more = finite_json(v, f"{where}[{i}]")
+            out.append(item)
+            bad += more
+        return out, bad
+    return value, bad
 
 
 def _json_default(value: Any) -> Any:

@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
+import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -463,20 +464,21 @@ def write_reconstruction(
         targets[f[1:]] = folder / f"{muscle}_low{f}"
     staged: list[tuple[Path, Path]] = []
     with study_lock(study.root):
-        _stage_files(rec, muscle, targets, formats, staged, cancelled)
+        _stage_files(rec, muscle, targets, formats, staged, cancelled, uuid.uuid4().hex)
         commit_renames(folder, staged)
     return targets
 
 
-def _stage_files(rec, muscle, targets, formats, staged, cancelled) -> None:
+def _stage_files(rec, muscle, targets, formats, staged, cancelled, set_id: str) -> None:
     """Write every file of the set to a temporary name, listed in ``staged``;
-    on any error or cancel the temporaries are removed."""
+    on any error or cancel the temporaries are removed. Each mesh's metadata
+    carries ``set_id``, the same for the meshes of one reconstruction."""
     try:
         for name in MESH_NAMES:
             _check_cancel(cancelled, f"writing {name}")
             tmp = temporary_path(targets[name])
             staged.append((tmp, targets[name]))
-            write_vtp(tmp, rec.meshes[name], rec.metadata(name, muscle=muscle))
+            write_vtp(tmp, rec.meshes[name], rec.metadata(name, muscle=muscle, set=set_id))
         _check_cancel(cancelled, "writing the label volume")
         mask = rec.volume.mask
         tmp = _temporary_named(targets["segmentation"], ".seg.nrrd")
