@@ -364,7 +364,10 @@ def _region_from_json(obj, where: str, source) -> Region:
 
 
 def _regions(source, s: dict, key: str, where: str) -> list:
-    parts = checked(source, s, key, list, default=[] if key == "tendon" else None, where=f"{where} ")
+    if key == "tendon":
+        parts = checked(source, s, key, list, default=[], where=f"{where} ")
+    else:
+        parts = checked(source, s, key, list, where=f"{where} ")
     if len(parts) > MAX_REGIONS:
         raise FormatError(source, None, f"{where} {key}: expected at most {MAX_REGIONS} regions, got {len(parts)}")
     label = "region" if key == "regions" else "tendon"
