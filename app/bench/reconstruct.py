@@ -8,11 +8,16 @@ with pass band 0.01 over 20 iterations, decimate-pro to the same triangle
 count as the default low mesh). It prints each chain's time, the ratios to
 Slicer's, and each final mesh's distances to the true surface. Then the
 default chain on a synthetic 800 x 800 x 240 muscle volume, in a fresh
-process: time and peak resident memory (getrusage).
+process: time and peak resident memory (getrusage). Last, an 801-slice muscle
+outlined on a 1000-slice 2048 x 1216 study, reconstructed from the muscle's
+box of the stack (the CLI's path) and, as the baseline, from the whole mask
+stack, each in a fresh process (:func:`large_study_comparison`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import resource
 import tempfile
 import time
@@ -185,6 +190,7 @@ def run(quick: bool = False) -> dict:
             cwd=Path(__file__).resolve().parents[2],
         )
         results["large_volume"] = json.loads(done.stdout.strip().splitlines()[-1])
+        results["large_study"] = large_study_comparison()
     return results
 
 
@@ -219,19 +225,33 @@ def _large_study(root: Path, *, slices: int = 1000, shape=(1216, 2048), muscle_s
     return "spindle", muscle_slices
 
 
-def large_study_case() -> dict:
+def large_study_case(*, whole_stack: bool = False) -> dict:
     """``reconstruct`` of an 801-slice muscle on a 1000-slice 2048 x 1216 study,
-    from its outlines through the CLI's own code path (mask box, chain, write):
-    seconds and peak resident memory (getrusage). Run in a fresh process (see
-    :func:`run`) so the peak is this case's alone."""
+    from its outlines: seconds and peak resident memory (``VmHWM``).
+
+    By default through the CLI's own code path (the muscle's box of the
+    stack, :func:`pipeline.outline.masks.outline_mask_box`); with
+    ``whole_stack`` the baseline, the whole ``(1000, 1216, 2048)`` mask stack.
+    Run in a fresh process (see :func:`run`) so the peak is this case's alone.
+    """
     from app.cli import main
 
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp) / "large"
         muscle, n = _large_study(root)
-        rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        rss_before = _hwm_mb()
         t = time.perf_counter()
-        code = main(["reconstruct", str(root), muscle, "--json"])
+        if whole_stack:
+            from pipeline.io.study import Study
+            from pipeline.outline.masks import outline_mask_stack
+            from pipeline.surface.reconstruct import reconstruct, write_reconstruction
+
+            study = Study.load(root)
+            write_reconstruction(study, muscle, reconstruct(outline_mask_stack(study, muscle), study.affine))
+            code = 0
+        else:
+            with contextlib.redirect_stdout(io.StringIO()):
+                code = main(["reconstruct", str(root), muscle, "--json"])
         seconds = time.perf_counter() - t
         import pyvista as pv
 
@@ -239,9 +259,51 @@ def large_study_case() -> dict:
     return {
         "study": "1000 slices of 2048 x 1216",
         "muscle_slices": n,
+        "route": "whole stack" if whole_stack else "muscle box",
         "exit": code,
         "seconds": seconds,
         "low_volume_mm3": volume,
         "rss_before_mb": rss_before,
-        "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "max_rss_mb": _hwm_mb(),
+    }
+
+
+def _hwm_mb() -> float:
+    """Peak resident memory of this process (``VmHWM``, which starts afresh
+    at exec, unlike ``ru_maxrss``)."""
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmHWM"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def _fresh(code: str) -> dict:
+    """The JSON a fresh Python process prints last for ``code``."""
+    import json
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=Path(__file__).resolve().parents[2],
+    )
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def large_study_comparison() -> dict:
+    """The large study by the muscle's box against the whole stack, each in a
+    fresh process of this run: both figures and the ratios."""
+    pre = "import json; from app.bench.reconstruct import large_study_case as c; "
+    box = _fresh(pre + "print(json.dumps(c()))")
+    whole = _fresh(pre + "print(json.dumps(c(whole_stack=True)))")
+    return {
+        "box": box,
+        "whole_stack": whole,
+        "time_ratio_box_to_whole": box["seconds"] / whole["seconds"],
+        "memory_ratio_box_to_whole": box["max_rss_mb"] / whole["max_rss_mb"],
+        "same_volume": abs(box["low_volume_mm3"] - whole["low_volume_mm3"]) <= 1e-6 * whole["low_volume_mm3"],
     }

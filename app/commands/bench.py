@@ -25,6 +25,8 @@ BENCHMARKS = {
     "batch": "app.bench.batch",
     "skeleton": "app.bench.skeleton",
     "startup": "app.bench.startup",
+    "points": "app.bench.points",
+    "fuzz": "app.bench.fuzz",
 }
 
 

@@ -218,3 +218,47 @@ def test_sigkill_during_reconstruct_leaves_one_whole_set(small_phantom_copy):
         assert left == [], f"killed {delay} s into writing: left {left}"
     print(f"reconstruct SIGKILL: {kills} kills while writing, {len(seen)} complete sets seen, 0 mixed, 0 left over")
     assert kills >= 3
+
+
+_SAVER = """
+import sys
+from pipeline.io.outlines import MuscleOutlines, OutlineEdit, commit_edit
+from pipeline.io.study import Study
+from pipeline.outline.raster import outline_from_mask
+import numpy as np
+study = Study.load(sys.argv[1])
+mask = np.zeros(study.shape, bool)
+mask[5:15, 5:15] = True
+outline = outline_from_mask(mask)
+for k in range(int(sys.argv[2]), study.n_slices):
+    commit_edit(study, MuscleOutlines("m"), OutlineEdit("m", k, None, outline, "add"))
+    print(k, flush=True)
+"""
+
+
+@pytest.mark.slow
+def test_sigkill_during_outline_saves_loses_no_saved_edit(tmp_path):
+    """Kill a process saving one edit after another: every edit it reported
+    saved is in the file, the file always parses, and the next open removes
+    the temporary files the kills left once they are stale."""
+    root = tmp_path / "study"
+    Study.create(root, "s", [np.zeros((20, 20, 3), np.uint8)] * 400, pixel_mm=1, slice_spacing_mm=1)
+    saved: list[int] = []
+    for delay in (0.3, 0.5, 0.8, 1.2):
+        start = max(saved, default=-1) + 1
+        proc = subprocess.Popen(
+            [sys.executable, "-c", _SAVER, str(root), str(start)], env=ENV, stdout=subprocess.PIPE, text=True
+        )
+        assert proc.stdout.readline()  # started saving
+        time.sleep(delay)
+        proc.send_signal(signal.SIGKILL)
+        out, _ = proc.communicate()
+        saved += [start] + [int(v) for v in out.split()]
+        study = Study.load(root)
+        assert set(saved) <= set(load_outlines(study, "m").slices)
+    temps = [p for p in (root / "outlines").iterdir() if p.name.startswith(".")]
+    for p in temps:
+        os.utime(p, (time.time() - 3600, time.time() - 3600))
+    Study.load(root)
+    assert [p.name for p in (root / "outlines").iterdir() if p.name.startswith(".")] == []
+    print(f"outline saves: 4 kills, {len(saved)} saved edits, 0 lost, {len(temps)} temporaries removed on open")
