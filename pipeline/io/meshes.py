@@ -144,12 +144,17 @@ def _nrrd_geometry(mask: np.ndarray, affine: np.ndarray) -> tuple[np.ndarray, di
     return np.ascontiguousarray(m.astype(np.uint8).transpose(2, 1, 0)), header
 
 
+#: gzip level of label volumes: level 9 costs twenty times level 3's time on
+#: a large mask for a file half the size.
+NRRD_GZIP_LEVEL = 3
+
+
 def _write_nrrd(path: Path, data: np.ndarray, header: dict) -> Path:
     import nrrd
 
     tmp = temporary_path(path)
     try:
-        nrrd.write(str(tmp), data, header, index_order="F")
+        nrrd.write(str(tmp), data, header, index_order="F", compression_level=NRRD_GZIP_LEVEL)
         return _replace_into(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)

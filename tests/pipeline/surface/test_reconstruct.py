@@ -45,6 +45,7 @@ def spindle():
 
 class FakeStudy:
     def __init__(self, root):
+        self.root = root
         self.meshes_dir = root / "meshes"
         self.meshes_dir.mkdir()
 
