@@ -193,6 +193,13 @@ def session_holder_text(holder: dict | None) -> str:
     return _holder_text(holder)
 
 
+def check_writable(study) -> None:
+    """Refuse to write into a study opened read-only (its ``read_only`` says why)."""
+    reason = getattr(study, "read_only", "")
+    if reason:
+        raise MuscleBenchError(f"{study.root}: open read-only, nothing is saved ({reason})")
+
+
 # -- output sets ---------------------------------------------------------------
 def commit_renames(folder: str | Path, renames: list[tuple[Path, Path]]) -> None:
     """Rename every ``(temporary, target)`` pair in ``folder`` as one set.

@@ -450,8 +450,9 @@ def update_outlines(study, muscle: str, change) -> MuscleOutlines:
     outlines, which are written atomically before the lock is released, so
     two edits never overwrite each other.
     """
-    from pipeline.io.lock import study_lock
+    from pipeline.io.lock import check_writable, study_lock
 
+    check_writable(study)
     with study_lock(study.root):
         current = load_outlines(study, muscle)
         result = change(current)

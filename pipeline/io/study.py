@@ -107,6 +107,8 @@ class Study:
     meta: dict = field(default_factory=dict)
     cache_bytes: int = DEFAULT_CACHE_BYTES
     origin_xy_mm: tuple[float, float] = (0.0, 0.0)
+    #: Why this study may not be written (another window is editing it), or "".
+    read_only: str = ""
 
     def __post_init__(self) -> None:
         self.root = Path(self.root)
@@ -227,6 +229,9 @@ class Study:
 
     def save(self) -> Path:
         """Write ``study.json`` atomically."""
+        from pipeline.io.lock import check_writable
+
+        check_writable(self)
         return atomic_write_json(self.root / STUDY_FILE, self.to_json())
 
     @classmethod

@@ -37,7 +37,7 @@ import pyvista as pv
 
 from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.io.atomic import temporary_path
-from pipeline.io.lock import commit_renames, study_lock
+from pipeline.io.lock import check_writable, commit_renames, study_lock
 from pipeline.io.meshes import (
     EXPORT_FORMATS,
     export_mesh,
@@ -463,6 +463,7 @@ def write_reconstruction(
     for f in formats:
         targets[f[1:]] = folder / f"{muscle}_low{f}"
     staged: list[tuple[Path, Path]] = []
+    check_writable(study)
     with study_lock(study.root):
         _stage_files(rec, muscle, targets, formats, staged, cancelled, uuid.uuid4().hex)
         commit_renames(folder, staged)

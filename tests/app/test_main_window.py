@@ -392,3 +392,32 @@ def test_start_up_imports_no_3d_library(gradient_study, tmp_path):
     )
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.split("\n")[-2] == "5 []"
+
+
+def test_second_window_on_a_study_is_read_only_with_a_banner(qtbot, gradient_study):
+    import os
+
+    from pipeline.errors import MuscleBenchError
+    from pipeline.io.outlines import MuscleOutlines, Region, SliceOutline, load_outlines, save_outlines
+    from pipeline.io.study import Study
+
+    first = MainWindow(gradient_study)
+    qtbot.addWidget(first)
+    assert first.document.read_only == ""
+    second = MainWindow(Study.load(gradient_study.root))
+    qtbot.addWidget(second)
+    second.show()
+    qtbot.waitExposed(second)
+    assert f"pid {os.getpid()}" in second.document.read_only
+    assert second.read_only_banner.isVisible() and "Read-only" in second.read_only_banner.text()
+    assert "[read-only]" in second.windowTitle()
+    square = SliceOutline([Region(np.array([[1.0, 1.0], [9.0, 1.0], [9.0, 9.0], [1.0, 9.0]]))])
+    with pytest.raises(MuscleBenchError, match="read-only"):
+        save_outlines(second.document.study, MuscleOutlines("m", {0: square}))
+    assert load_outlines(gradient_study, "m").slices == {}
+    first.close()
+    third = MainWindow(Study.load(gradient_study.root))
+    qtbot.addWidget(third)
+    assert third.document.read_only == ""
+    save_outlines(third.document.study, MuscleOutlines("m", {0: square}))
+    assert list(load_outlines(gradient_study, "m").slices) == [0]
