@@ -2,9 +2,10 @@
 
 A library of 300 planes of 4,096 points (the most a plane may hold) is
 written once; then, each in a fresh process, ``points info --json`` on it and,
-as the baseline, reading the file's text alone. It prints both peaks
-(``VmHWM``, which starts afresh at exec), their ratios to the file size and
-the seconds.
+as baselines, reading the file's text alone and importing the CLI alone. It
+prints the peaks (``VmHWM``, which starts afresh at exec), their ratios to
+the file size (``info_above_imports_to_file``: what reading costs beyond the
+program itself) and the seconds.
 """
 
 from __future__ import annotations
@@ -29,6 +30,10 @@ if sys.argv[2] == "info":
     with contextlib.redirect_stdout(io.StringIO()) as out:
         code = main(["points", "info", sys.argv[1], "--json"])
     planes = len(json.loads(out.getvalue())["files"][0]["planes"])
+elif sys.argv[2] == "imports":
+    from app.cli import build_parser
+    build_parser()
+    code, planes = 0, None
 else:
     from pipeline.io.validate import MAX_POINTS_BYTES, decode_text, read_bytes
     text = decode_text(sys.argv[1], read_bytes(sys.argv[1], limit=MAX_POINTS_BYTES))
@@ -72,10 +77,13 @@ def run(quick: bool = False) -> dict:
         size_mb = _library(path, planes=60 if quick else 300) / 2**20
         info = _probe(path, "info")
         text = _probe(path, "text")
+        imports = _probe(path, "imports")
     return {
         "file_mb": size_mb,
         "info": info,
         "text_only": text,
+        "imports_only": imports,
+        "info_above_imports_to_file": (info["peak_mb"] - imports["peak_mb"]) / size_mb,
         "info_peak_to_file": info["peak_mb"] / size_mb,
         "info_growth_to_file": (info["peak_mb"] - info["start_mb"]) / size_mb,
         "text_only_peak_to_file": text["peak_mb"] / size_mb,

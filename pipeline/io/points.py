@@ -148,6 +148,11 @@ _KEYWORDS = ("numplanes", "tendon", "offset", "matrix", "centroid", "points")
 _FLOAT_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
 _INT_RE = re.compile(r"\+?\d+", re.ASCII)
 _TOKEN_RE = re.compile(r"\S+")
+#: Where a run of numbers ends: any letter but the exponent's ``e`` (every keyword starts with one).
+_LETTER_RE = re.compile(r"[A-DF-Za-df-z]")
+_NUMBERS_RE = re.compile(
+    r"(?:[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)(?: [+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)*", re.ASCII
+)
 _NON_FINITE = {"nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"}
 #: Two points closer than this (mm) count as the same (a loop's closing point).
 _CLOSING_TOL_MM = 1e-6
@@ -181,6 +186,31 @@ class _Tokens:
 
     def peek(self) -> tuple[str, int] | None:
         return self._ahead
+
+    def number_block(self, count: int) -> np.ndarray | None:
+        """The next ``count`` tokens as floats, read in one pass when they are
+        exactly ``count`` well-formed finite numbers within bounds followed by
+        a keyword or the end; else ``None`` with nothing consumed (the caller
+        reads them one by one to name the bad one)."""
+        if self._ahead is None:
+            return None
+        start = self._pos
+        found = _LETTER_RE.search(self._text, start)
+        end = found.start() if found else len(self._text)
+        if end < len(self._text) and not self._text[end - 1].isspace():
+            return None
+        chunk = self._text[start:end]
+        parts = chunk.split()
+        if len(parts) != count or not _NUMBERS_RE.fullmatch(" ".join(parts)):
+            return None
+        values = np.array(parts, dtype=float)
+        if not np.all(np.abs(values) <= MAX_COORDINATE):
+            return None
+        line = self._line + chunk.count("\n")
+        self._matches = _TOKEN_RE.finditer(self._text, end)
+        self._pos, self._line = end, line
+        self._ahead = self._scan()
+        return values
 
     def next(self) -> tuple[str, int] | None:
         item = self._ahead
@@ -278,6 +308,9 @@ def _read_plane(tokens: _Tokens, first: tuple[str, int]) -> Plane:
         raise FormatError(
             tokens.path, line, f"expected at most {MAX_POINTS_PER_PLANE} points in a plane, got 'points {n}'"
         )
+    block = tokens.number_block(3 * n)
+    if block is not None:
+        return _plane(tokens, line, block.reshape(n, 3), offset, matrix, centroid, tendon)
     coords = array("d")
     while (item := tokens.peek()) is not None and not _is_keyword(item[0]) and len(coords) < 3 * n:
         coords.append(_number(tokens, tokens.next(), f"the {n} points of 'points {n}' (line {line})"))
@@ -289,8 +322,14 @@ def _read_plane(tokens: _Tokens, first: tuple[str, int]) -> Plane:
     item = tokens.peek()
     if item is not None and _is_number(item[0]):
         raise tokens.error(item, f"{n} rows of x y z as 'points {n}' (line {line}) says, or the next plane")
-    points = np.frombuffer(coords, float).reshape(n, 3).copy()
-    distinct = len(np.unique(np.round(points / _CLOSING_TOL_MM), axis=0)) if n else 0
+    return _plane(tokens, line, np.frombuffer(coords, float).reshape(n, 3).copy(), offset, matrix, centroid, tendon)
+
+
+def _plane(tokens: _Tokens, line: int, points: np.ndarray, offset, matrix, centroid, tendon: float) -> Plane:
+    """The plane of ``points`` (read after 'points' on ``line``), refused when degenerate."""
+    n = len(points)
+    # a few points may repeat (a closing point); many points are degenerate only with no area (below)
+    distinct = len(np.unique(np.round(points / _CLOSING_TOL_MM), axis=0)) if n <= 64 else n
     if distinct < 3:
         raise FormatError(tokens.path, line, f"expected at least 3 distinct points after 'points', got {distinct}")
     area = polygon_area_mm2(points)
