@@ -483,6 +483,13 @@ def cli_case(tmp: Path, examples: int) -> Tally:
         ["bench", "nothing"],
     ):
         attempt(tally, lambda: main(argv), argv)
+    for csv_file, mesh_file in zip(
+        _special_files(tmp / "special-csv", "k.csv"), _special_files(tmp / "special-mesh", "m.vtp")
+    ):
+        argv = ["model", str(library), "--trajectory", str(csv_file), "--frames", "2", "--json"]
+        attempt(tally, lambda: main(argv), argv)
+        argv = ["slice", str(mesh_file), str(tmp / "s.points"), "--planes", "3", "--json"]
+        attempt(tally, lambda: main(argv), argv)
     return tally
 
 

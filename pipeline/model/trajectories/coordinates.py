@@ -12,7 +12,11 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.errors import FormatError, MuscleBenchError
+from pipeline.io.validate import decode_text, read_bytes
 from pipeline.model.trajectories.base import Context, Field, Trajectory, TrajectoryType, csv_path_matches
+
+#: Largest trajectory CSV read (a regular file only: see :func:`pipeline.io.validate.read_bytes`).
+CSV_MAX_BYTES = 64 * 1024 * 1024
 
 
 def read_coordinate_csv(path: str | Path) -> tuple[list[str], np.ndarray, np.ndarray]:
@@ -34,10 +38,7 @@ def read_coordinate_csv(path: str | Path) -> tuple[list[str], np.ndarray, np.nda
         non-number or non-finite value, times not increasing, under two rows.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FormatError(path, None, f"expected a readable UTF-8 coordinate CSV, got {exc}") from exc
+    text = decode_text(path, read_bytes(path, limit=CSV_MAX_BYTES, what="coordinate CSV"))
     rows = [(n, r) for n, r in enumerate(csv.reader(io.StringIO(text)), start=1) if any(c.strip() for c in r)]
     if not rows:
         raise FormatError(path, 1, "expected a header time,COORD1,COORD2,..., got an empty file")

@@ -16,6 +16,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from pipeline.errors import FormatError, MuscleBenchError
 from pipeline.io.atomic import atomic_write_text
+from pipeline.io.validate import decode_text, read_bytes
 from pipeline.model.trajectories.base import (
     Context,
     Field,
@@ -24,6 +25,9 @@ from pipeline.model.trajectories.base import (
     TrajectoryType,
     csv_path_matches,
 )
+
+#: Largest trajectory CSV read (a regular file only: see :func:`pipeline.io.validate.read_bytes`).
+CSV_MAX_BYTES = 64 * 1024 * 1024
 
 POSITION_COLUMNS = ("time", "ox", "oy", "oz", "ix", "iy", "iz")
 ROTATION_COLUMNS = ("orx", "ory", "orz", "irx", "iry", "irz")
@@ -89,10 +93,7 @@ def read_keyframes_csv(path: str | Path) -> list[Keyframe]:
         strictly increasing, fewer than two rows.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FormatError(path, None, f"expected a readable UTF-8 keyframe CSV, got {exc}") from exc
+    text = decode_text(path, read_bytes(path, limit=CSV_MAX_BYTES, what="keyframe CSV"))
     rows = [
         (n, row) for n, row in enumerate(csv.reader(io.StringIO(text)), start=1) if any(cell.strip() for cell in row)
     ]
