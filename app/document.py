@@ -6,7 +6,6 @@ from __future__ import annotations
 from PySide6.QtCore import QObject, Signal
 from PySide6.QtGui import QUndoStack
 
-from pipeline.io.lock import open_session, session_holder_text
 from pipeline.io.study import Study
 
 
@@ -27,12 +26,6 @@ class StudyDocument(QObject):
     def __init__(self, study: Study, parent: QObject | None = None):
         super().__init__(parent)
         self.study = study
-        # one editing window per study: a second one opens it read-only
-        self._session, holder = open_session(study.root)
-        if self._session is None:
-            study.read_only = f"{session_holder_text(holder)} has it open for editing"
-        else:
-            self.destroyed.connect(lambda *_, lock=self._session: lock.release())
         self.undo_stack = QUndoStack(self)
         self.undo_stack.setUndoLimit(500)
         self._slice = 0
@@ -42,12 +35,6 @@ class StudyDocument(QObject):
     def read_only(self) -> str:
         """Why nothing may be saved (another window edits the study), or ""."""
         return self.study.read_only
-
-    def close(self) -> None:
-        """Give up the study's editing session (the window closes or opens another study)."""
-        if self._session is not None:
-            self._session.release()
-            self._session = None
 
     @property
     def current_slice(self) -> int:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import gc
 import importlib
 import os
@@ -24,6 +25,7 @@ from app.document import StudyDocument
 from app.errors import error_dialog
 from app.shortcuts import shortcut, show_shortcuts
 from app.workspaces import WORKSPACES
+from pipeline.io.lock import open_session, session_holder_text
 from pipeline.io.study import Study, is_study
 
 ORGANISATION = "MuscleBench"
@@ -158,12 +160,18 @@ class MainWindow(QMainWindow):
         (a slice image that does not decode) raises and leaves the current
         study open as it was.
         """
+        session, study = self._take_session(study)
         document = StudyDocument(study, self)
         try:
             first = self._make_workspace(document, *WORKSPACES[0][:2])
         except BaseException:
             document.deleteLater()
+            if session is not None:
+                session.release()
             raise
+        self._release_session()
+        self._session = session
+        self._show_read_only(study.read_only)
 
         for ws in self.workspaces:
             if hasattr(ws, "close_workspace"):
@@ -196,7 +204,8 @@ class MainWindow(QMainWindow):
         self.tabs.blockSignals(False)
         self._on_tabs_current_changed(0)
         synthetic = "  [synthetic]" if study.synthetic else ""
-        self.setWindowTitle(f"{study.name}{synthetic} - MuscleBench")
+        read_only = "  [read-only]" if study.read_only else ""
+        self.setWindowTitle(f"{study.name}{synthetic}{read_only} - MuscleBench")
         self.statusBar().showMessage(
             f"{study.root}: {study.n_slices} slices of {study.shape[1]}x{study.shape[0]} px, "
             f"{study.pixel_mm:g} mm pixels, {study.slice_spacing_mm:g} mm apart",
@@ -345,7 +354,40 @@ class MainWindow(QMainWindow):
         for ws in self.workspaces:
             if hasattr(ws, "close_workspace"):
                 ws.close_workspace()
+        self._release_session()
         super().closeEvent(event)
+
+    def _take_session(self, study: Study):
+        """Become the study's one editing window: ``(lock, study)``, or
+        ``(None, a read-only copy of study)`` naming the window that edits it."""
+        if (
+            getattr(self, "_session", None) is not None
+            and Path(self._session.root).resolve() == Path(study.root).resolve()
+        ):
+            return self._session, study  # the same study again: keep this window's session
+        session, holder = open_session(study.root)
+        if session is None:
+            return None, dataclasses.replace(study, read_only=f"{session_holder_text(holder)} has it open for editing")
+        self.destroyed.connect(lambda *_, lock=session: lock.release())
+        return session, study
+
+    def _release_session(self) -> None:
+        if getattr(self, "_session", None) is not None:
+            self._session.release()
+            self._session = None
+
+    def _show_read_only(self, reason: str) -> None:
+        """The banner of a study another window is editing: nothing here is saved."""
+        if not hasattr(self, "read_only_banner"):
+            self.read_only_banner = QLabel(self)
+            self.read_only_banner.setStyleSheet("background: #ffd54f; color: black; padding: 6px; font-weight: bold;")
+            bar = self.addToolBar("Read-only")
+            bar.setObjectName("read_only_bar")
+            bar.setMovable(False)
+            bar.addWidget(self.read_only_banner)
+            self._read_only_bar = bar
+        self.read_only_banner.setText(f"Read-only: {reason}. Edits here are not saved; close the other window to edit.")
+        self._read_only_bar.setVisible(bool(reason))
 
 
 def initial_study(path: str | None) -> Study:

@@ -1,6 +1,6 @@
 """Benchmark: ``points info`` on a 50 MB ``.points`` file, peak memory against its size.
 
-A library of 300 planes of 4,096 points (the most a plane may hold) is
+A library of 600 planes of 2,048 points (the most a plane may hold) is
 written once; then, each in a fresh process, ``points info --json`` on it and,
 as baselines, reading the file's text alone and importing the CLI alone. It
 prints the peaks (``VmHWM``, which starts afresh at exec), their ratios to
@@ -43,7 +43,7 @@ print(json.dumps({"exit": code, "planes": planes, "seconds": time.perf_counter()
 """
 
 
-def _library(path: Path, *, planes: int = 300, points: int = 4096) -> int:
+def _library(path: Path, *, planes: int = 600, points: int = 2048) -> int:
     import numpy as np
 
     from pipeline.io.points import Plane, PointsMuscle, write_points
@@ -74,7 +74,7 @@ def run(quick: bool = False) -> dict:
     their ratios to the file size (the issue's bound: a few times)."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "large.points"
-        size_mb = _library(path, planes=60 if quick else 300) / 2**20
+        size_mb = _library(path, planes=120 if quick else 600) / 2**20
         info = _probe(path, "info")
         text = _probe(path, "text")
         imports = _probe(path, "imports")

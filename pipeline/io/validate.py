@@ -43,8 +43,9 @@ MAX_JSON_BYTES = 256 * 1024 * 1024
 MAX_JSON_DEPTH = 32
 #: Largest ``.points`` file read.
 MAX_POINTS_BYTES = 256 * 1024 * 1024
-#: Most points in one plane of a ``.points`` file.
-MAX_POINTS_PER_PLANE = 4096
+#: Most points in one plane of a ``.points`` file (the real muscles' planes hold
+#: under 500; the model's simplicity test of a plane grows with the square).
+MAX_POINTS_PER_PLANE = 2048
 #: Largest coordinate, in mm or pixels, accepted anywhere (a kilometre).
 MAX_COORDINATE = 1e6
 
@@ -244,7 +245,7 @@ def finite_array(path: str | Path, value: Any, *, shape: tuple, what: str, bound
     if a.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, a.shape)):
         raise FormatError(path, None, f"{what}: expected shape {shape}, got {a.shape} ({show(value)})")
     if not np.all(np.isfinite(a)) or (a.size and np.abs(a).max() > bound):
-        bad = a[~np.isfinite(a) | (np.abs(a) > bound)].flat[0]
+        bad = float(a[~np.isfinite(a) | (np.abs(a) > bound)].flat[0])
         raise FormatError(path, None, f"{what}: expected finite numbers within +-{bound:g}, got {bad!r}")
     return a
 
