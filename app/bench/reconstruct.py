@@ -241,6 +241,7 @@ def large_study_case(*, whole_stack: bool = False) -> dict:
         muscle, n = _large_study(root)
         rss_before = _hwm_mb()
         t = time.perf_counter()
+        cpu = _cpu_seconds()
         if whole_stack:
             from pipeline.io.study import Study
             from pipeline.outline.masks import outline_mask_stack
@@ -253,6 +254,7 @@ def large_study_case(*, whole_stack: bool = False) -> dict:
             with contextlib.redirect_stdout(io.StringIO()):
                 code = main(["reconstruct", str(root), muscle, "--json"])
         seconds = time.perf_counter() - t
+        cpu = _cpu_seconds() - cpu
         import pyvista as pv
 
         volume = pv.read(root / "meshes" / f"{muscle}_low.vtp").volume
@@ -262,10 +264,18 @@ def large_study_case(*, whole_stack: bool = False) -> dict:
         "route": "whole stack" if whole_stack else "muscle box",
         "exit": code,
         "seconds": seconds,
+        "cpu_seconds": cpu,
         "low_volume_mm3": volume,
         "rss_before_mb": rss_before,
         "max_rss_mb": _hwm_mb(),
     }
+
+
+def _cpu_seconds() -> float:
+    """User and system CPU seconds of this process so far (all threads): the
+    work done, whatever else loads the machine."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _hwm_mb() -> float:
@@ -304,6 +314,7 @@ def large_study_comparison() -> dict:
         "box": box,
         "whole_stack": whole,
         "time_ratio_box_to_whole": box["seconds"] / whole["seconds"],
+        "cpu_ratio_box_to_whole": box["cpu_seconds"] / whole["cpu_seconds"],
         "memory_ratio_box_to_whole": box["max_rss_mb"] / whole["max_rss_mb"],
         "same_volume": abs(box["low_volume_mm3"] - whole["low_volume_mm3"]) <= 1e-6 * whole["low_volume_mm3"],
     }
