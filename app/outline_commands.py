@@ -24,8 +24,8 @@ from pipeline.io.outlines import (
     OutlineEdit,
     apply_edit,
     load_outlines,
+    merge_outlines,
     outlines_path,
-    update_outlines,
 )
 
 #: Command ids for ``mergeWith`` (Qt requires a non-negative int).
@@ -71,13 +71,10 @@ class OutlineStore(QObject):
         edit does not start from the slice's current state.
         """
         muscle = edits[0].muscle
-
-        def change(outlines: MuscleOutlines) -> MuscleOutlines:
-            for edit in reversed(edits) if undo else edits:
-                outlines = apply_edit(outlines, edit, undo=undo)
-            return outlines
-
-        outlines = update_outlines(self.study, muscle, change)
+        base = outlines = self.get(muscle)
+        for edit in reversed(edits) if undo else edits:
+            outlines = apply_edit(outlines, edit, undo=undo)
+        outlines = merge_outlines(self.study, outlines, base=base)
         self._cache[muscle] = (self._stamp(muscle), outlines)
         self.document.outlinesChanged.emit(muscle)
         return outlines

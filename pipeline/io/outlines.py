@@ -462,41 +462,52 @@ def update_outlines(study, muscle: str, change) -> MuscleOutlines:
     return result
 
 
+def merge_outlines(study, outlines: MuscleOutlines, *, base: MuscleOutlines) -> MuscleOutlines:
+    """Save the slices ``outlines`` changed from ``base`` onto the file as it
+    is now, under the study's lock, and return the merged outlines.
+
+    ``base`` is the state the work that made ``outlines`` started from (as
+    read, or as held in memory); slices another process saved meanwhile are
+    kept unless this work changed the same slice.
+    """
+    changes = changed_slices(base, outlines)
+
+    def merge(current: MuscleOutlines) -> MuscleOutlines:
+        slices = dict(current.slices)
+        for k, s in changes.items():
+            if s is None:
+                slices.pop(k, None)
+            else:
+                slices[k] = s
+        return MuscleOutlines(outlines.muscle, slices)
+
+    return update_outlines(study, outlines.muscle, merge)
+
+
 def save_outlines(study, outlines: MuscleOutlines, *, base: MuscleOutlines | None = None) -> Path:
     """Write ``outlines/<muscle>.json`` atomically under the study's lock.
 
     With ``base`` (the outlines as read before the work that made
     ``outlines``), only the slices changed since ``base`` are applied, to the
-    file as it is now: work saved meanwhile by another process on other
-    slices is kept. Without ``base`` the file is replaced whole.
+    file as it is now (:func:`merge_outlines`): work saved meanwhile by
+    another process on other slices is kept. Without ``base`` the file is
+    replaced whole.
     """
     if base is None:
         update_outlines(study, outlines.muscle, lambda current: outlines)
     else:
-        changes = changed_slices(base, outlines)
-
-        def merge(current: MuscleOutlines) -> MuscleOutlines:
-            slices = dict(current.slices)
-            for k, s in changes.items():
-                if s is None:
-                    slices.pop(k, None)
-                else:
-                    slices[k] = s
-            return MuscleOutlines(outlines.muscle, slices)
-
-        update_outlines(study, outlines.muscle, merge)
+        merge_outlines(study, outlines, base=base)
     return outlines_path(study, outlines.muscle)
 
 
 def commit_edit(study, outlines: MuscleOutlines, edit: OutlineEdit, *, undo: bool = False) -> MuscleOutlines:
-    """Apply (or undo) ``edit`` to the outlines on disk and save at once.
+    """Apply (or undo) ``edit`` to ``outlines`` and save at once.
 
-    The edit is applied to the file's current state under the study's lock
-    (``outlines`` names the muscle), so another process's saves are kept and
-    returned; an edit whose slice another process changed is refused with a
-    message (see :func:`apply_edit`).
+    The edited slice is merged into the file as it is now under the study's
+    lock (:func:`merge_outlines`), so another process's saves of other slices
+    are kept, and returned with the edit.
     """
-    return update_outlines(study, outlines.muscle, lambda current: apply_edit(current, edit, undo=undo))
+    return merge_outlines(study, apply_edit(outlines, edit, undo=undo), base=outlines)
 
 
 def list_outlined_muscles(study) -> list[str]:
