@@ -54,6 +54,11 @@ class Tally:
         )
 
 
+#: Where stderr goes during an attempt: one open sink for the whole run, since
+#: a module imported during an attempt may keep the stream it saw.
+_ERR = io.StringIO()
+
+
 def _refuse_constant(text: str):
     raise ValueError(f"{text} in the JSON output")
 
@@ -68,10 +73,12 @@ def attempt(tally: Tally, fn: Callable[[], Any], shown: Any) -> None:
 
     tally.tried += 1
     out = io.StringIO()
+    _ERR.seek(0)
+    _ERR.truncate()
     previous = signal.signal(signal.SIGALRM, _alarm)
     signal.setitimer(signal.ITIMER_REAL, HANG_S)
     try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(_ERR):
             result = fn()
     except _Hang:
         tally.hangs.append(repr(shown)[:200])
