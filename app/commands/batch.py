@@ -48,8 +48,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 class ProgressBar:
     """A one-line progress bar on a terminal; one line per finished muscle elsewhere."""
 
-    def __init__(self, stream=sys.stderr, width: int = 30):
-        self.stream = stream
+    def __init__(self, stream=None, width: int = 30):
+        self.stream = sys.stderr if stream is None else stream
         self.width = width
         self.tty = bool(getattr(stream, "isatty", lambda: False)())
 

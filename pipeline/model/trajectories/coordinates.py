@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.errors import FormatError, MuscleBenchError
-from pipeline.io.validate import decode_text, read_bytes
+from pipeline.io.validate import decode_text, open_regular, read_bytes
 from pipeline.model.trajectories.base import Context, Field, Trajectory, TrajectoryType, csv_path_matches
 
 #: Largest trajectory CSV read (a regular file only: see :func:`pipeline.io.validate.read_bytes`).
@@ -96,10 +96,11 @@ def _matches(spec: str) -> bool:
     if not csv_path_matches(spec):
         return False
     try:
-        with open(spec, encoding="utf-8-sig") as f:
-            first = next((line for line in f if line.strip()), "")
-    except (OSError, UnicodeDecodeError):
+        with open_regular(spec, what="coordinate CSV", limit=CSV_MAX_BYTES) as f:
+            head = f.read(1 << 16).decode("utf-8-sig")
+    except (OSError, UnicodeDecodeError, FormatError):
         return False
+    first = next((line for line in head.splitlines() if line.strip()), "")
     names = [h.strip().lower() for h in first.split(",")]
     return bool(names) and names[0] == "time" and "ox" not in names
 
