@@ -145,10 +145,10 @@ def verify_image(path: str | Path) -> tuple[int, int]:
             with Image.open(io.BytesIO(data)) as im:
                 im.load()
     except (OSError, ValueError, SyntaxError) as exc:
-        raise FormatError(path, None, f"expected a complete image, got a damaged or truncated file ({exc})") from None
+        raise FormatError(path, None, f"expected a complete image, got a damaged or incomplete file ({exc})") from None
     for signature, trailer, name in ((b"\x89PNG", b"IEND", "IEND chunk"), (b"\xff\xd8", b"\xff\xd9", "end marker")):
         if data.startswith(signature) and trailer not in data[-1024:]:
-            raise FormatError(path, None, f"expected a complete image, got a truncated file (no {name} at its end)")
+            raise FormatError(path, None, f"expected a complete image, got an incomplete file (no {name} at its end)")
     return size
 
 

@@ -100,12 +100,15 @@ def import_study(
     (:func:`pipeline.io.images.verify_image`), so a truncated or oversized
     file is refused here, naming it. The study is built in a hidden sibling
     folder and renamed to ``out`` when complete: a failed import leaves
-    nothing behind. ``out`` must be new or empty.
+    nothing behind. Into a folder that already holds other files, the study
+    is written in place and a failure removes only what it wrote.
     """
     out = Path(out)
     if is_study(out):
         raise MuscleBenchError(f"{out}: a study is already there; choose another folder")
     src = Path(src)
+    if out.is_dir() and any(out.iterdir()):  # a chosen folder with files of its own: only ours are removed on failure
+        return _import_into(src, out, params, name=name or src.stem)
     with staged_folder(out) as staging:
         _import_into(src, staging, params, name=name or src.stem)
     return Study.load(out)

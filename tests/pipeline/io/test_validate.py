@@ -148,7 +148,7 @@ def test_images_bombs_and_truncation(tmp_path):
     (src / "a.png").write_bytes(good)
     (src / "b.png").write_bytes(good[:-20])
     assert verify_image(src / "a.png") == (16, 12)
-    with pytest.raises(FormatError, match=r"b\.png: expected a complete image, got a truncated file"):
+    with pytest.raises(FormatError, match=r"b\.png: expected a complete image, got an incomplete file"):
         import_study(src, tmp_path / "out")
     (src / "b.png").write_bytes(good[: len(good) // 2])
     with pytest.raises(FormatError, match=r"b\.png: expected a complete image"):
