@@ -32,6 +32,11 @@ class StudyDocument(QObject):
         self._muscle = ""
 
     @property
+    def read_only(self) -> str:
+        """Why nothing may be saved (another window edits the study), or ""."""
+        return self.study.read_only
+
+    @property
     def current_slice(self) -> int:
         return self._slice
 

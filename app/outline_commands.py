@@ -24,8 +24,8 @@ from pipeline.io.outlines import (
     OutlineEdit,
     apply_edit,
     load_outlines,
+    merge_outlines,
     outlines_path,
-    save_outlines,
 )
 
 #: Command ids for ``mergeWith`` (Qt requires a non-negative int).
@@ -71,10 +71,10 @@ class OutlineStore(QObject):
         edit does not start from the slice's current state.
         """
         muscle = edits[0].muscle
-        outlines = self.get(muscle)
+        base = outlines = self.get(muscle)
         for edit in reversed(edits) if undo else edits:
             outlines = apply_edit(outlines, edit, undo=undo)
-        save_outlines(self.study, outlines)
+        outlines = merge_outlines(self.study, outlines, base=base)
         self._cache[muscle] = (self._stamp(muscle), outlines)
         self.document.outlinesChanged.emit(muscle)
         return outlines

@@ -8,11 +8,16 @@ with pass band 0.01 over 20 iterations, decimate-pro to the same triangle
 count as the default low mesh). It prints each chain's time, the ratios to
 Slicer's, and each final mesh's distances to the true surface. Then the
 default chain on a synthetic 800 x 800 x 240 muscle volume, in a fresh
-process: time and peak resident memory (getrusage).
+process: time and peak resident memory (getrusage). Last, an 801-slice muscle
+outlined on a 1000-slice 2048 x 1216 study, reconstructed from the muscle's
+box of the stack (the CLI's path) and, as the baseline, from the whole mask
+stack, each in a fresh process (:func:`large_study_comparison`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import resource
 import tempfile
 import time
@@ -186,4 +191,132 @@ def run(quick: bool = False) -> dict:
             cwd=Path(__file__).resolve().parents[2],
         )
         results["large_volume"] = json.loads(done.stdout.strip().splitlines()[-1])
+        results["large_study"] = large_study_comparison()
     return results
+
+
+def _large_study(root: Path, *, slices: int = 1000, shape=(1216, 2048), muscle_slices: int = 801) -> tuple[str, int]:
+    """A study.json of ``slices`` 2048 x 1216 slices (no images: reconstruction
+    reads only the outlines) and one muscle outlined on ``muscle_slices`` of
+    them, a spindle up to 120 px in radius. Returns the muscle and its outlined
+    voxel count."""
+    from pipeline.io.outlines import MuscleOutlines, Region, SliceOutline, save_outlines
+    from pipeline.io.study import Study
+
+    study = Study(
+        root=root,
+        name="large",
+        pixel_mm=0.33,
+        slice_spacing_mm=1.0,
+        image_files=[f"images/slice_{k:04d}.png" for k in range(slices)],
+        shape=shape,
+    )
+    root.mkdir(parents=True, exist_ok=True)
+    study.save()
+    first = (slices - muscle_slices) // 2
+    angles = np.linspace(0, 2 * np.pi, 180, endpoint=False)
+    outlined = {}
+    for i in range(muscle_slices):
+        t = (i + 0.5) / muscle_slices
+        radius = 6.0 + 114.0 * np.sin(np.pi * t) ** 0.7
+        cx, cy = 900.0 + 40.0 * t, 600.0 - 30.0 * t
+        ring = np.column_stack([cx + radius * np.cos(angles), cy + 0.8 * radius * np.sin(angles)])
+        outlined[first + i] = SliceOutline([Region(ring)], status="edited", author="bench", time="")
+    save_outlines(study, MuscleOutlines("spindle", outlined))
+    return "spindle", muscle_slices
+
+
+def large_study_case(*, whole_stack: bool = False) -> dict:
+    """``reconstruct`` of an 801-slice muscle on a 1000-slice 2048 x 1216 study,
+    from its outlines: seconds and peak resident memory (``VmHWM``).
+
+    By default through the CLI's own code path (the muscle's box of the
+    stack, :meth:`pipeline.outline.masks.MaskSource.muscle_box`); with
+    ``whole_stack`` the baseline, the whole ``(1000, 1216, 2048)`` mask stack.
+    Run in a fresh process (see :func:`run`) so the peak is this case's alone.
+    """
+    from app.cli import main
+
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp) / "large"
+        muscle, n = _large_study(root)
+        rss_before = _hwm_mb()
+        t = time.perf_counter()
+        cpu = _cpu_seconds()
+        if whole_stack:
+            from pipeline.io.study import Study
+            from pipeline.outline.masks import MaskSource
+            from pipeline.surface.reconstruct import reconstruct, write_reconstruction
+
+            study = Study.load(root)
+            masks = MaskSource.outlines(study, muscle).muscle_masks()
+            write_reconstruction(study, muscle, reconstruct(masks, study.affine))
+            code = 0
+        else:
+            with contextlib.redirect_stdout(io.StringIO()):
+                code = main(["reconstruct", str(root), muscle, "--json"])
+        seconds = time.perf_counter() - t
+        cpu = _cpu_seconds() - cpu
+        import pyvista as pv
+
+        volume = pv.read(root / "meshes" / f"{muscle}_low.vtp").volume
+    return {
+        "study": "1000 slices of 2048 x 1216",
+        "muscle_slices": n,
+        "route": "whole stack" if whole_stack else "muscle box",
+        "exit": code,
+        "seconds": seconds,
+        "cpu_seconds": cpu,
+        "low_volume_mm3": volume,
+        "rss_before_mb": rss_before,
+        "max_rss_mb": _hwm_mb(),
+    }
+
+
+def _cpu_seconds() -> float:
+    """User and system CPU seconds of this process so far (all threads): the
+    work done, whatever else loads the machine."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _hwm_mb() -> float:
+    """Peak resident memory of this process (``VmHWM``, which starts afresh
+    at exec, unlike ``ru_maxrss``)."""
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmHWM"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def _fresh(code: str) -> dict:
+    """The JSON a fresh Python process prints last for ``code``."""
+    import json
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=Path(__file__).resolve().parents[2],
+    )
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def large_study_comparison() -> dict:
+    """The large study by the muscle's box against the whole stack, each in a
+    fresh process of this run: both figures and the ratios."""
+    pre = "import json; from app.bench.reconstruct import large_study_case as c; "
+    box = _fresh(pre + "print(json.dumps(c()))")
+    whole = _fresh(pre + "print(json.dumps(c(whole_stack=True)))")
+    return {
+        "box": box,
+        "whole_stack": whole,
+        "time_ratio_box_to_whole": box["seconds"] / whole["seconds"],
+        "cpu_ratio_box_to_whole": box["cpu_seconds"] / whole["cpu_seconds"],
+        "memory_ratio_box_to_whole": box["max_rss_mb"] / whole["max_rss_mb"],
+        "same_volume": abs(box["low_volume_mm3"] - whole["low_volume_mm3"]) <= 1e-6 * whole["low_volume_mm3"],
+    }

@@ -70,7 +70,7 @@ def _mask_stack(args: argparse.Namespace, study):
     from pipeline.outline.masks import MaskSource
 
     kind = MaskSource.truth if args.from_truth else MaskSource.outlines
-    return kind(study, args.muscle).muscle_masks()
+    return kind(study, args.muscle).muscle_box()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -97,9 +97,9 @@ def run(args: argparse.Namespace) -> int:
             interpolation=args.interpolate,
         )
     export = tuple(f for f in (s.strip() for s in args.export.split(",")) if f)
-    mask = _mask_stack(args, study)
+    mask, origin = _mask_stack(args, study)
     try:
-        rec = reconstruct(mask, study.affine, params)
+        rec = reconstruct(mask, study.affine, params, origin=origin, full_shape=(study.n_slices, *study.shape))
     except ValueError as exc:
         raise UsageError(f"{args.muscle}: {exc}") from exc
     paths = write_reconstruction(study, args.muscle, rec, export=export)

@@ -13,10 +13,10 @@ from typing import Protocol
 import numpy as np
 
 from pipeline.errors import MuscleBenchError
-from pipeline.io.outlines import MuscleOutlines, list_outlined_muscles, load_outlines
+from pipeline.io.outlines import MuscleOutlines, Region, list_outlined_muscles, load_outlines
 from pipeline.io.study import Study
 from pipeline.io.truth import has_truth, read_truth
-from pipeline.outline.raster import rasterize, rasterize_tendon
+from pipeline.outline.raster import rasterize, rasterize_regions, rasterize_tendon
 
 OUTLINES = "outlines"
 TRUTH = "phantom truth"
@@ -120,6 +120,33 @@ class MaskSource:
             return self._truth.tendon & self.muscle_masks()
         return self._stack(rasterize_tendon)
 
+    def muscle_box(self) -> tuple[np.ndarray, tuple[int, int, int]]:
+        """The muscle's voxels on the smallest box of the study's grid that
+        holds them, and the box's ``(k, row, col)`` origin in the study.
+
+        The same voxels as :meth:`muscle_masks` without the whole stack: a
+        long muscle on a large study needs its box only. A muscle with no
+        voxels gives an empty ``(0, 0, 0)`` box at the origin.
+        """
+        if self._truth is not None:
+            return _crop(self.muscle_masks())
+        outlines = self._outlines if self._outlines is not None else load_outlines(self.study, self.muscle)
+        h, w = self.study.shape
+        slices = {k: s for k, s in outlines.slices.items() if 0 <= k < self.study.n_slices and s.regions}
+        if not slices:
+            return np.zeros((0, 0, 0), bool), (0, 0, 0)
+        rings = np.concatenate([ring for s in slices.values() for r in s.regions for ring in r.rings])
+        c0, r0 = (max(int(np.floor(v)), 0) for v in rings.min(axis=0))
+        c1, r1 = np.minimum(np.ceil(rings.max(axis=0)).astype(int) + 1, (w, h))
+        c0, r0 = min(c0, int(c1)), min(r0, int(r1))
+        k0, k1 = min(slices), max(slices) + 1
+        box = np.zeros((k1 - k0, int(r1) - r0, int(c1) - c0), bool)
+        shift = np.array([c0, r0], float)
+        for k, s in slices.items():
+            moved = [Region(r.outer - shift, [hole - shift for hole in r.holes]) for r in s.regions]
+            box[k - k0] = rasterize_regions(moved, box.shape[1:])
+        return box, (k0, r0, c0)
+
     def _stack(self, draw) -> np.ndarray:
         outlines = self._outlines if self._outlines is not None else load_outlines(self.study, self.muscle)
         stack = np.zeros((self.study.n_slices, *self.study.shape), bool)
@@ -127,3 +154,12 @@ class MaskSource:
             if 0 <= k < self.study.n_slices:
                 stack[k] = draw(s, self.study.shape)
         return stack
+
+
+def _crop(mask: np.ndarray) -> tuple[np.ndarray, tuple[int, int, int]]:
+    """``mask`` cut to the box of its set voxels, and the box's origin."""
+    if not mask.any():
+        return np.zeros((0, 0, 0), bool), (0, 0, 0)
+    lo = [int(np.flatnonzero(mask.any(axis=tuple(a for a in range(3) if a != ax)))[0]) for ax in range(3)]
+    hi = [int(np.flatnonzero(mask.any(axis=tuple(a for a in range(3) if a != ax)))[-1]) + 1 for ax in range(3)]
+    return mask[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]].copy(), (lo[0], lo[1], lo[2])

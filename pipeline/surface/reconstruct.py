@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
+import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +37,7 @@ import pyvista as pv
 
 from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.io.atomic import temporary_path
+from pipeline.io.lock import check_writable, commit_renames, study_lock
 from pipeline.io.meshes import (
     EXPORT_FORMATS,
     export_format_names,
@@ -216,6 +218,8 @@ def reconstruct(
     *,
     progress: Progress | None = None,
     cancelled: Callable[[], bool] | None = None,
+    origin: tuple[int, int, int] = (0, 0, 0),
+    full_shape: tuple[int, ...] | None = None,
 ) -> Reconstruction:
     """Build a muscle's raw, smoothed, high- and low-resolution meshes.
 
@@ -233,6 +237,11 @@ def reconstruct(
     cancelled : callable, optional
         Checked between stages and inside the long loops; when it returns
         True the chain stops with :class:`~pipeline.errors.CancelledError`.
+    origin, full_shape : keyword-only
+        Where ``mask_stack`` lies in the study's stack when it is only the box
+        holding the muscle (:meth:`pipeline.outline.masks.MaskSource.muscle_box`),
+        so a large study is never held whole (see
+        :func:`pipeline.surface.volume.crop_mask_stack`).
 
     Returns
     -------
@@ -258,7 +267,7 @@ def reconstruct(
     _check_cancel(cancelled, "volume")
     report("volume", 0.0)
     t = time.perf_counter()
-    volume = crop_mask_stack(mask_stack, affine, params=params.volume)
+    volume = crop_mask_stack(mask_stack, affine, params=params.volume, origin=origin, full_shape=full_shape)
     stages = [
         _stage(
             "volume",
@@ -417,10 +426,12 @@ def write_reconstruction(
     Writes ``<muscle>_raw.vtp``, ``_smoothed``, ``_high`` and ``_low`` (each
     with the parameters and reports of its stages in the field data), the
     label volume as ``<muscle>.seg.nrrd`` and ``<muscle>.nrrd``, and the low
-    mesh in every ``export`` format (``"stl"``, ``"ply"``, ``"obj"``). Every
-    file goes to a temporary name first; only when all are written are they
-    renamed into place, and on any error or cancel the temporaries are
-    removed, so nothing is left half-way.
+    mesh in every ``export`` format (``"stl"``, ``"ply"``, ``"obj"``). Under
+    the study's write lock, every file goes to a temporary name first; only
+    when all are written are they renamed into place as one set behind a
+    journal (:func:`pipeline.io.lock.commit_renames`), so a crash at any
+    moment leaves the old set or the new one once the study is opened again;
+    on any error or cancel the temporaries are removed.
 
     Returns
     -------
@@ -442,12 +453,23 @@ def write_reconstruction(
     for f in formats:
         targets[f[1:]] = folder / f"{muscle}_low{f}"
     staged: list[tuple[Path, Path]] = []
+    check_writable(study)
+    with study_lock(study.root):
+        _stage_files(rec, muscle, targets, formats, staged, cancelled, uuid.uuid4().hex)
+        commit_renames(folder, staged)
+    return targets
+
+
+def _stage_files(rec, muscle, targets, formats, staged, cancelled, set_id: str) -> None:
+    """Write every file of the set to a temporary name, listed in ``staged``;
+    on any error or cancel the temporaries are removed. Each mesh's metadata
+    carries ``set_id``, the same for the meshes of one reconstruction."""
     try:
         for name in MESH_NAMES:
             _check_cancel(cancelled, f"writing {name}")
             tmp = temporary_path(targets[name])
             staged.append((tmp, targets[name]))
-            write_vtp(tmp, rec.meshes[name], rec.metadata(name, muscle=muscle))
+            write_vtp(tmp, rec.meshes[name], rec.metadata(name, muscle=muscle, set=set_id))
         _check_cancel(cancelled, "writing the label volume")
         mask = rec.volume.mask
         tmp = _temporary_named(targets["segmentation"], ".seg.nrrd")
@@ -465,9 +487,6 @@ def write_reconstruction(
         for tmp, _ in staged:
             tmp.unlink(missing_ok=True)
         raise
-    for tmp, target in staged:
-        os.replace(tmp, target)
-    return targets
 
 
 def _temporary_named(path: Path, suffix: str) -> Path:
