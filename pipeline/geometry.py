@@ -66,25 +66,37 @@ def segments_cross(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -
     return (d1 * d2 < 0) & (d3 * d4 < 0)
 
 
+#: Edge pairs tested at once by :func:`self_intersection`, which bounds its memory.
+_PAIRS_PER_BLOCK = 1 << 20
+
+
 def self_intersection(ring: np.ndarray) -> tuple[int, int] | None:
     """The first pair ``(i, j)`` of non-adjacent edges of a closed ring that cross, or ``None``.
 
     Edge ``i`` runs from vertex ``i`` to vertex ``i + 1`` (the last back to
-    the first).
+    the first). Edges are tested a block of rows at a time against the edges
+    after them, after a bounding-box test, so memory stays bounded however
+    many vertices the ring has.
     """
     a = np.asarray(ring, float)
     n = len(a)
     if n < 4:
         return None
     b = np.roll(a, -1, axis=0)
-    i, j = np.triu_indices(n, k=2)
-    keep = ~((i == 0) & (j == n - 1))
-    i, j = i[keep], j[keep]
-    hit = segments_cross(a[i], b[i], a[j], b[j])
-    if not hit.any():
-        return None
-    k = int(np.flatnonzero(hit)[0])
-    return int(i[k]), int(j[k])
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    rows = max(1, _PAIRS_PER_BLOCK // n)
+    for start in range(0, n - 2, rows):
+        i = np.arange(start, min(start + rows, n - 2))
+        j = np.arange(n)
+        i, j = np.broadcast_arrays(i[:, None], j[None, :])
+        keep = (j >= i + 2) & ~((i == 0) & (j == n - 1))
+        keep &= np.all((lo[i] <= hi[j]) & (lo[j] <= hi[i]), axis=-1)
+        i, j = i[keep], j[keep]
+        hit = segments_cross(a[i], b[i], a[j], b[j])
+        if hit.any():
+            k = int(np.flatnonzero(hit)[0])
+            return int(i[k]), int(j[k])
+    return None
 
 
 def loop_moments(loop: np.ndarray, normal: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:

@@ -63,3 +63,18 @@ def test_loop_moments_give_the_area_and_centroid_of_a_non_convex_loop():
     np.testing.assert_allclose(centroid, [5 / 6, 5 / 6, 2.0])
     np.testing.assert_allclose(offset, loop.mean(axis=0))
     assert loop_moments(loop, np.array([0.0, 0.0, -1.0]))[0] == pytest.approx(-3.0)
+
+
+def test_self_intersection_of_a_large_ring_in_bounded_blocks(monkeypatch):
+    import pipeline.geometry as geometry
+
+    t = np.linspace(0, 2 * np.pi, 5000, endpoint=False)
+    circle = np.column_stack([np.cos(t), np.sin(t)])
+    monkeypatch.setattr(geometry, "_PAIRS_PER_BLOCK", 10_000)
+    assert geometry.self_intersection(circle) is None
+    bow = circle.copy()
+    bow[2500:2600] = bow[2500:2600][::-1] * [1, -1]
+    hit = geometry.self_intersection(bow)
+    assert hit is not None
+    i, j = hit
+    assert geometry.segments_cross(bow[i], bow[(i + 1) % 5000], bow[j], bow[(j + 1) % 5000])
