@@ -14,6 +14,7 @@ resolution are stacked (:func:`stack_wireframes`) and posed together
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from typing import Sequence
@@ -1192,3 +1193,26 @@ def pose_to_points(p: Pose) -> PointsMuscle:
             )
         )
     return PointsMuscle(name=p.name, planes=planes)
+
+
+def with_surface(poses: PoseStack, grid: np.ndarray) -> PoseStack:
+    """``poses`` with its surfaces moved to ``grid``, its line of action and
+    slice planes kept: the padded relative grid, the normals and the slab
+    volumes (:func:`slab_volumes`, end caps included) follow the new grid.
+
+    For callers that move posed vertices themselves (off a bone, say) and
+    then measure the solid as the model does.
+
+    Parameters
+    ----------
+    poses : PoseStack
+    grid : (M, 3, S, L) array_like
+        Component-first posed grids, world mm.
+    """
+    grid = np.array(grid, float)
+    if grid.shape != poses.grid.shape:
+        raise MuscleBenchError(f"pose: expected a grid of shape {poses.grid.shape}, got {grid.shape}")
+    ext = _extend(grid - poses.origins[:, :, None, None])
+    centres_rel = poses.centres - poses.origins[:, None, :]
+    volumes = slab_volumes(ext[:, :, 1:-1, 1:-1], centres_rel, poses.slice_normals, poses.stack.cap_heights)
+    return dataclasses.replace(poses, relative=ext, grid=grid, normal_grid=_normals_soa(ext), slab_volumes=volumes)

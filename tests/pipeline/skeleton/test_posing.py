@@ -8,25 +8,24 @@ from pipeline.model.measures import pose_mesh
 from pipeline.model.pose import rotation_between
 from pipeline.model.synthetic_library import make_synthetic_library
 from pipeline.skeleton.attach import attach_library
-from pipeline.skeleton.posing import band_volumes, path_curve, push_out_of_wraps
+from pipeline.skeleton.posing import path_curve, push_out_of_wraps
 from pipeline.skeleton.wrap import WrapObject
 
 
 def test_curve_of_a_straight_path_is_the_segment():
     curve = path_curve([[0, 0, 0], [0, 0, 10], [0, 0, 30]])
     assert curve.length_mm == pytest.approx(30.0)
-    points, tangents, normals = curve.sample([0.0, 15.0, 30.0])
-    np.testing.assert_allclose(points, [[0, 0, 0], [0, 0, 15], [0, 0, 30]], atol=1e-12)
-    np.testing.assert_allclose(tangents, [[0, 0, 1]] * 3, atol=1e-12)
-    np.testing.assert_allclose(np.sum(normals * tangents, axis=1), 0, atol=1e-12)
+    np.testing.assert_allclose(curve.points, [[0, 0, 0], [0, 0, 10], [0, 0, 30]], atol=1e-12)
+    np.testing.assert_allclose(curve.arc, [0, 10, 30], atol=1e-12)
+    np.testing.assert_allclose(curve.tangents, [[0, 0, 1]] * 3, atol=1e-12)
 
 
 def test_a_corner_is_rounded_c1_and_barely_shorter():
-    curve = path_curve([[0, 0, 0], [100, 0, 0], [100, 100, 0]], [0, 0, 1])
+    curve = path_curve([[0, 0, 0], [100, 0, 0], [100, 100, 0]])
     assert 200.0 * (1 - 1e-3) - 1e-9 <= curve.length_mm < 200.0
     turn = np.einsum("ij,ij->i", curve.tangents[1:], curve.tangents[:-1])
     assert turn.min() > np.cos(np.radians(6))  # no jump in the tangent (samples every 5 degrees of arc)
-    np.testing.assert_allclose(curve.normals, [[0, 0, 1]] * len(curve.normals), atol=1e-12)  # planar: no twist
+    np.testing.assert_allclose(curve.points[:, 2], 0, atol=1e-12)  # the arc stays in the corner's plane
     np.testing.assert_allclose(curve.points[-1], [100, 100, 0])
 
 
@@ -37,12 +36,7 @@ def test_zero_length_and_nan_paths_are_refused():
         path_curve([[0, 0, 0], [np.nan, 0, 0]])
 
 
-def test_band_volumes_of_a_prism_and_the_push_out_of_a_sphere():
-    ring = np.array([[np.cos(a), np.sin(a), 0.0] for a in np.linspace(0, 2 * np.pi, 4, endpoint=False)]) * 2.0
-    slices = np.stack([ring + [0, 0, z] for z in (0.0, 1.0, 3.0)])  # (S, L, 3), a square prism of area 8
-    grid = np.moveaxis(slices, -1, 0)[None]
-    centres = np.array([[[0, 0, 0.0], [0, 0, 1.0], [0, 0, 3.0]]])
-    np.testing.assert_allclose(band_volumes(grid, centres), [[8.0, 16.0]])
+def test_the_push_out_of_a_sphere():
     sphere = WrapObject("s", "sphere", "b", np.eye(4), {"radius": 5.0})
     moved, deepest = push_out_of_wraps([[0, 0, 3.0], [0, 0, 9.0]], [(sphere, np.eye(4))])
     assert deepest == pytest.approx(2.0)
@@ -65,10 +59,10 @@ def test_arm26_flexion_keeps_lengths_true_volume_and_stays_out_of_the_bones(arm2
             for end, key in ((0, path.origin_frame), (-1, path.insertion_frame)):
                 # the end plane's tangent and normal in its body's frame
                 body = frame.skeleton.frames[key][:3, :3]
-                tangent, normal = (
-                    body.T @ p.rotations[end] @ rig._rest_dir[k],
-                    body.T @ p.rotations[end] @ rig._rest_normal[k],
-                )
+                rest_tangent = rig.stack.rest_tangents[k, end]
+                rest_normal = np.cross(rest_tangent, np.eye(3)[np.argmin(np.abs(rest_tangent))])
+                rest_normal /= np.linalg.norm(rest_normal)
+                tangent, normal = body.T @ p.rotations[end] @ rest_tangent, body.T @ p.rotations[end] @ rest_normal
                 if angle == 0.0:
                     ends[k, end] = tangent, normal
                 else:
