@@ -7,12 +7,13 @@ true volume (pyvista's volume of each posed closed mesh) against the
 muscle's rest volume (the same measure of the straight muscle at rest
 length), and the depth the surface cuts into the wrap objects of its path.
 The baselines, measured in the same run: the chord between the ends (what a
-straight line of action would be) for the length, and the slices carried
-onto the path without the push-out and volume fit for volume and depth.
-Without ``--quick``, the same measures every 10 degrees with the six real
-muscle meshes of the shared data (sliced into ``.points``) as the library.
-Then the playback of the posed frames with the bones: frames drawn per
-second offscreen (needs a display: run under xvfb-run).
+straight line of action would be) for the length, and the model's pose
+along the path without the fit (no push out of the wrap objects, no volume
+restore after it) for volume, depth and time per frame. Without
+``--quick``, the same measures every 10 degrees with the six real muscle
+meshes of the shared data (sliced into ``.points``) as the library. Then
+the playback of the posed frames with the bones, fitted and not: frames
+drawn per second offscreen (needs a display: run under xvfb-run).
 """
 
 from __future__ import annotations
@@ -128,26 +129,30 @@ def run(quick: bool = False) -> dict:
     rig = arm26_rig(path)
     baseline = arm26_rig(path, fit=False)
     rest = rest_volumes(rig)
-    rows, played = [], []
-    pose_seconds = 0.0
+    rows, played, played_unfitted = [], [], []
+    pose_seconds = unfitted_seconds = 0.0
     for angle in angles:
         start = time.perf_counter()
         frame = rig.frame({"r_elbow_flex": float(angle)})
         pose_seconds += time.perf_counter() - start
         played.append(frame)
-        carried = baseline.frame({"r_elbow_flex": float(angle)})
+        start = time.perf_counter()
+        unfitted = baseline.frame({"r_elbow_flex": float(angle)})
+        unfitted_seconds += time.perf_counter() - start
+        played_unfitted.append(unfitted)
         volume = np.array([pose_mesh(p).volume for p in frame.poses.poses])
-        carried_volume = np.array([pose_mesh(p).volume for p in carried.poses.poses])
+        unfitted_volume = np.array([pose_mesh(p).volume for p in unfitted.poses.poses])
         chord = np.linalg.norm(frame.poses.insertions - frame.poses.origins, axis=1)
         rows.append(
             {
                 "angle_deg": float(angle),
                 "length_error_pct": 100 * np.abs(frame.length_mm / frame.opensim_length_mm - 1),
+                "unfitted_length_error_pct": 100 * np.abs(unfitted.length_mm / unfitted.opensim_length_mm - 1),
                 "chord_error_pct": 100 * np.abs(chord / frame.opensim_length_mm - 1),
                 "volume_error_pct": 100 * np.abs(volume / rest - 1),
-                "carried_volume_error_pct": 100 * np.abs(carried_volume / rest - 1),
+                "unfitted_volume_error_pct": 100 * np.abs(unfitted_volume / rest - 1),
                 "wrap_depth_mm": frame.wrap_depth_mm,
-                "carried_wrap_depth_mm": carried.wrap_depth_mm,
+                "unfitted_wrap_depth_mm": unfitted.wrap_depth_mm,
             }
         )
     names = [f"{a.library} on {a.muscle}" for a in rig.attachments]
@@ -161,12 +166,14 @@ def run(quick: bool = False) -> dict:
         "angles": len(angles),
         "scales": {n: a.scale for n, a in zip(names, rig.attachments)},
         "max_length_error_pct": worst("length_error_pct"),
+        "baseline_unfitted_length_error_pct": worst("unfitted_length_error_pct"),
         "baseline_chord_length_error_pct": worst("chord_error_pct"),
         "max_volume_error_pct": worst("volume_error_pct"),
-        "baseline_carried_volume_error_pct": worst("carried_volume_error_pct"),
+        "baseline_unfitted_volume_error_pct": worst("unfitted_volume_error_pct"),
         "max_wrap_depth_mm": worst("wrap_depth_mm"),
-        "baseline_carried_wrap_depth_mm": worst("carried_wrap_depth_mm"),
+        "baseline_unfitted_wrap_depth_mm": worst("unfitted_wrap_depth_mm"),
         "pose_ms_per_frame": 1e3 * pose_seconds / len(angles),
+        "baseline_unfitted_pose_ms_per_frame": 1e3 * unfitted_seconds / len(angles),
     }
     out["targets_met"] = {
         "length_within_0.5pct": max(out["max_length_error_pct"].values()) <= 0.5,
@@ -178,8 +185,11 @@ def run(quick: bool = False) -> dict:
     try:
         from pipeline.skeleton.bones import BoneMeshes
 
-        playback = _playback_fps(played, BoneMeshes(rig.model), 1.0 if quick else 3.0)
+        bones = BoneMeshes(rig.model)
+        playback = _playback_fps(played, bones, 1.0 if quick else 3.0)
         out.update(playback)
+        unfitted_playback = _playback_fps(played_unfitted, bones, 1.0 if quick else 3.0)
+        out["baseline_unfitted_fps_with_bones"] = unfitted_playback["fps_with_bones"]
         out["targets_met"]["playback_30fps_with_bones"] = playback["fps_with_bones"] >= 30.0
     except RuntimeError as exc:  # no display: VTK cannot open a window
         out["playback"] = f"not measured: {exc}"

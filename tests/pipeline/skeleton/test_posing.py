@@ -106,3 +106,28 @@ def test_a_thick_real_muscle_over_the_humeral_head_keeps_its_volume_and_stays_ou
         assert pose_mesh(frame.poses.poses[0]).volume == pytest.approx(rig.rest_volume_mm3[0], rel=1e-3)
         assert frame.wrap_depth_mm[0] <= 1.0
         assert frame.length_mm[0] == pytest.approx(frame.opensim_length_mm[0], rel=5e-3)
+
+
+@pytest.mark.slow
+def test_the_fit_lifts_the_triceps_off_the_elbow_and_restores_the_volume_in_the_muscle_part(arm26):
+    from pipeline.skeleton.posing import SkeletonRig
+
+    lib = make_synthetic_library(6, planes=8, points_per_plane=16)
+    attachments = attach_library(lib, arm26, dict(zip([m.name for m in lib], arm26.muscles)))
+    fitted = SkeletonRig(arm26, attachments, lat=12, long=14).frame({"r_elbow_flex": 130.0})
+    plain = SkeletonRig(arm26, attachments, lat=12, long=14, fit=False).frame({"r_elbow_flex": 130.0})
+    tri = [k for k, a in enumerate(attachments) if a.muscle in ("TRIlong", "TRIlat")]
+    # the model's pose cuts into the elbow's wrap cylinder; the fit leaves at most 1 mm
+    assert plain.wrap_depth_mm[tri].min() > 2.0
+    assert any("mm into a wrap object of TRIlat" in w for w in plain.warnings)
+    assert fitted.wrap_depth_mm.max() <= 1.0 and not fitted.warnings
+    # same line of action; the solid's volume is the rest one again
+    np.testing.assert_allclose(fitted.poses.centres, plain.poses.centres)
+    volumes = np.array([pose_mesh(p).volume for p in fitted.poses.poses])
+    np.testing.assert_allclose(volumes, fitted.volume_mm3, rtol=1e-9)
+    np.testing.assert_allclose(fitted.volume_mm3, plain.volume_mm3, rtol=1e-6)
+    # the volume pressed out at the bone went back into the muscle part of the rings, the tendon kept its size
+    grown = fitted.poses.scales[tri] / plain.poses.scales[tri]
+    tendon = fitted.poses.stack.tendon[tri]
+    np.testing.assert_allclose(grown[tendon == 1.0], 1.0)
+    assert np.all(grown[tendon == 0.0] > 1.0 + 1e-4)
