@@ -119,26 +119,26 @@ def path_curve(points: np.ndarray, *, max_shortening: float = 1e-3) -> PathCurve
     norms = np.linalg.norm(axes, axis=1, keepdims=True)
     axes = np.where(norms > 1e-12, axes / np.maximum(norms, 1e-300), 0.0)
     active = bend & (d > 0)
-    pts, tans, arc = [p[0]], [dirs[0]], [0.0]
-    s = 0.0
-    for k in range(len(seg)):
-        start_cut = d[k - 1] if k > 0 else 0.0
-        end_cut = d[k] if k < len(d) else 0.0
-        s += lengths[k] - start_cut - end_cut
-        end = p[k + 1] - end_cut * dirs[k]
-        pts.append(end)
-        tans.append(dirs[k])
-        arc.append(s)
-        if k < len(d) and active[k]:
-            steps = max(2, int(np.ceil(theta[k] / np.radians(5.0))))
-            phi = np.linspace(0.0, theta[k], steps + 1)[1:]
-            rot = Rotation.from_rotvec(phi[:, None] * axes[k]).as_matrix()
-            centre = end + radius[k] * np.cross(axes[k], dirs[k])
-            pts.extend(centre + rot @ (end - centre))
-            tans.extend(rot @ dirs[k])
-            arc.extend(s + radius[k] * phi)
-            s += radius[k] * theta[k]
-    return PathCurve(arc=np.array(arc), points=np.array(pts), tangents=np.array(tans))
+    # Each segment's straight part ends at ``ends``, arc length ``s_end``;
+    # then the arc of its corner, every 5 degrees at most.
+    cut_end = np.append(d, 0.0)
+    ends = p[1:] - cut_end[:, None] * dirs
+    arc_lengths = np.where(active, radius * theta, 0.0)
+    s_end = np.cumsum(lengths - np.insert(d, 0, 0.0) - cut_end) + np.insert(np.cumsum(arc_lengths), 0, 0.0)
+    steps = np.where(active, np.maximum(2, np.ceil(theta / np.radians(5.0))), 0).astype(int)
+    corner = np.repeat(np.arange(len(d)), steps)
+    step = np.arange(len(corner)) - np.repeat(np.cumsum(steps) - steps, steps) + 1
+    phi = theta[corner] * step / np.maximum(steps[corner], 1)
+    rot = Rotation.from_rotvec(phi[:, None] * axes[corner]).as_matrix().reshape(-1, 3, 3)
+    centre = ends[corner] + radius[corner, None] * np.cross(axes[corner], dirs[corner])
+    arc_points = centre + np.einsum("kij,kj->ki", rot, ends[corner] - centre)
+    arc_tangents = np.einsum("kij,kj->ki", rot, dirs[corner])
+    order = np.lexsort((np.concatenate([np.zeros(len(seg)), step]), np.concatenate([np.arange(len(seg)), corner])))
+    return PathCurve(
+        arc=np.concatenate([[0.0], np.concatenate([s_end, s_end[corner] + radius[corner] * phi])[order]]),
+        points=np.concatenate([p[:1], np.concatenate([ends, arc_points])[order]]),
+        tangents=np.concatenate([dirs[:1], np.concatenate([dirs, arc_tangents])[order]]),
+    )
 
 
 def push_out_of_wraps(
