@@ -5,7 +5,8 @@ its six muscles.
 Per angle: the line of action's length against OpenSim's path length, the
 true volume (pyvista's volume of each posed closed mesh) against the
 muscle's rest volume (the same measure of the straight muscle at rest
-length), and the depth the surface cuts into the wrap objects of its path.
+length), the depth the surface cuts into the wrap objects of its path and
+(every 10 degrees) the triangles of each posed mesh that cross another.
 The baselines, measured in the same run: the chord between the ends (what a
 straight line of action would be) for the length, and the model's pose
 along the path without the fit (no push out of the wrap objects, no volume
@@ -23,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.model.measures import pose_mesh
+from pipeline.model.measures import pose_mesh, self_intersecting_faces
 from pipeline.model.pose import pose_stack
 from pipeline.model.synthetic_library import make_synthetic_library
 from pipeline.skeleton.model import load_model
@@ -130,6 +131,7 @@ def run(quick: bool = False) -> dict:
     baseline = arm26_rig(path, fit=False)
     rest = rest_volumes(rig)
     rows, played, played_unfitted = [], [], []
+    folds, unfitted_folds = [], []
     pose_seconds = unfitted_seconds = 0.0
     for angle in angles:
         start = time.perf_counter()
@@ -155,6 +157,9 @@ def run(quick: bool = False) -> dict:
                 "unfitted_wrap_depth_mm": unfitted.wrap_depth_mm,
             }
         )
+        if round(float(angle)) % 10 == 0:
+            folds.append([self_intersecting_faces(pose_mesh(p)) for p in frame.poses.poses])
+            unfitted_folds.append([self_intersecting_faces(pose_mesh(p)) for p in unfitted.poses.poses])
     names = [f"{a.library} on {a.muscle}" for a in rig.attachments]
 
     def worst(key: str) -> dict:
@@ -172,6 +177,8 @@ def run(quick: bool = False) -> dict:
         "baseline_unfitted_volume_error_pct": worst("unfitted_volume_error_pct"),
         "max_wrap_depth_mm": worst("wrap_depth_mm"),
         "baseline_unfitted_wrap_depth_mm": worst("unfitted_wrap_depth_mm"),
+        "max_self_intersecting_faces": dict(zip(names, np.max(folds, axis=0).tolist())),
+        "baseline_unfitted_max_self_intersecting_faces": dict(zip(names, np.max(unfitted_folds, axis=0).tolist())),
         "pose_ms_per_frame": 1e3 * pose_seconds / len(angles),
         "baseline_unfitted_pose_ms_per_frame": 1e3 * unfitted_seconds / len(angles),
     }
