@@ -131,3 +131,12 @@ def test_the_fit_lifts_the_triceps_off_the_elbow_and_restores_the_volume_in_the_
     tendon = fitted.poses.stack.tendon[tri]
     np.testing.assert_allclose(grown[tendon == 1.0], 1.0)
     assert np.all(grown[tendon == 0.0] > 1.0 + 1e-4)
+
+
+def test_thesis_mode_is_refused_its_line_of_action_is_straight(arm26):
+    from pipeline.skeleton.posing import SkeletonRig
+
+    lib = make_synthetic_library(1, planes=6, points_per_plane=12)
+    attachments = attach_library(lib, arm26, {lib[0].name: "BRA"})
+    with pytest.raises(MuscleBenchError, match="straight line of action"):
+        SkeletonRig(arm26, attachments, lat=8, long=8, mode="thesis")
