@@ -1,5 +1,5 @@
 """The slice planes being placed on a muscle mesh, and the undo commands that
-edit them (SPEC section 5).
+edit them.
 
 :class:`SliceSet` holds the slices of the muscle in the slice-plane
 workspace, origin to insertion, each a :class:`pipeline.slicing.planes.MeshSlice`

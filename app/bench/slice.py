@@ -1,4 +1,4 @@
-"""Benchmark of automatic slicing (issue 6): 30 planes on a ~20,000-triangle
+"""Benchmark of automatic slicing: 30 planes on a ~20,000-triangle
 bent capsule, against pyvista's own ``mesh.slice`` over the same planes, and
 its accuracy on the phantom's muscles.
 

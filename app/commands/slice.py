@@ -1,5 +1,5 @@
 """``musclebench slice MESH OUT.points --planes N [--study STUDY --muscle NAME]``:
-automatic slicing of a muscle surface into a ``.points`` file (SPEC section 5).
+automatic slicing of a muscle surface into a ``.points`` file.
 
 With a study and a muscle, each plane's tendon value is the fraction of its
 cross-section that is tendon (:func:`pipeline.slicing.tendon.tendon_fractions`), from

@@ -3,9 +3,9 @@
 
 An outline of one muscle on one slice is a set of polygons in pixel
 coordinates (``x`` = column, ``y`` = row, pixel ``(c, r)`` centred on
-``(c, r)``), each an outer ring with holes, plus an optional tendon part
-(SPEC section 3). Outer rings run clockwise on screen (positive shoelace area
-with ``y`` down), holes anticlockwise.
+``(c, r)``), each an outer ring with holes, plus an optional tendon part.
+Outer rings run clockwise on screen (positive shoelace area with ``y``
+down), holes anticlockwise.
 
 Outlines live apart from the images, as in the thesis (section 2.2.5), one
 small diffable file per muscle, written atomically after every edit with who

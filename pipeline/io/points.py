@@ -1,10 +1,10 @@
 """The thesis' ``.points`` format: one muscle as planes perpendicular to its
-line of action (SPEC section 5).
+line of action.
 
 This module holds the data model, its reader (:func:`read_points`,
 :func:`read_library`, :func:`parse_points`) and writer (:func:`write_points`,
 :func:`write_library`, :func:`format_points`). The reader names the file and
-line of anything it rejects; the writer writes the SPEC layout exactly, with
+line of anything it rejects; the writer writes the format's layout exactly, with
 6 decimals, atomically.
 """
 
@@ -380,7 +380,7 @@ def _parse(path: str, text: str) -> list[Plane]:
 
 
 def parse_points(text: str, *, name: str = "muscle", path: str | Path = "<text>") -> PointsMuscle:
-    """Parse the text of a ``.points`` file (SPEC section 5).
+    """Parse the text of a ``.points`` file.
 
     Parameters
     ----------
@@ -495,7 +495,7 @@ def _check_plane(muscle: str, index: int, plane: Plane) -> None:
 
 
 def format_points(muscle: PointsMuscle) -> str:
-    """The text of ``muscle``'s ``.points`` file, in the exact SPEC layout.
+    """The text of ``muscle``'s ``.points`` file, in the format's exact layout.
 
     ``numplanes`` first, then per plane ``tendon`` (always written), ``offset``,
     ``matrix`` (4 rows), ``centroid`` and ``points N`` with one ``x y z`` row

@@ -1,5 +1,5 @@
 """Time series of meshes for ParaView: a ``.vtp`` per part per frame and a
-``.pvd`` index (SPEC 7), every file written atomically.
+``.pvd`` index, every file written atomically.
 
 The index lists one ``DataSet`` per frame and part, with ``timestep`` the
 frame's time and ``part`` the part's number, and file names relative to the

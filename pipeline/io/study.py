@@ -1,6 +1,6 @@
 """The study folder: images, geometry and where outlines, meshes and points live.
 
-A study is a folder (SPEC section 2)::
+A study is a folder::
 
     study.json   name, format version, image list, pixel size, slice positions,
                  the image-to-world affine (NRRD style), default thresholds

@@ -1,2 +1,2 @@
 """The dynamic muscle model: wireframe, poses with constant volume, measures,
-trajectories (SPEC section 6)."""
+trajectories."""

@@ -3,7 +3,7 @@ benchmarks and demonstrations on a machine with no measured data.
 
 Each muscle is an elliptic, tapered spindle along a straight or slightly
 bowed axis, sliced by planes perpendicular to the axis as the thesis' slicer
-did (SPEC 5), with unevenly spaced points, a repeated closing point and loops
+did, with unevenly spaced points, a repeated closing point and loops
 that start at different places, like the thesis' own teres minor file. The
 muscles are clearly named as synthetic (``synthetic spindle 01``).
 """

@@ -1,4 +1,4 @@
-"""Trajectories of the muscle model (SPEC 7, 11) and their registry.
+"""Trajectories of the muscle model and their registry.
 
 A trajectory maps normalised time t in [0, 1] to a state. Trajectories that
 drive the *ends* give an origin, an insertion and the rotations of the two

@@ -1,2 +1,2 @@
 """Playing trajectories through the model frame by frame, and exporting the
-frames (SPEC section 7)."""
+frames."""

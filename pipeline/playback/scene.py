@@ -1,4 +1,4 @@
-"""Playback of a ``.points`` library through the muscle model (SPEC 7).
+"""Playback of a ``.points`` library through the muscle model.
 
 A :class:`Scene` holds the library's muscles, the chosen ones, their
 wireframes at the current resolution (built once per resolution and cached),
@@ -46,7 +46,7 @@ from pipeline.model.wireframe import Wireframe, build_wireframe
 #: A muscle shorter than this (mm) in a frame makes the frame skipped.
 MIN_LENGTH_MM = 1e-3
 #: The trajectory a scene starts with: from rest length, shorten to 0.75 of
-#: it and back (SPEC 11 ``stretch:A:B:loop``).
+#: it and back (``stretch:A:B:loop``).
 DEFAULT_TRAJECTORY = "stretch:1:0.75:loop"
 
 ProgressFn = Callable[[str, float], None]
@@ -143,7 +143,7 @@ def trajectory_end_paths(spec, wireframe: Wireframe, frames: int) -> EndPaths:
     Parameters
     ----------
     spec : str, Path, TrajectoryChoice or Trajectory
-        A SPEC 11 trajectory (``stretch:A:B``, ``flex:P:A:DEG`` or a
+        A trajectory (``stretch:A:B``, ``flex:P:A:DEG`` or a
         keyframe CSV path) parsed, or a form's
         :class:`pipeline.model.trajectory.TrajectoryChoice` built, about the
         muscle's rest origin and insertion; or a

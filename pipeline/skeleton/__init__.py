@@ -1,5 +1,5 @@
 """Skeleton-driven poses: an OpenSim model's joints move a ``.points``
-library along its muscle paths (issue 13).
+library along its muscle paths.
 
 - :mod:`~pipeline.skeleton.model`: load an ``.osim`` model through
   ``opensim``; coordinates, muscles, wrap objects, bone meshes; pose it.

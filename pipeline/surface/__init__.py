@@ -1,2 +1,2 @@
 """Reconstruction: a muscle's outlines to its binary volume, surface, smoothed
-and decimated meshes (SPEC section 4)."""
+and decimated meshes."""

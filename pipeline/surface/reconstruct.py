@@ -1,6 +1,6 @@
 """The reconstruction chain: a muscle's mask stack to its four meshes.
 
-Stages (SPEC section 4, thesis sections 2.2.6, 2.2.7 and 3.2): the cropped
+Stages (thesis sections 2.2.6, 2.2.7 and 3.2): the cropped
 binary volume (:mod:`pipeline.surface.volume`), the raw closed surface
 (:mod:`pipeline.surface.extract`), the smoothed surface (:mod:`pipeline.surface.smoothing`),
 and the high- and low-resolution reductions of the smoothed surface

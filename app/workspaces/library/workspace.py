@@ -1,4 +1,4 @@
-"""The Library tab (SPEC 5 and 6): the study's ``.points`` library at a glance.
+"""The Library tab: the study's ``.points`` library at a glance.
 
 A table lists every ``.points`` file of ``points/`` with its planes, length
 along the centroids, the rest model's volume (total and muscle only) and

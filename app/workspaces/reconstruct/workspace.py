@@ -1,4 +1,4 @@
-"""The surface workspace (SPEC section 4, issue 5): reconstruct a muscle's
+"""The surface workspace: reconstruct a muscle's
 raw, smoothed, high- and low-resolution meshes from its outlines (or, in a
 phantom study, from the phantom's true labels) in a worker thread, and show
 them in 3D with the outlines as rings at their slice heights.

@@ -1,4 +1,4 @@
-"""The slice-plane workspace (SPEC section 5, thesis section 3.3): place planes
+"""The slice-plane workspace (thesis section 3.3): place planes
 across a muscle's reduced mesh, list and edit the slices, and export them as
 ``points/<muscle>.points``; the study's ``.points`` library beside it.
 

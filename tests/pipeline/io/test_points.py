@@ -1,4 +1,4 @@
-"""The ``.points`` reader and writer (SPEC section 5)."""
+"""The ``.points`` reader and writer."""
 
 from __future__ import annotations
 

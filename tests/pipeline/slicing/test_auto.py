@@ -71,7 +71,7 @@ def test_auto_slice_rejects_bad_options_and_meshes(capsule):
         auto_slice(pv.Sphere().remove_cells([0]), 5)
 
 
-# --- phantom accuracy (issue 6) -----------------------------------------------
+# --- phantom accuracy -----------------------------------------------
 
 
 @pytest.mark.slow
