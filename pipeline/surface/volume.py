@@ -609,11 +609,6 @@ def taper_slope(last_field: np.ndarray, taper: EndTaper, *, pixel_mm: float, val
     return np.where(valid, slope, np.float32(np.nan)).astype(np.float32)
 
 
-#: Volumes of at least this many voxels get their distance field on threads
-#: (a whole muscle on a 0.33 mm grid; the phantom's muscles are far smaller).
-THREADED_FIELD_VOXELS = 20_000_000
-
-
 def slice_distance_volume(
     mask: np.ndarray,
     *,
@@ -684,10 +679,9 @@ def slice_distance_volume(
         return cap_field(signed_t, taper=(taper.end, taper.exponent), centre=centre, pixel_mm=pixel_mm)
 
     far = far_field_value(mask.shape, pixel_mm)
-    threaded = mask.size >= THREADED_FIELD_VOXELS
-    # a large field is written plane by plane on the threads (first touch of
-    # half a gigabyte costs most of a second on one core)
-    field = np.empty(mask.shape, dtype=np.float32) if threaded else np.full(mask.shape, far, dtype=np.float32)
+    # the field is written plane by plane on the threads (the first touch of
+    # a large field costs most of a second on one core)
+    field = np.empty(mask.shape, dtype=np.float32)
     # Only the box of a slice's and its neighbours' outlines, plus the blur's
     # reach, can hold a crossing of the level between slices; outside it the
     # field stays ``far`` and the transforms run on a fraction of the grid.
@@ -705,33 +699,7 @@ def slice_distance_volume(
     def distance(binary: np.ndarray) -> np.ndarray:
         return cv2.distanceTransform(binary.view(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
 
-    if threaded:
-        _threaded_slice_fields(
-            field, mask, outlined, box, distance, end_of, pixel_mm=pixel_mm, blur_px=blur_px, far=float(far)
-        )
-        return field
-    # Smaller volumes keep this order (every transform, then every blur): it
-    # keeps their fields bit for bit what they were, since OpenCV's precise
-    # transform moves by an ulp with what was allocated before it.
-    boxes: dict[int, tuple[slice, slice]] = {}
-    for s in np.flatnonzero(outlined).tolist():
-        boxes[s] = rs, cs = box(s)
-        inside = np.ascontiguousarray(mask[s, rs, cs])
-        signed = distance(inside)
-        signed -= distance(~inside)
-        signed *= pixel_mm
-        field[s, rs, cs] = signed
-    for s in np.flatnonzero(~outlined).tolist():
-        near = [t for t in (s - 1, s + 1) if 0 <= t < k and outlined[t]]
-        if near:
-            boxes[s] = rs, cs = box(s)
-            # the unblurred fields of the neighbours (the blur comes below)
-            field[s, rs, cs] = np.maximum.reduce([end_of(s, t, field[t, rs, cs], rs, cs) for t in near])
-    if blur_px > 0:
-        for s, (rs, cs) in boxes.items():
-            field[s, rs, cs] = cv2.GaussianBlur(
-                np.ascontiguousarray(field[s, rs, cs]), (0, 0), blur_px, borderType=cv2.BORDER_REPLICATE
-            )
+    _slice_fields(field, mask, outlined, box, distance, end_of, pixel_mm=pixel_mm, blur_px=blur_px, far=float(far))
     return field
 
 
@@ -744,7 +712,7 @@ def far_field_value(shape: tuple[int, ...], pixel_mm: float) -> np.float32:
     return -1e3 * np.float32(max(shape[-2:]) * pixel_mm)
 
 
-def _threaded_slice_fields(
+def _slice_fields(
     field: np.ndarray,
     mask: np.ndarray,
     outlined: np.ndarray,
@@ -756,7 +724,7 @@ def _threaded_slice_fields(
     blur_px: float,
     far: float,
 ) -> None:
-    """:func:`slice_distance_volume`'s slices of a large volume, on threads.
+    """:func:`slice_distance_volume`'s slices, on threads.
 
     The same arithmetic slice by slice, each slice blurred as soon as it is
     made; every slice writes only its own plane of ``field`` (``far`` outside
