@@ -34,9 +34,6 @@ MAX_HANDLE = 3.0
 #: How much further than the slices reach two consecutive slice planes must
 #: meet (see :func:`fan_limited`).
 FAN_MARGIN = 1.5
-#: Newton steps at most on the bulge, and the relative volume error they stop at.
-VOLUME_STEPS = 8
-VOLUME_TOL = 1e-7
 
 
 # ---------------------------------------------------------------------------
@@ -541,36 +538,16 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
         stack.axial,
     )
     centres_rel = centres - o[:, None, :]
-    axial = np.swapaxes(rotations @ np.swapaxes(stack.axial, 1, 2), 1, 2)
-    radial = np.swapaxes(rotations @ np.swapaxes(stack.radial, 1, 2), 1, 2)
-    axial += np.swapaxes(centres_rel, 1, 2)[..., None]
+    frames = rotations @ stack.rest_frames
     normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
     shape = scales * (1.0 - stack.tendon)
-    target = stack.rest_slab_volumes.sum(axis=1)
-    correction = np.zeros(m)
-    if out is not None and out.stack is stack:
-        ext, grid, normal_grid = out.relative, out.grid, out.normal_grid
-    else:
-        ext = np.empty((m, 3, n_long + 2, n_lat + 2))
-        grid, normal_grid = np.empty(stack.axial.shape), np.empty(stack.axial.shape)
-    inner = ext[:, :, 1:-1, 1:-1]
-    for _ in range(VOLUME_STEPS):
-        factors = scales + correction[:, None] * shape
-        np.multiply(factors[:, None, :, None], radial, out=inner)
-        inner += axial
-        ext[:, :, 1:-1, -1] = inner[:, :, :, 0]
-        volumes, areas = slab_volumes(
-            inner, centres_rel, normals, stack.cap_heights, areas=True, nxt=ext[:, :, 1:-1, 2:]
-        )
-        total = volumes.sum(axis=1)
-        error = np.abs(total / target - 1.0)
-        if error.max() < VOLUME_TOL:
-            break
-        correction += (target - total) / _volume_slope(volumes, areas, factors, shape)
-    scales = factors
+    coefficients = slab_polynomials(frames, centres_rel, stack)
+    x, error = solve_bulge(coefficients, scales, shape, stack.rest_slab_volumes.sum(axis=1))
+    scales = scales + x[:, None] * shape
+    volumes = slab_values(coefficients, scales)
     for k in np.flatnonzero(error > 1e-5):
         warnings[k].append(f"{names[k]}: volume kept only to {100 * error[k]:.3g}%")
-    crossing = crossing_slices(inner, centres_rel, normals) & ~stack.rest_crossing
+    crossing = _crossing(frames, centres_rel, normals, scales, stack.local) & ~stack.rest_crossing
     for k in np.flatnonzero(crossing.any(axis=1)):
         pairs = np.flatnonzero(crossing[k])
         warnings[k].append(
@@ -578,6 +555,15 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
             + (f" (and {len(pairs) - 1} more pairs)" if len(pairs) > 1 else "")
             + " cross inside the muscle: the bend is too tight for its width"
         )
+    if out is not None and out.stack is stack:
+        ext, grid, normal_grid = out.relative, out.grid, out.normal_grid
+    else:
+        ext = np.empty((m, 3, n_long + 2, n_lat + 2))
+        grid, normal_grid = np.empty(stack.axial.shape), np.empty(stack.axial.shape)
+    inner = ext[:, :, 1:-1, 1:-1]
+    frames[..., 1:] *= scales[..., None, None]
+    np.matmul(frames, stack.local, out=np.swapaxes(inner, 1, 2))
+    inner += np.swapaxes(centres_rel, 1, 2)[..., None]
     ext[:, :, 0, 1:-1] = inner[:, :, 0]
     ext[:, :, -1, 1:-1] = inner[:, :, -1]
     ext[:, :, :, 0] = ext[:, :, :, -2]
@@ -600,21 +586,173 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     )
 
 
-def _volume_slope(volumes: np.ndarray, areas: np.ndarray, scales: np.ndarray, shape: np.ndarray) -> np.ndarray:
-    """Derivative of each muscle's total volume (M,) when the slice factors
-    change as ``shape`` (M, S) per unit.
+def tangent_frames(tangents: np.ndarray) -> np.ndarray:
+    """Right-handed orthonormal frames (..., 3, 3) whose columns are the unit
+    ``tangents`` (..., 3) and two axes across them."""
+    helper = np.eye(3)[np.argmin(np.abs(tangents), axis=-1)]
+    across = _cross(tangents, helper)
+    across /= np.linalg.norm(across, axis=-1, keepdims=True)
+    return np.stack([tangents, across, _cross(tangents, across)], axis=-1)
 
-    A slab's volume goes about as a frustum's, ``h (A0 + A1 + g) / 3`` with
-    ``g = sqrt(A0 A1)``, and a slice's area as its factor squared, so its
-    derivative by the first slice's factor is ``V (2 A0 + g) / ((A0 + A1 +
-    g) s0)``, likewise by the second's.
+
+def _on_axis(a: np.ndarray, axis: int) -> np.ndarray:
+    return np.moveaxis(a, axis, -1)
+
+
+def ring_moments(local: np.ndarray) -> dict[str, np.ndarray]:
+    """The rest sums over each ring (and each pair of consecutive rings) that
+    a slab's volume is made of when every slice is posed as ``c + F diag(1,
+    f, f) p`` (see :func:`slab_polynomials`).
+
+    Parameters
+    ----------
+    local : (M, S, 3, L) ndarray
+        Every vertex's coordinates ``p`` in its slice's rest frame (along the
+        tangent, then across).
+
+    Returns
+    -------
+    dict
+        ``g`` (M, S, 3): ``sum p_l x p_(l+1)``; ``m1``, ``m2``, ``n`` (M, S - 1,
+        3, 3): ``sum (p_l x p_(l+1)) p'_(l+1)^T``, ``sum (p'_l x p'_(l+1))
+        p_l^T`` and ``sum (p'_(l+1) - p'_l) p_l^T`` (``p`` one slice, ``p'``
+        the next).
     """
-    a0, a1 = np.abs(areas[:, :-1]), np.abs(areas[:, 1:])
-    g = np.sqrt(a0 * a1)
-    total = a0 + a1 + g
-    back = (2 * a0 + g) * shape[:, :-1] / scales[:, :-1]
-    front = (2 * a1 + g) * shape[:, 1:] / scales[:, 1:]
-    return np.sum(volumes * (back + front) / total, axis=1)
+    p = _on_axis(local, 2)
+    nxt = np.roll(p, -1, axis=2)
+    edge = _cross(p, nxt)
+    return {
+        "g": edge.sum(axis=2),
+        "m1": np.einsum("msli,mslj->msij", edge[:, :-1], nxt[:, 1:]),
+        "m2": np.einsum("msli,mslj->msij", edge[:, 1:], p[:, :-1]),
+        "n": np.einsum("msli,mslj->msij", nxt[:, 1:] - p[:, 1:], p[:, :-1]),
+    }
+
+
+def _blocks(w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A 3x3 matrix's sums over its along/across blocks: (00, 0r, r0, rr)."""
+    return (
+        w[..., 0, 0],
+        w[..., 0, 1] + w[..., 0, 2],
+        w[..., 1, 0] + w[..., 2, 0],
+        w[..., 1:, 1:].sum(axis=(-1, -2)),
+    )
+
+
+def slab_polynomials(frames: np.ndarray, centres: np.ndarray, stack: "WireframeStack") -> np.ndarray:
+    """Six times each slab's volume as a polynomial in its two slices' radial
+    factors, (M, S - 1, 8) coefficients of ``1, f0, f1, f0^2, f0 f1, f1^2,
+    f0^2 f1, f0 f1^2``.
+
+    A slice posed as ``c + F diag(1, f, f) p`` (frame ``F`` (M, S, 3, 3),
+    rest coordinates ``p``) has edge products ``diag(f^2, f, f) (p_l x
+    p_(l+1))`` in its frame, and the quads and fans of a slab (as
+    :func:`slab_volumes` takes them, end caps included) reduce to the rest
+    sums of :func:`ring_moments` contracted with the relative frame ``Q =
+    F_k^T F_(k+1)`` and the centres' step in frame ``k``: a few small
+    products per slab however many vertices a slice has, so the bulge that
+    keeps the volume is solved exactly without touching the grid.
+    """
+    q = np.swapaxes(frames[:, :-1], 2, 3) @ frames[:, 1:]
+    e = np.einsum("msji,msj->msi", frames[:, :-1], np.diff(centres, axis=1))
+    qt = np.swapaxes(q, 2, 3)
+    skew = np.zeros(q.shape)
+    skew[..., 0, 1], skew[..., 0, 2], skew[..., 1, 2] = e[..., 2], -e[..., 1], e[..., 0]
+    skew[..., 1, 0], skew[..., 2, 0], skew[..., 2, 1] = -e[..., 2], e[..., 1], -e[..., 0]
+    g = stack.ring_g
+    a00, a0r, ar0, arr = _blocks(q * stack.ring_m1)
+    b00, b0r, br0, brr = _blocks(qt * stack.ring_m2)
+    n00, n0r, nr0, nrr = _blocks((qt @ skew) * stack.ring_n)
+    step = np.einsum("msji,msj->msi", q, e) * g[:, 1:]
+    own = e * g[:, :-1]
+    k = np.empty(q.shape[:2] + (8,))
+    k[..., 0] = -n00
+    k[..., 1] = own[..., 1] + own[..., 2] + ar0 - n0r
+    k[..., 2] = step[..., 1] + step[..., 2] - nr0 - br0
+    k[..., 3] = own[..., 0] + a00
+    k[..., 4] = arr - nrr - brr
+    k[..., 5] = step[..., 0] - b00
+    k[..., 6] = a0r
+    k[..., 7] = -b0r
+    h = stack.cap_heights
+    k[:, 0, 1] += h[:, 0] * stack.ring_area[:, 0, 1]
+    k[:, 0, 3] += h[:, 0] * stack.ring_area[:, 0, 0]
+    k[:, -1, 2] += h[:, 1] * stack.ring_area[:, -1, 1]
+    k[:, -1, 5] += h[:, 1] * stack.ring_area[:, -1, 0]
+    return k
+
+
+def _crossing(
+    frames: np.ndarray, centres: np.ndarray, normals: np.ndarray, factors: np.ndarray, local: np.ndarray
+) -> np.ndarray:
+    """:func:`crossing_slices` for slices posed as ``c + F diag(1, f, f) p``,
+    read from the rest coordinates ``local`` (M, S, 3, L) with each plane's
+    normal taken into the other slice's frame."""
+    step = np.diff(centres, axis=1)
+    ahead = np.einsum("msji,msj->msi", frames[:, 1:], normals[:, :-1])
+    ahead[..., 1:] *= factors[:, 1:, None]
+    behind = np.einsum("msji,msj->msi", frames[:, :-1], normals[:, 1:])
+    behind[..., 1:] *= factors[:, :-1, None]
+    low = np.einsum("msc,mscl->msl", ahead, local[:, 1:]).min(axis=2) + np.sum(step * normals[:, :-1], axis=2)
+    high = np.einsum("msc,mscl->msl", behind, local[:, :-1]).max(axis=2) - np.sum(step * normals[:, 1:], axis=2)
+    return (low <= 0.0) | (high >= 0.0)
+
+
+def _monomials(f0, f1) -> list:
+    return [1.0, f0, f1, f0 * f0, f0 * f1, f1 * f1, f0 * f0 * f1, f0 * f1 * f1]
+
+
+def _poly_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Product of cubic polynomials in x (coefficients on the last axis,
+    constant first), truncated to degree 3."""
+    out = np.zeros(np.broadcast_shapes(a.shape, b.shape))
+    for i in range(4):
+        out[..., i:] += a[..., i : i + 1] * b[..., : 4 - i]
+    return out
+
+
+def solve_bulge(coefficients: np.ndarray, scales: np.ndarray, shape: np.ndarray, target: np.ndarray):
+    """The factor ``x`` per muscle (M,) for which the slices' radial factors
+    ``scales + x shape`` (M, S) give the closed surfaces' volumes ``target``
+    (M,): the total is a cubic in ``x`` (``coefficients`` from
+    :func:`slab_polynomials`), solved by Newton steps from 0 to rounding.
+
+    Returns
+    -------
+    x : (M,) ndarray
+    error : (M,) ndarray
+        Relative volume error left (above rounding only when the cubic has
+        no root near the bulge).
+    """
+    line = np.zeros(scales.shape + (4,))
+    line[..., 0], line[..., 1] = scales, shape
+    f0, f1 = line[:, :-1], line[:, 1:]
+    sq0, sq1 = _poly_mul(f0, f0), _poly_mul(f1, f1)
+    monomials = [f0, f1, sq0, _poly_mul(f0, f1), sq1, _poly_mul(sq0, f1), _poly_mul(f0, sq1)]
+    cubic = coefficients[..., 0].sum(axis=1)[:, None] * np.array([1.0, 0.0, 0.0, 0.0])
+    for j, mono in enumerate(monomials, start=1):
+        cubic = cubic + np.einsum("ms,msc->mc", coefficients[..., j], mono)
+    cubic[:, 0] -= 6.0 * target
+    x = np.zeros(len(target))
+    for _ in range(50):
+        value = cubic[:, 0] + x * (cubic[:, 1] + x * (cubic[:, 2] + x * cubic[:, 3]))
+        slope = cubic[:, 1] + x * (2.0 * cubic[:, 2] + 3.0 * x * cubic[:, 3])
+        step = value / np.where(slope == 0.0, 1.0, slope)
+        x -= step
+        if np.all(np.abs(step) <= 1e-15 * (1.0 + np.abs(x))):
+            break
+    value = cubic[:, 0] + x * (cubic[:, 1] + x * (cubic[:, 2] + x * cubic[:, 3]))
+    return x, np.abs(value / (6.0 * target))
+
+
+def slab_values(coefficients: np.ndarray, factors: np.ndarray) -> np.ndarray:
+    """Slab volumes (M, S - 1) of :func:`slab_polynomials` at radial factors
+    (M, S)."""
+    mono = _monomials(factors[:, :-1], factors[:, 1:])
+    total = coefficients[..., 0].copy()
+    for j in range(1, 8):
+        total += coefficients[..., j] * mono[j]
+    return total / 6.0
 
 
 # ---------------------------------------------------------------------------
@@ -666,6 +804,13 @@ class WireframeStack:
     rest_crossing: np.ndarray
     rest_fan: np.ndarray
     rest_radius: np.ndarray
+    rest_frames: np.ndarray
+    local: np.ndarray
+    ring_g: np.ndarray
+    ring_m1: np.ndarray
+    ring_m2: np.ndarray
+    ring_n: np.ndarray
+    ring_area: np.ndarray
 
     @property
     def names(self) -> list[str]:
@@ -719,6 +864,11 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
     rest_rel = np.ascontiguousarray(np.moveaxis(stack("vertices") - origin[:, None, None, :], -1, 1))
     centres_rel = centres - origin[:, None, :]
     slabs = slab_volumes(rest_rel, centres_rel, normals, cap_heights)
+    rest_frames = tangent_frames(tangents)
+    local = np.ascontiguousarray(np.einsum("msji,mslj->msil", rest_frames, rel))
+    moments = ring_moments(local)
+    normals_local = np.einsum("msji,msj->msi", rest_frames, normals)
+    along = normals_local * moments["g"]
     return WireframeStack(
         wireframes=wfs,
         in_plane=np.ascontiguousarray(np.moveaxis(stack("in_plane"), -1, 1)),
@@ -748,6 +898,13 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         rest_crossing=crossing_slices(rest_rel, centres_rel, normals),
         rest_fan=_angles_between(normals[:, :-1], normals[:, 1:]),
         rest_radius=np.linalg.norm(rel, axis=-1).max(axis=-1),
+        rest_frames=rest_frames,
+        local=local,
+        ring_g=moments["g"],
+        ring_m1=moments["m1"],
+        ring_m2=moments["m2"],
+        ring_n=moments["n"],
+        ring_area=np.stack([along[..., 0], along[..., 1] + along[..., 2]], axis=-1),
     )
 
 
@@ -967,9 +1124,9 @@ def pose_stack(
     that keeps them on the curve's tangent after the ends' rotations are
     shared out by arc length, and their radii scaled: first each slice by
     its change of depth (:func:`bulge_scales`, tendon rigid), then the
-    muscle part of every slice by one factor per muscle, solved by Newton
-    steps so that the closed surface (:func:`slab_volumes`, end caps
-    included) keeps its rest volume. Slices that cross inside the muscle
+    muscle part of every slice by one factor per muscle, the root of a cubic
+    (:func:`slab_polynomials`, :func:`solve_bulge`), so that the closed
+    surface (:func:`slab_volumes`, end caps included) keeps its rest volume. Slices that cross inside the muscle
     (a bend too tight for its width) give a warning naming the muscle.
 
     Parameters
