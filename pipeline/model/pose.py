@@ -15,6 +15,7 @@ resolution are stacked (:func:`stack_wireframes`) and posed together
 from __future__ import annotations
 
 import dataclasses
+import threading
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from typing import Sequence
@@ -108,7 +109,34 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     (M, 3, 3) ndarray
         Rotation matrices (column-vector convention). Opposite vectors get a
         half turn about an axis perpendicular to ``a``.
+
+    Notes
+    -----
+    With ``v = a x b`` and ``c = a . b`` the rotation is ``c I + [v]x + v
+    v^T / (1 + c)``, written entry by entry; pairs more than 120 degrees
+    apart take the axis-angle form instead, which stays exact to a half turn.
     """
+    v = _cross(a, b)
+    c = np.sum(a * b, axis=1)
+    far = c < -0.5
+    w = v / np.where(far, 1.0, 1.0 + c)[:, None]
+    out = w[:, :, None] * v[:, None, :]
+    for k in range(3):
+        out[:, k, k] += c
+    out[:, 0, 1] -= v[:, 2]
+    out[:, 0, 2] += v[:, 1]
+    out[:, 1, 0] += v[:, 2]
+    out[:, 1, 2] -= v[:, 0]
+    out[:, 2, 0] -= v[:, 1]
+    out[:, 2, 1] += v[:, 0]
+    if np.any(far):
+        out[far] = _rotation_between_far(a[far], b[far])
+    return out
+
+
+def _rotation_between_far(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`rotation_between` by axis and angle (for any pair, including
+    opposite vectors)."""
     axis = _cross(a, b)
     s = np.linalg.norm(axis, axis=1)
     c = np.sum(a * b, axis=1)
@@ -165,6 +193,19 @@ def _extend(grid: np.ndarray) -> np.ndarray:
     return ext
 
 
+_SCRATCH = threading.local()
+
+
+def _scratch(shape: tuple[int, ...], count: int) -> np.ndarray:
+    """``count`` scratch arrays of ``shape``, (count, *shape), kept per thread
+    for the last shape asked for: a frame loop writes into pages it has
+    already touched instead of faulting in fresh ones every frame."""
+    key = (shape, count)
+    if getattr(_SCRATCH, "key", None) != key:
+        _SCRATCH.key, _SCRATCH.buffer = key, np.empty((count, *shape))
+    return _SCRATCH.buffer
+
+
 def _normals_soa(ext: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """Unit normals (M, 3, S, L) by the 3x3 rule from an :func:`_extend`-ed
     grid, written into ``out`` when given.
@@ -173,19 +214,25 @@ def _normals_soa(ext: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     (next slice), the averaged latitudinal difference is ``(d1 + d2) / 2``
     and the longitudinal one ``(d1 - d2) / 2`` with the diagonals ``d1 = a+
     - b-`` and ``d2 = b+ - a-``; their cross product is ``d2 x d1``. The
-    differences are kept one component at a time (M, S, L) and the cross
-    product is written straight into the result, so no full-size temporary
-    is allocated.
+    differences are kept one component at a time (M, S, L) in scratch
+    arrays (:func:`_scratch`) and the cross product is written straight
+    into the result.
     """
-    d1 = [np.subtract(ext[:, c, 2:, 2:], ext[:, c, :-2, :-2]) for c in range(3)]
-    d2 = [np.subtract(ext[:, c, :-2, 2:], ext[:, c, 2:, :-2]) for c in range(3)]
-    normal = np.empty(d1[0].shape[:1] + (3,) + d1[0].shape[1:]) if out is None else out
-    tmp = np.empty(d1[0].shape)
+    m, _, s, n_lat = ext.shape[0], 3, ext.shape[2] - 2, ext.shape[3] - 2
+    work = _scratch((m, s, n_lat), 8)
+    d1, d2, tmp, length = work[0:3], work[3:6], work[6], work[7]
+    for c in range(3):
+        np.subtract(ext[:, c, 2:, 2:], ext[:, c, :-2, :-2], out=d1[c])
+        np.subtract(ext[:, c, :-2, 2:], ext[:, c, 2:, :-2], out=d2[c])
+    normal = np.empty((m, 3, s, n_lat)) if out is None else out
     for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
         np.multiply(d2[j], d1[k], out=normal[:, i])
         np.multiply(d2[k], d1[j], out=tmp)
         normal[:, i] -= tmp
-    length = np.einsum("mcsl,mcsl->msl", normal, normal)
+    np.multiply(normal[:, 0], normal[:, 0], out=length)
+    for c in (1, 2):
+        np.multiply(normal[:, c], normal[:, c], out=tmp)
+        length += tmp
     np.sqrt(length, out=length)
     normal /= length[:, None]
     return normal
@@ -362,8 +409,11 @@ def crossing_slices(rel: np.ndarray, centres_rel: np.ndarray, normals: np.ndarra
 def _along(curve: np.ndarray, arc: np.ndarray, targets: np.ndarray) -> np.ndarray:
     """Points at arc lengths ``targets`` (M, K) along polylines ``curve``
     (M, N, 3) whose arc tables are ``arc`` (M, N)."""
-    n = arc.shape[1]
-    idx = np.clip(np.sum(arc[:, None, :] <= targets[..., None], axis=2) - 1, 0, n - 2)
+    m, n = arc.shape
+    # one search over all muscles' tables, each shifted past the one before
+    shift = (np.arange(m) * (2.0 * max(float(arc[:, -1].max()), float(np.abs(targets).max())) + 1.0))[:, None]
+    found = np.searchsorted((arc + shift).ravel(), (targets + shift).ravel(), side="right").reshape(targets.shape)
+    idx = np.clip(found - np.arange(m)[:, None] * n - 1, 0, n - 2)
     a0 = np.take_along_axis(arc, idx, axis=1)
     a1 = np.take_along_axis(arc, idx + 1, axis=1)
     frac = np.clip((targets - a0) / np.maximum(a1 - a0, 1e-300), 0.0, 1.0)[..., None]
@@ -496,9 +546,17 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     rot_i = np.stack([np.eye(3) if r is None else r for r in r_i])
     t0 = np.einsum("mij,mj->mi", rot_o, stack.rest_tangents[:, 0])
     t1 = np.einsum("mij,mj->mi", rot_i, stack.rest_tangents[:, -1])
-    twist = Rotation.from_matrix(rot_i @ np.swapaxes(rot_o, 1, 2)).as_rotvec()
+    if all(r is None for r in r_o + r_i):
+        twist = np.zeros((m, 3))
+    else:
+        twist = Rotation.from_matrix(rot_i @ np.swapaxes(rot_o, 1, 2)).as_rotvec()
     sigma = stack.dense_sigma
-    offsets = _rotate(sigma[..., None] * twist[:, None], np.einsum("mij,mnj->mni", rot_o, stack.dense_offsets))
+    offsets = stack.dense_offsets
+    if any(r is not None for r in r_o):
+        offsets = np.einsum("mij,mnj->mni", rot_o, offsets)
+    turned = np.any(twist != 0.0)
+    if turned:
+        offsets = _rotate(sigma[..., None] * twist[:, None], offsets)
     curve = hermite_curve(o, i, t0, t1, sigma) + offsets
     given = _path_curves(paths, m, o, i, sigma.shape[1], names)
     for k, c in given.items():
@@ -522,7 +580,10 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
         ends = curve[k, [1, -1]] - curve[k, [0, -2]]
         tangents[k, [0, -1]] = ends / np.linalg.norm(ends, axis=1, keepdims=True)
     fractions = targets / length[:, None]
-    base = _rodrigues(fractions[..., None] * twist[:, None]) @ rot_o[:, None]
+    if turned:
+        base = _rodrigues(fractions[..., None] * twist[:, None]) @ rot_o[:, None]
+    else:
+        base = np.broadcast_to(rot_o[:, None], (m, n_long, 3, 3))
     carried = np.einsum("msij,msj->msi", base, stack.rest_tangents)
     rotations = rotation_between(carried.reshape(-1, 3), tangents.reshape(-1, 3)).reshape(m, n_long, 3, 3) @ base
     depth_ratio = slice_depths(stack.arc_positions) / slice_depths(targets)
@@ -547,7 +608,7 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     volumes = slab_values(coefficients, scales)
     for k in np.flatnonzero(error > 1e-5):
         warnings[k].append(f"{names[k]}: volume kept only to {100 * error[k]:.3g}%")
-    crossing = _crossing(frames, centres_rel, normals, scales, stack.local) & ~stack.rest_crossing
+    crossing = _crossing(frames, centres_rel, normals, scales, stack) & ~stack.rest_crossing
     for k in np.flatnonzero(crossing.any(axis=1)):
         pairs = np.flatnonzero(crossing[k])
         warnings[k].append(
@@ -656,13 +717,11 @@ def slab_polynomials(frames: np.ndarray, centres: np.ndarray, stack: "WireframeS
     q = np.swapaxes(frames[:, :-1], 2, 3) @ frames[:, 1:]
     e = np.einsum("msji,msj->msi", frames[:, :-1], np.diff(centres, axis=1))
     qt = np.swapaxes(q, 2, 3)
-    skew = np.zeros(q.shape)
-    skew[..., 0, 1], skew[..., 0, 2], skew[..., 1, 2] = e[..., 2], -e[..., 1], e[..., 0]
-    skew[..., 1, 0], skew[..., 2, 0], skew[..., 2, 1] = -e[..., 2], e[..., 1], -e[..., 0]
     g = stack.ring_g
     a00, a0r, ar0, arr = _blocks(q * stack.ring_m1)
     b00, b0r, br0, brr = _blocks(qt * stack.ring_m2)
-    n00, n0r, nr0, nrr = _blocks((qt @ skew) * stack.ring_n)
+    # row a of Q^T [e] (the step's cross-product matrix, transposed) is e x (column a of Q)
+    n00, n0r, nr0, nrr = _blocks(_cross(e[:, :, None], qt) * stack.ring_n)
     step = np.einsum("msji,msj->msi", q, e) * g[:, 1:]
     own = e * g[:, :-1]
     k = np.empty(q.shape[:2] + (8,))
@@ -683,39 +742,47 @@ def slab_polynomials(frames: np.ndarray, centres: np.ndarray, stack: "WireframeS
 
 
 def _crossing(
-    frames: np.ndarray, centres: np.ndarray, normals: np.ndarray, factors: np.ndarray, local: np.ndarray
+    frames: np.ndarray, centres: np.ndarray, normals: np.ndarray, factors: np.ndarray, stack: "WireframeStack"
 ) -> np.ndarray:
     """:func:`crossing_slices` for slices posed as ``c + F diag(1, f, f) p``,
-    read from the rest coordinates ``local`` (M, S, 3, L) with each plane's
-    normal taken into the other slice's frame."""
+    read from the rest coordinates ``p`` with each plane's normal taken into
+    the other slice's frame. Each coordinate's largest size per slice bounds
+    how far a slice reaches towards its neighbour's plane; only muscles whose
+    bound comes within a slice's plane are checked vertex by vertex."""
     step = np.diff(centres, axis=1)
     ahead = np.einsum("msji,msj->msi", frames[:, 1:], normals[:, :-1])
     ahead[..., 1:] *= factors[:, 1:, None]
     behind = np.einsum("msji,msj->msi", frames[:, :-1], normals[:, 1:])
     behind[..., 1:] *= factors[:, :-1, None]
-    low = np.einsum("msc,mscl->msl", ahead, local[:, 1:]).min(axis=2) + np.sum(step * normals[:, :-1], axis=2)
-    high = np.einsum("msc,mscl->msl", behind, local[:, :-1]).max(axis=2) - np.sum(step * normals[:, 1:], axis=2)
-    return (low <= 0.0) | (high >= 0.0)
+    gap_ahead = np.sum(step * normals[:, :-1], axis=2)
+    gap_behind = np.sum(step * normals[:, 1:], axis=2)
+    extent = stack.local_extent
+    near = (gap_ahead - np.sum(np.abs(ahead) * extent[:, 1:], axis=2) <= 0.0) | (
+        gap_behind - np.sum(np.abs(behind) * extent[:, :-1], axis=2) <= 0.0
+    )
+    crossing = np.zeros(step.shape[:2], bool)
+    for k in np.flatnonzero(near.any(axis=1)):
+        low = (ahead[k, :, None] @ stack.local[k, 1:]).min(axis=(1, 2)) + gap_ahead[k]
+        high = (behind[k, :, None] @ stack.local[k, :-1]).max(axis=(1, 2)) - gap_behind[k]
+        crossing[k] = (low <= 0.0) | (high >= 0.0)
+    return crossing
 
 
-def _monomials(f0, f1) -> list:
-    return [1.0, f0, f1, f0 * f0, f0 * f1, f1 * f1, f0 * f0 * f1, f0 * f1 * f1]
-
-
-def _poly_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Product of cubic polynomials in x (coefficients on the last axis,
-    constant first), truncated to degree 3."""
-    out = np.zeros(np.broadcast_shapes(a.shape, b.shape))
-    for i in range(4):
-        out[..., i:] += a[..., i : i + 1] * b[..., : 4 - i]
-    return out
+#: Values of the bulge at which :func:`solve_bulge` samples the cubic, and
+#: the inverse of their Vandermonde matrix (values -> coefficients).
+_NODES = np.array([-1.0, 0.0, 1.0, 2.0])
+_FIT = np.linalg.inv(np.vander(_NODES, 4, increasing=True))
 
 
 def solve_bulge(coefficients: np.ndarray, scales: np.ndarray, shape: np.ndarray, target: np.ndarray):
     """The factor ``x`` per muscle (M,) for which the slices' radial factors
     ``scales + x shape`` (M, S) give the closed surfaces' volumes ``target``
-    (M,): the total is a cubic in ``x`` (``coefficients`` from
-    :func:`slab_polynomials`), solved by Newton steps from 0 to rounding.
+    (M,).
+
+    The total is a cubic in ``x`` (each slab's volume is a cubic in its two
+    slices' factors, :func:`slab_polynomials`): its coefficients come from
+    its values at four bulges, and Newton steps from 0 find the root to
+    rounding.
 
     Returns
     -------
@@ -724,35 +791,29 @@ def solve_bulge(coefficients: np.ndarray, scales: np.ndarray, shape: np.ndarray,
         Relative volume error left (above rounding only when the cubic has
         no root near the bulge).
     """
-    line = np.zeros(scales.shape + (4,))
-    line[..., 0], line[..., 1] = scales, shape
-    f0, f1 = line[:, :-1], line[:, 1:]
-    sq0, sq1 = _poly_mul(f0, f0), _poly_mul(f1, f1)
-    monomials = [f0, f1, sq0, _poly_mul(f0, f1), sq1, _poly_mul(sq0, f1), _poly_mul(f0, sq1)]
-    cubic = coefficients[..., 0].sum(axis=1)[:, None] * np.array([1.0, 0.0, 0.0, 0.0])
-    for j, mono in enumerate(monomials, start=1):
-        cubic = cubic + np.einsum("ms,msc->mc", coefficients[..., j], mono)
-    cubic[:, 0] -= 6.0 * target
+    factors = scales[None] + _NODES[:, None, None] * shape[None]
+    f0, f1 = factors[:, :, :-1], factors[:, :, 1:]
+    mono = np.stack([f0, f1, f0 * f0, f0 * f1, f1 * f1, f0 * f0 * f1, f0 * f1 * f1])
+    values = np.einsum("jnms,msj->nm", mono, coefficients[..., 1:]) + coefficients[..., 0].sum(axis=1)
+    cubic = _FIT @ (values - 6.0 * target)
     x = np.zeros(len(target))
     for _ in range(50):
-        value = cubic[:, 0] + x * (cubic[:, 1] + x * (cubic[:, 2] + x * cubic[:, 3]))
-        slope = cubic[:, 1] + x * (2.0 * cubic[:, 2] + 3.0 * x * cubic[:, 3])
+        value = cubic[0] + x * (cubic[1] + x * (cubic[2] + x * cubic[3]))
+        slope = cubic[1] + x * (2.0 * cubic[2] + 3.0 * x * cubic[3])
         step = value / np.where(slope == 0.0, 1.0, slope)
         x -= step
         if np.all(np.abs(step) <= 1e-15 * (1.0 + np.abs(x))):
             break
-    value = cubic[:, 0] + x * (cubic[:, 1] + x * (cubic[:, 2] + x * cubic[:, 3]))
+    value = cubic[0] + x * (cubic[1] + x * (cubic[2] + x * cubic[3]))
     return x, np.abs(value / (6.0 * target))
 
 
 def slab_values(coefficients: np.ndarray, factors: np.ndarray) -> np.ndarray:
     """Slab volumes (M, S - 1) of :func:`slab_polynomials` at radial factors
     (M, S)."""
-    mono = _monomials(factors[:, :-1], factors[:, 1:])
-    total = coefficients[..., 0].copy()
-    for j in range(1, 8):
-        total += coefficients[..., j] * mono[j]
-    return total / 6.0
+    f0, f1 = factors[:, :-1], factors[:, 1:]
+    mono = np.stack([np.ones_like(f0), f0, f1, f0 * f0, f0 * f1, f1 * f1, f0 * f0 * f1, f0 * f1 * f1], axis=-1)
+    return np.einsum("msj,msj->ms", coefficients, mono) / 6.0
 
 
 # ---------------------------------------------------------------------------
@@ -806,6 +867,7 @@ class WireframeStack:
     rest_radius: np.ndarray
     rest_frames: np.ndarray
     local: np.ndarray
+    local_extent: np.ndarray
     ring_g: np.ndarray
     ring_m1: np.ndarray
     ring_m2: np.ndarray
@@ -900,6 +962,7 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         rest_radius=np.linalg.norm(rel, axis=-1).max(axis=-1),
         rest_frames=rest_frames,
         local=local,
+        local_extent=np.abs(local).max(axis=-1),
         ring_g=moments["g"],
         ring_m1=moments["m1"],
         ring_m2=moments["m2"],
