@@ -622,9 +622,11 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
         ext = np.empty((m, 3, n_long + 2, n_lat + 2))
         grid, normal_grid = np.empty(stack.axial.shape), np.empty(stack.axial.shape)
     inner = ext[:, :, 1:-1, 1:-1]
-    frames[..., 1:] *= scales[..., None, None]
-    np.matmul(frames, stack.local, out=np.swapaxes(inner, 1, 2))
-    inner += np.swapaxes(centres_rel, 1, 2)[..., None]
+    placed = np.empty((m, n_long, 3, 4))
+    placed[..., 0] = frames[..., 0]
+    np.multiply(frames[..., 1:], scales[..., None, None], out=placed[..., 1:3])
+    placed[..., 3] = centres_rel
+    np.matmul(placed, stack.local_placed, out=np.swapaxes(inner, 1, 2))
     ext[:, :, 0, 1:-1] = inner[:, :, 0]
     ext[:, :, -1, 1:-1] = inner[:, :, -1]
     ext[:, :, :, 0] = ext[:, :, :, -2]
@@ -867,6 +869,7 @@ class WireframeStack:
     rest_radius: np.ndarray
     rest_frames: np.ndarray
     local: np.ndarray
+    local_placed: np.ndarray
     local_extent: np.ndarray
     ring_g: np.ndarray
     ring_m1: np.ndarray
@@ -962,6 +965,7 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         rest_radius=np.linalg.norm(rel, axis=-1).max(axis=-1),
         rest_frames=rest_frames,
         local=local,
+        local_placed=np.concatenate([local, np.ones(local[:, :, :1].shape)], axis=2),
         local_extent=np.abs(local).max(axis=-1),
         ring_g=moments["g"],
         ring_m1=moments["m1"],
