@@ -35,6 +35,9 @@ MAX_HANDLE = 3.0
 #: How much further than the slices reach two consecutive slice planes must
 #: meet (see :func:`fan_limited`).
 FAN_MARGIN = 1.5
+#: Shares of the turn from the ends' shared-out rotations to the line's
+#: tangent that slices take, tried in order while consecutive slices cross.
+TURN_SHARES = (1.0, 2.0 / 3.0, 1.0 / 3.0, 0.0)
 
 
 # ---------------------------------------------------------------------------
@@ -599,16 +602,30 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
         stack.axial,
     )
     centres_rel = centres - o[:, None, :]
-    frames = rotations @ stack.rest_frames
-    normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
-    shape = scales * (1.0 - stack.tendon)
-    coefficients = slab_polynomials(frames, centres_rel, stack)
-    x, error = solve_bulge(coefficients, scales, shape, stack.rest_slab_volumes.sum(axis=1))
-    scales = scales + x[:, None] * shape
+    bulged, level, steer = scales, np.zeros(m, int), None
+    while True:
+        frames = rotations @ stack.rest_frames
+        normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
+        shape = bulged * (1.0 - stack.tendon)
+        coefficients = slab_polynomials(frames, centres_rel, stack)
+        x, error = solve_bulge(coefficients, bulged, shape, stack.rest_slab_volumes.sum(axis=1))
+        scales = bulged + x[:, None] * shape
+        crossing = _crossing(frames, centres_rel, normals, scales, stack) & ~stack.rest_crossing
+        relax = crossing.any(axis=1) & (level < len(TURN_SHARES) - 1)
+        if not np.any(relax):
+            break
+        # slices that cross turn less of the way from the ends' shared-out
+        # rotations towards the line's tangent, as a wide muscle must
+        if steer is None:
+            rotations = np.array(rotations)
+            steer = Rotation.from_matrix((rotations @ np.swapaxes(base, 2, 3)).reshape(-1, 3, 3)).as_rotvec()
+            steer = steer.reshape(m, n_long, 3)
+        level[relax] += 1
+        share = np.array(TURN_SHARES)[level[relax]]
+        rotations[relax] = _rodrigues(share[:, None, None] * steer[relax]) @ base[relax]
     volumes = slab_values(coefficients, scales)
     for k in np.flatnonzero(error > 1e-5):
         warnings[k].append(f"{names[k]}: volume kept only to {100 * error[k]:.3g}%")
-    crossing = _crossing(frames, centres_rel, normals, scales, stack) & ~stack.rest_crossing
     for k in np.flatnonzero(crossing.any(axis=1)):
         pairs = np.flatnonzero(crossing[k])
         warnings[k].append(
@@ -929,7 +946,9 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
     rest_rel = np.ascontiguousarray(np.moveaxis(stack("vertices") - origin[:, None, None, :], -1, 1))
     centres_rel = centres - origin[:, None, :]
     slabs = slab_volumes(rest_rel, centres_rel, normals, cap_heights)
-    rest_frames = tangent_frames(tangents)
+    # bulging scales each slice in its own plane, so tilted slices stay planar
+    plane_frames = stack("frames")
+    rest_frames = np.stack([plane_frames[..., 2, :], plane_frames[..., 0, :], plane_frames[..., 1, :]], axis=-1)
     local = np.ascontiguousarray(np.einsum("msji,mslj->msil", rest_frames, rel))
     moments = ring_moments(local)
     normals_local = np.einsum("msji,msj->msi", rest_frames, normals)
