@@ -37,7 +37,7 @@ MAX_HANDLE = 3.0
 FAN_MARGIN = 1.5
 #: Shares of the turn from the ends' shared-out rotations to the line's
 #: tangent that slices take, tried in order while consecutive slices cross.
-TURN_SHARES = (1.0, 2.0 / 3.0, 1.0 / 3.0, 0.0)
+TURN_SHARES = (1.0, 0.8, 0.6, 0.4, 0.2, 0.0)
 
 
 # ---------------------------------------------------------------------------
@@ -603,6 +603,8 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     )
     centres_rel = centres - o[:, None, :]
     bulged, level, steer = scales, np.zeros(m, int), None
+    counts = np.full((m, len(TURN_SHARES)), np.inf)
+    settled = np.zeros(m, bool)
     while True:
         frames = rotations @ stack.rest_frames
         normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
@@ -610,19 +612,29 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
         coefficients = slab_polynomials(frames, centres_rel, stack)
         x, error = solve_bulge(coefficients, bulged, shape, stack.rest_slab_volumes.sum(axis=1))
         scales = bulged + x[:, None] * shape
-        crossing = _crossing(frames, centres_rel, normals, scales, stack) & ~stack.rest_crossing
-        relax = crossing.any(axis=1) & (level < len(TURN_SHARES) - 1)
-        if not np.any(relax):
-            break
+        depth = np.where(stack.rest_crossing, -np.inf, _crossing(frames, centres_rel, normals, scales, stack))
+        crossing = depth >= 0.0
+        pairs = crossing.sum(axis=1)
+        counts[np.arange(m), level] = np.maximum(depth, 0.0).max(axis=1)
+        change = (pairs > 0) & ~settled & (level < len(TURN_SHARES) - 1)
+        if np.any(change):
+            level[change] += 1
+        else:
+            # every share tried: each muscle keeps the one whose slices reach least past each other
+            best = np.argmin(counts, axis=1)
+            change = (pairs > 0) & ~settled & (best != level)
+            settled |= pairs > 0
+            if not np.any(change):
+                break
+            level[change] = best[change]
         # slices that cross turn less of the way from the ends' shared-out
         # rotations towards the line's tangent, as a wide muscle must
         if steer is None:
             rotations = np.array(rotations)
             steer = Rotation.from_matrix((rotations @ np.swapaxes(base, 2, 3)).reshape(-1, 3, 3)).as_rotvec()
             steer = steer.reshape(m, n_long, 3)
-        level[relax] += 1
-        share = np.array(TURN_SHARES)[level[relax]]
-        rotations[relax] = _rodrigues(share[:, None, None] * steer[relax]) @ base[relax]
+        share = np.array(TURN_SHARES)[level[change]]
+        rotations[change] = _rodrigues(share[:, None, None] * steer[change]) @ base[change]
     volumes = slab_values(coefficients, scales)
     for k in np.flatnonzero(error > 1e-5):
         warnings[k].append(f"{names[k]}: volume kept only to {100 * error[k]:.3g}%")
@@ -765,8 +777,10 @@ def _crossing(
 ) -> np.ndarray:
     """:func:`crossing_slices` for slices posed as ``c + F diag(1, f, f) p``,
     read from the rest coordinates ``p`` with each plane's normal taken into
-    the other slice's frame. Each coordinate's largest size per slice bounds
-    how far a slice reaches towards its neighbour's plane; only muscles whose
+    the other slice's frame: (M, S - 1) how far (mm) each pair's slices reach
+    past each other's planes (crossing where >= 0; ``-inf`` for pairs kept
+    apart by the bound). Each coordinate's largest size per slice bounds how
+    far a slice reaches towards its neighbour's plane; only muscles whose
     bound comes within a slice's plane are checked vertex by vertex."""
     step = np.diff(centres, axis=1)
     ahead = np.einsum("msji,msj->msi", frames[:, 1:], normals[:, :-1])
@@ -779,12 +793,12 @@ def _crossing(
     near = (gap_ahead - np.sum(np.abs(ahead) * extent[:, 1:], axis=2) <= 0.0) | (
         gap_behind - np.sum(np.abs(behind) * extent[:, :-1], axis=2) <= 0.0
     )
-    crossing = np.zeros(step.shape[:2], bool)
+    depth = np.full(step.shape[:2], -np.inf)
     for k in np.flatnonzero(near.any(axis=1)):
         low = (ahead[k, :, None] @ stack.local[k, 1:]).min(axis=(1, 2)) + gap_ahead[k]
         high = (behind[k, :, None] @ stack.local[k, :-1]).max(axis=(1, 2)) - gap_behind[k]
-        crossing[k] = (low <= 0.0) | (high >= 0.0)
-    return crossing
+        depth[k] = np.maximum(-low, high)
+    return depth
 
 
 #: Values of the bulge at which :func:`solve_bulge` samples the cubic, and
