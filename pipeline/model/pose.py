@@ -721,14 +721,16 @@ def ring_moments(local: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
-def _blocks(w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """A 3x3 matrix's sums over its along/across blocks: (00, 0r, r0, rr)."""
-    return (
-        w[..., 0, 0],
-        w[..., 0, 1] + w[..., 0, 2],
-        w[..., 1, 0] + w[..., 2, 0],
-        w[..., 1:, 1:].sum(axis=(-1, -2)),
-    )
+#: Which entries of a 3x3 matrix each of its along/across blocks sums: (00,
+#: 0r, r0, rr), as (9, 4) columns.
+_BLOCKS = np.zeros((4, 3, 3))
+_BLOCKS[0, 0, 0] = _BLOCKS[1, 0, 1:] = _BLOCKS[2, 1:, 0] = _BLOCKS[3, 1:, 1:] = 1.0
+_BLOCKS = _BLOCKS.reshape(4, 9).T.copy()
+
+
+def _blocks(w: np.ndarray) -> np.ndarray:
+    """A 3x3 matrix's sums over its along/across blocks, (..., 4): 00, 0r, r0, rr."""
+    return w.reshape(w.shape[:-2] + (9,)) @ _BLOCKS
 
 
 def slab_polynomials(frames: np.ndarray, centres: np.ndarray, stack: "WireframeStack") -> np.ndarray:
@@ -749,10 +751,10 @@ def slab_polynomials(frames: np.ndarray, centres: np.ndarray, stack: "WireframeS
     e = np.einsum("msji,msj->msi", frames[:, :-1], np.diff(centres, axis=1))
     qt = np.swapaxes(q, 2, 3)
     g = stack.ring_g
-    a00, a0r, ar0, arr = _blocks(q * stack.ring_m1)
-    b00, b0r, br0, brr = _blocks(qt * stack.ring_m2)
+    a00, a0r, ar0, arr = np.moveaxis(_blocks(q * stack.ring_m1), -1, 0)
+    b00, b0r, br0, brr = np.moveaxis(_blocks(qt * stack.ring_m2), -1, 0)
     # row a of Q^T [e] (the step's cross-product matrix, transposed) is e x (column a of Q)
-    n00, n0r, nr0, nrr = _blocks(_cross(e[:, :, None], qt) * stack.ring_n)
+    n00, n0r, nr0, nrr = np.moveaxis(_blocks(_cross(e[:, :, None], qt) * stack.ring_n), -1, 0)
     step = np.einsum("msji,msj->msi", q, e) * g[:, 1:]
     own = e * g[:, :-1]
     k = np.empty(q.shape[:2] + (8,))
