@@ -678,19 +678,6 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     )
 
 
-def tangent_frames(tangents: np.ndarray) -> np.ndarray:
-    """Right-handed orthonormal frames (..., 3, 3) whose columns are the unit
-    ``tangents`` (..., 3) and two axes across them."""
-    helper = np.eye(3)[np.argmin(np.abs(tangents), axis=-1)]
-    across = _cross(tangents, helper)
-    across /= np.linalg.norm(across, axis=-1, keepdims=True)
-    return np.stack([tangents, across, _cross(tangents, across)], axis=-1)
-
-
-def _on_axis(a: np.ndarray, axis: int) -> np.ndarray:
-    return np.moveaxis(a, axis, -1)
-
-
 def ring_moments(local: np.ndarray) -> dict[str, np.ndarray]:
     """The rest sums over each ring (and each pair of consecutive rings) that
     a slab's volume is made of when every slice is posed as ``c + F diag(1,
@@ -710,7 +697,7 @@ def ring_moments(local: np.ndarray) -> dict[str, np.ndarray]:
         p_l^T`` and ``sum (p'_(l+1) - p'_l) p_l^T`` (``p`` one slice, ``p'``
         the next).
     """
-    p = _on_axis(local, 2)
+    p = np.moveaxis(local, 2, -1)
     nxt = np.roll(p, -1, axis=2)
     edge = _cross(p, nxt)
     return {
@@ -863,7 +850,14 @@ class WireframeStack:
 
     Default mode reads: each vertex's offset from its slice centre split
     along the rest line's tangent (``axial``) and across it (``radial``,
-    what bulging scales), the rest tangents, the slices' parameters on the
+    what the fan check reaches with), each slice's rest frame (``rest_frames``,
+    columns: its plane's normal, then its two in-plane axes) with every
+    vertex's coordinates in it (``local``, (M, S, 3, L); ``local_placed``
+    with a row of ones, so one matmul places a slice, centre included;
+    ``local_extent``, each coordinate's largest size), the ring sums its
+    slabs' volumes are made of (``ring_g``, ``ring_m1``, ``ring_m2``,
+    ``ring_n``, :func:`ring_moments`; ``ring_area``, twice a slice's area as
+    ``f^2`` and ``f`` coefficients of its in-plane factor), the rest tangents, the slices' parameters on the
     rest line (``sigma``) and the line's bow off its rest Hermite curve at
     :data:`DENSE` samples per gap (``dense_offsets``), the slices' arc
     positions and the line's arc length, the contraction solved in arc
@@ -1228,8 +1222,13 @@ def pose_stack(
     its change of depth (:func:`bulge_scales`, tendon rigid), then the
     muscle part of every slice by one factor per muscle, the root of a cubic
     (:func:`slab_polynomials`, :func:`solve_bulge`), so that the closed
-    surface (:func:`slab_volumes`, end caps included) keeps its rest volume. Slices that cross inside the muscle
-    (a bend too tight for its width) give a warning naming the muscle.
+    surface (:func:`slab_volumes`, end caps included) keeps its rest volume.
+    Radii scale in each slice's own plane, so slices tilted off the line stay
+    flat. Where consecutive slices would cross inside the muscle (a bend too
+    tight for a wide muscle), its slices turn less of the way from the ends'
+    shared-out rotations towards the tangent (:data:`TURN_SHARES`, keeping
+    the share whose slices reach least past each other's planes); slices
+    that still cross give a warning naming the muscle.
 
     Parameters
     ----------
