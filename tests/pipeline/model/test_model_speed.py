@@ -11,7 +11,7 @@ from pipeline.model.measures import measure, pose_mesh, self_intersecting_faces
 from pipeline.model.pose import pose, slab_polynomials, slab_values, slab_volumes, solve_bulge, stack_wireframes
 from pipeline.model.synthetic_library import make_oblique_muscle, make_synthetic_library
 from pipeline.model.wireframe import build_wireframe
-from pipeline.slicing.planes import auto_slice
+from pipeline.slicing.auto import auto_slice
 
 
 @pytest.fixture(scope="module")
