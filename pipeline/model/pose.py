@@ -895,7 +895,6 @@ class WireframeStack:
     rest_fan: np.ndarray
     rest_radius: np.ndarray
     rest_frames: np.ndarray
-    local: np.ndarray
     local_placed: np.ndarray
     local_extent: np.ndarray
     ring_g: np.ndarray
@@ -907,6 +906,11 @@ class WireframeStack:
     @property
     def names(self) -> list[str]:
         return [w.name for w in self.wireframes]
+
+    @property
+    def local(self) -> np.ndarray:
+        """(M, S, 3, L) view: every vertex's coordinates in its slice's rest frame."""
+        return self.local_placed[:, :, :3]
 
 
 def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
@@ -993,7 +997,6 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         rest_fan=_angles_between(normals[:, :-1], normals[:, 1:]),
         rest_radius=np.linalg.norm(rel, axis=-1).max(axis=-1),
         rest_frames=rest_frames,
-        local=local,
         local_placed=np.concatenate([local, np.ones(local[:, :, :1].shape)], axis=2),
         local_extent=np.abs(local).max(axis=-1),
         ring_g=moments["g"],
