@@ -545,8 +545,7 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     """Default-mode posing (see :func:`pose_stack`)."""
     m, n_long, n_lat = len(stack.wireframes), stack.axial.shape[2], stack.axial.shape[3]
     names = stack.names
-    rot_o = np.stack([np.eye(3) if r is None else r for r in r_o])
-    rot_i = np.stack([np.eye(3) if r is None else r for r in r_i])
+    rot_o, rot_i = _end_matrices(r_o), _end_matrices(r_i)
     t0 = np.einsum("mij,mj->mi", rot_o, stack.rest_tangents[:, 0])
     t1 = np.einsum("mij,mj->mi", rot_i, stack.rest_tangents[:, -1])
     if all(r is None for r in r_o + r_i):
@@ -1182,6 +1181,17 @@ def _end_rotations(values, m: int, what: str) -> list[np.ndarray | None]:
     if len(values) != m:
         raise MuscleBenchError(f"pose: expected {m} {what}s, got {len(values)}")
     return [_as_matrix(v, what) for v in values]
+
+
+_IDENTITY = np.eye(3)
+_IDENTITY.flags.writeable = False
+
+
+def _end_matrices(rotations: list[np.ndarray | None]) -> np.ndarray:
+    """(M, 3, 3) end rotations, the identity where none is given."""
+    if all(r is None for r in rotations):
+        return np.broadcast_to(_IDENTITY, (len(rotations), 3, 3))
+    return np.stack([_IDENTITY if r is None else r for r in rotations])
 
 
 def _slice_rotations(r_origin: np.ndarray, r_insertion: np.ndarray, fractions: np.ndarray, mode: str) -> np.ndarray:
