@@ -719,6 +719,11 @@ def _blocks(w: np.ndarray) -> np.ndarray:
     return w.reshape(w.shape[:-2] + (9,)) @ _BLOCKS
 
 
+def _transposed_times(frames: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``F^T v`` for stacks of 3x3 matrices (..., 3, 3) and vectors (..., 3)."""
+    return (v[..., None, :] @ frames)[..., 0, :]
+
+
 def slab_polynomials(frames: np.ndarray, centres: np.ndarray, stack: "WireframeStack") -> np.ndarray:
     """Six times each slab's volume as a polynomial in its two slices' radial
     factors, (M, S - 1, 8) coefficients of ``1, f0, f1, f0^2, f0 f1, f1^2,
@@ -734,14 +739,14 @@ def slab_polynomials(frames: np.ndarray, centres: np.ndarray, stack: "WireframeS
     keeps the volume is solved exactly without touching the grid.
     """
     q = np.swapaxes(frames[:, :-1], 2, 3) @ frames[:, 1:]
-    e = np.einsum("msji,msj->msi", frames[:, :-1], np.diff(centres, axis=1))
+    e = _transposed_times(frames[:, :-1], np.diff(centres, axis=1))
     qt = np.swapaxes(q, 2, 3)
     g = stack.ring_g
     a00, a0r, ar0, arr = np.moveaxis(_blocks(q * stack.ring_m1), -1, 0)
     b00, b0r, br0, brr = np.moveaxis(_blocks(qt * stack.ring_m2), -1, 0)
     # row a of Q^T [e] (the step's cross-product matrix, transposed) is e x (column a of Q)
     n00, n0r, nr0, nrr = np.moveaxis(_blocks(_cross(e[:, :, None], qt) * stack.ring_n), -1, 0)
-    step = np.einsum("msji,msj->msi", q, e) * g[:, 1:]
+    step = _transposed_times(q, e) * g[:, 1:]
     own = e * g[:, :-1]
     k = np.empty(q.shape[:2] + (8,))
     k[..., 0] = -n00
@@ -771,9 +776,9 @@ def _crossing(
     far a slice reaches towards its neighbour's plane; only muscles whose
     bound comes within a slice's plane are checked vertex by vertex."""
     step = np.diff(centres, axis=1)
-    ahead = np.einsum("msji,msj->msi", frames[:, 1:], normals[:, :-1])
+    ahead = _transposed_times(frames[:, 1:], normals[:, :-1])
     ahead[..., 1:] *= factors[:, 1:, None]
-    behind = np.einsum("msji,msj->msi", frames[:, :-1], normals[:, 1:])
+    behind = _transposed_times(frames[:, :-1], normals[:, 1:])
     behind[..., 1:] *= factors[:, :-1, None]
     gap_ahead = np.sum(step * normals[:, :-1], axis=2)
     gap_behind = np.sum(step * normals[:, 1:], axis=2)
