@@ -291,8 +291,23 @@ def _arc_table(curve: np.ndarray) -> np.ndarray:
     return np.concatenate([np.zeros((len(curve), 1)), np.cumsum(steps, axis=1)], axis=1)
 
 
+def hermite_basis(sigma: np.ndarray) -> np.ndarray:
+    """The cubic Hermite basis (..., 4) at parameters ``sigma`` (...): the
+    weights of the origin, the origin's tangent, the insertion and the
+    insertion's tangent."""
+    s = np.asarray(sigma, float)
+    s2, s3 = s * s, s * s * s
+    return np.stack([2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2], axis=-1)
+
+
 def hermite_curve(
-    origins: np.ndarray, insertions: np.ndarray, t0: np.ndarray, t1: np.ndarray, sigma: np.ndarray
+    origins: np.ndarray,
+    insertions: np.ndarray,
+    t0: np.ndarray,
+    t1: np.ndarray,
+    sigma: np.ndarray,
+    *,
+    basis: np.ndarray | None = None,
 ) -> np.ndarray:
     """Cubic Hermite curves from origins to insertions leaving along unit
     tangents ``t0`` and arriving along ``t1`` (all (M, 3)), at parameters
@@ -303,7 +318,8 @@ def hermite_curve(
     :data:`MAX_HANDLE` chords): the handle of the circular arc that leaves
     that end along its tangent and reaches the other end. When both ends
     make one angle with the chord the curve follows that arc, so a bend
-    spreads over the muscle instead of gathering at the ends.
+    spreads over the muscle instead of gathering at the ends. ``basis``,
+    :func:`hermite_basis` of ``sigma``, when the caller has it.
     """
     line = insertions - origins
     chord = np.linalg.norm(line, axis=1)
@@ -312,17 +328,10 @@ def hermite_curve(
     def handle(t):
         cos_alpha = np.clip(np.sum(t * direction, axis=1), -1.0, 1.0)
         half = 0.5 * (1.0 + cos_alpha)
-        return (chord * np.minimum(1.0 / np.maximum(half, 1e-12), MAX_HANDLE))[:, None, None]
+        return (chord * np.minimum(1.0 / np.maximum(half, 1e-12), MAX_HANDLE))[:, None]
 
-    mu0, mu1 = handle(t0), handle(t1)
-    s = sigma[..., None]
-    s2, s3 = s * s, s * s * s
-    return (
-        (2 * s3 - 3 * s2 + 1) * origins[:, None]
-        + (s3 - 2 * s2 + s) * mu0 * t0[:, None]
-        + (-2 * s3 + 3 * s2) * insertions[:, None]
-        + (s3 - s2) * mu1 * t1[:, None]
-    )
+    controls = np.stack([origins, handle(t0) * t0, insertions, handle(t1) * t1], axis=1)
+    return (hermite_basis(sigma) if basis is None else basis) @ controls
 
 
 def _rodrigues(rotvec: np.ndarray) -> np.ndarray:
@@ -559,7 +568,8 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     turned = np.any(twist != 0.0)
     if turned:
         offsets = _rotate(sigma[..., None] * twist[:, None], offsets)
-    curve = hermite_curve(o, i, t0, t1, sigma) + offsets
+    curve = hermite_curve(o, i, t0, t1, sigma, basis=stack.dense_basis)
+    curve += offsets
     given = _path_curves(paths, m, o, i, sigma.shape[1], names)
     for k, c in given.items():
         curve[k] = c
@@ -888,6 +898,7 @@ class WireframeStack:
     rest_tangents: np.ndarray
     sigma: np.ndarray
     dense_sigma: np.ndarray
+    dense_basis: np.ndarray
     dense_offsets: np.ndarray
     arc_positions: np.ndarray
     arc_length: np.ndarray
@@ -990,6 +1001,7 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         rest_tangents=tangents,
         sigma=sigma,
         dense_sigma=dense_sigma,
+        dense_basis=hermite_basis(dense_sigma),
         dense_offsets=dense_offsets,
         arc_positions=arc_positions,
         arc_length=arc[:, -1].copy(),
