@@ -425,13 +425,13 @@ def _along(curve: np.ndarray, arc: np.ndarray, targets: np.ndarray) -> np.ndarra
     # one search over all muscles' tables, each shifted past the one before
     shift = (np.arange(m) * (2.0 * max(float(arc[:, -1].max()), float(np.abs(targets).max())) + 1.0))[:, None]
     found = np.searchsorted((arc + shift).ravel(), (targets + shift).ravel(), side="right").reshape(targets.shape)
-    idx = np.clip(found - np.arange(m)[:, None] * n - 1, 0, n - 2)
-    a0 = np.take_along_axis(arc, idx, axis=1)
-    a1 = np.take_along_axis(arc, idx + 1, axis=1)
+    base = np.arange(m)[:, None] * n
+    flat = np.clip(found - base - 1, 0, n - 2) + base
+    table, points = arc.ravel(), curve.reshape(-1, 3)
+    a0, a1 = table[flat], table[flat + 1]
     frac = np.clip((targets - a0) / np.maximum(a1 - a0, 1e-300), 0.0, 1.0)[..., None]
-    p0 = np.take_along_axis(curve, idx[..., None], axis=1)
-    p1 = np.take_along_axis(curve, idx[..., None] + 1, axis=1)
-    return p0 + frac * (p1 - p0)
+    p0 = points[flat]
+    return p0 + frac * (points[flat + 1] - p0)
 
 
 def _angles_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
