@@ -126,8 +126,8 @@ def run(quick: bool = False) -> dict:
     -------
     dict
         ``ms_per_frame`` per resolution (default mode, over a stretch),
-        thesis mode's at 40x40 (a straight line and no volume solve: the
-        baseline of the same run), the per-vertex reference's time at 40x40
+        ``thesis_ms_per_frame`` per resolution and ``thesis_ms_per_frame_40``
+        (a straight line and no volume solve: the baseline of the same run), the per-vertex reference's time at 40x40
         in thesis mode and the speed-up, the largest difference between the
         thesis pose and that reference (mm), the posed library's memory at
         100x100, and ``fidelity`` (:func:`fidelity`).
@@ -140,16 +140,16 @@ def run(quick: bool = False) -> dict:
     library = make_synthetic_library(31, seed=0)
     frames = 8 if quick else 30
     repeats = 2 if quick else 5
-    result: dict = {"muscles": len(library), "frames": frames, "ms_per_frame": {}}
+    result: dict = {"muscles": len(library), "frames": frames, "ms_per_frame": {}, "thesis_ms_per_frame": {}}
     stacks = {}
     for res in RESOLUTIONS:
         wireframes = [build_wireframe(m, lat=res, long=res) for m in library]
         stacks[res] = stack_wireframes(wireframes)
         states = _frame_states(wireframes, frames)
         result["ms_per_frame"][str(res)] = _time_fast(stacks[res], states, repeats)
+        result["thesis_ms_per_frame"][str(res)] = _time_fast(stacks[res], states, repeats, mode="thesis")
     stack40 = stacks[40]
-    states40 = _frame_states(stack40.wireframes, frames)
-    result["thesis_ms_per_frame_40"] = _time_fast(stack40, states40, repeats, mode="thesis")
+    result["thesis_ms_per_frame_40"] = result["thesis_ms_per_frame"]["40"]
     result["default_over_thesis_40"] = result["ms_per_frame"]["40"] / result["thesis_ms_per_frame_40"]
 
     ref_states = _frame_states(stack40.wireframes, 3 if quick else 5)
