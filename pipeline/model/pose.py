@@ -15,6 +15,7 @@ resolution are stacked (:func:`stack_wireframes`) and posed together
 from __future__ import annotations
 
 import dataclasses
+import threading
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from typing import Sequence
@@ -34,9 +35,9 @@ MAX_HANDLE = 3.0
 #: How much further than the slices reach two consecutive slice planes must
 #: meet (see :func:`fan_limited`).
 FAN_MARGIN = 1.5
-#: Newton steps at most on the bulge, and the relative volume error they stop at.
-VOLUME_STEPS = 8
-VOLUME_TOL = 1e-7
+#: Shares of the turn from the ends' shared-out rotations to the line's
+#: tangent that slices take, tried in order while consecutive slices cross.
+TURN_SHARES = (1.0, 0.8, 0.6, 0.4, 0.2, 0.0)
 
 
 # ---------------------------------------------------------------------------
@@ -111,7 +112,34 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     (M, 3, 3) ndarray
         Rotation matrices (column-vector convention). Opposite vectors get a
         half turn about an axis perpendicular to ``a``.
+
+    Notes
+    -----
+    With ``v = a x b`` and ``c = a . b`` the rotation is ``c I + [v]x + v
+    v^T / (1 + c)``, written entry by entry; pairs more than 120 degrees
+    apart take the axis-angle form instead, which stays exact to a half turn.
     """
+    v = _cross(a, b)
+    c = np.sum(a * b, axis=1)
+    far = c < -0.5
+    w = v / np.where(far, 1.0, 1.0 + c)[:, None]
+    out = w[:, :, None] * v[:, None, :]
+    for k in range(3):
+        out[:, k, k] += c
+    out[:, 0, 1] -= v[:, 2]
+    out[:, 0, 2] += v[:, 1]
+    out[:, 1, 0] += v[:, 2]
+    out[:, 1, 2] -= v[:, 0]
+    out[:, 2, 0] -= v[:, 1]
+    out[:, 2, 1] += v[:, 0]
+    if np.any(far):
+        out[far] = _rotation_between_far(a[far], b[far])
+    return out
+
+
+def _rotation_between_far(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`rotation_between` by axis and angle (for any pair, including
+    opposite vectors)."""
     axis = _cross(a, b)
     s = np.linalg.norm(axis, axis=1)
     c = np.sum(a * b, axis=1)
@@ -168,6 +196,19 @@ def _extend(grid: np.ndarray) -> np.ndarray:
     return ext
 
 
+_SCRATCH = threading.local()
+
+
+def _scratch(shape: tuple[int, ...], count: int) -> np.ndarray:
+    """``count`` scratch arrays of ``shape``, (count, *shape), kept per thread
+    for the last shape asked for: a frame loop writes into pages it has
+    already touched instead of faulting in fresh ones every frame."""
+    key = (shape, count)
+    if getattr(_SCRATCH, "key", None) != key:
+        _SCRATCH.key, _SCRATCH.buffer = key, np.empty((count, *shape))
+    return _SCRATCH.buffer
+
+
 def _normals_soa(ext: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """Unit normals (M, 3, S, L) by the 3x3 rule from an :func:`_extend`-ed
     grid, written into ``out`` when given.
@@ -176,19 +217,25 @@ def _normals_soa(ext: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     (next slice), the averaged latitudinal difference is ``(d1 + d2) / 2``
     and the longitudinal one ``(d1 - d2) / 2`` with the diagonals ``d1 = a+
     - b-`` and ``d2 = b+ - a-``; their cross product is ``d2 x d1``. The
-    differences are kept one component at a time (M, S, L) and the cross
-    product is written straight into the result, so no full-size temporary
-    is allocated.
+    differences are kept one component at a time (M, S, L) in scratch
+    arrays (:func:`_scratch`) and the cross product is written straight
+    into the result.
     """
-    d1 = [np.subtract(ext[:, c, 2:, 2:], ext[:, c, :-2, :-2]) for c in range(3)]
-    d2 = [np.subtract(ext[:, c, :-2, 2:], ext[:, c, 2:, :-2]) for c in range(3)]
-    normal = np.empty(d1[0].shape[:1] + (3,) + d1[0].shape[1:]) if out is None else out
-    tmp = np.empty(d1[0].shape)
+    m, _, s, n_lat = ext.shape[0], 3, ext.shape[2] - 2, ext.shape[3] - 2
+    work = _scratch((m, s, n_lat), 8)
+    d1, d2, tmp, length = work[0:3], work[3:6], work[6], work[7]
+    for c in range(3):
+        np.subtract(ext[:, c, 2:, 2:], ext[:, c, :-2, :-2], out=d1[c])
+        np.subtract(ext[:, c, :-2, 2:], ext[:, c, 2:, :-2], out=d2[c])
+    normal = np.empty((m, 3, s, n_lat)) if out is None else out
     for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
         np.multiply(d2[j], d1[k], out=normal[:, i])
         np.multiply(d2[k], d1[j], out=tmp)
         normal[:, i] -= tmp
-    length = np.einsum("mcsl,mcsl->msl", normal, normal)
+    np.multiply(normal[:, 0], normal[:, 0], out=length)
+    for c in (1, 2):
+        np.multiply(normal[:, c], normal[:, c], out=tmp)
+        length += tmp
     np.sqrt(length, out=length)
     normal /= length[:, None]
     return normal
@@ -244,8 +291,23 @@ def _arc_table(curve: np.ndarray) -> np.ndarray:
     return np.concatenate([np.zeros((len(curve), 1)), np.cumsum(steps, axis=1)], axis=1)
 
 
+def hermite_basis(sigma: np.ndarray) -> np.ndarray:
+    """The cubic Hermite basis (..., 4) at parameters ``sigma`` (...): the
+    weights of the origin, the origin's tangent, the insertion and the
+    insertion's tangent."""
+    s = np.asarray(sigma, float)
+    s2, s3 = s * s, s * s * s
+    return np.stack([2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2], axis=-1)
+
+
 def hermite_curve(
-    origins: np.ndarray, insertions: np.ndarray, t0: np.ndarray, t1: np.ndarray, sigma: np.ndarray
+    origins: np.ndarray,
+    insertions: np.ndarray,
+    t0: np.ndarray,
+    t1: np.ndarray,
+    sigma: np.ndarray,
+    *,
+    basis: np.ndarray | None = None,
 ) -> np.ndarray:
     """Cubic Hermite curves from origins to insertions leaving along unit
     tangents ``t0`` and arriving along ``t1`` (all (M, 3)), at parameters
@@ -256,7 +318,8 @@ def hermite_curve(
     :data:`MAX_HANDLE` chords): the handle of the circular arc that leaves
     that end along its tangent and reaches the other end. When both ends
     make one angle with the chord the curve follows that arc, so a bend
-    spreads over the muscle instead of gathering at the ends.
+    spreads over the muscle instead of gathering at the ends. ``basis``,
+    :func:`hermite_basis` of ``sigma``, when the caller has it.
     """
     line = insertions - origins
     chord = np.linalg.norm(line, axis=1)
@@ -265,17 +328,10 @@ def hermite_curve(
     def handle(t):
         cos_alpha = np.clip(np.sum(t * direction, axis=1), -1.0, 1.0)
         half = 0.5 * (1.0 + cos_alpha)
-        return (chord * np.minimum(1.0 / np.maximum(half, 1e-12), MAX_HANDLE))[:, None, None]
+        return (chord * np.minimum(1.0 / np.maximum(half, 1e-12), MAX_HANDLE))[:, None]
 
-    mu0, mu1 = handle(t0), handle(t1)
-    s = sigma[..., None]
-    s2, s3 = s * s, s * s * s
-    return (
-        (2 * s3 - 3 * s2 + 1) * origins[:, None]
-        + (s3 - 2 * s2 + s) * mu0 * t0[:, None]
-        + (-2 * s3 + 3 * s2) * insertions[:, None]
-        + (s3 - s2) * mu1 * t1[:, None]
-    )
+    controls = np.stack([origins, handle(t0) * t0, insertions, handle(t1) * t1], axis=1)
+    return (hermite_basis(sigma) if basis is None else basis) @ controls
 
 
 def _rodrigues(rotvec: np.ndarray) -> np.ndarray:
@@ -365,14 +421,17 @@ def crossing_slices(rel: np.ndarray, centres_rel: np.ndarray, normals: np.ndarra
 def _along(curve: np.ndarray, arc: np.ndarray, targets: np.ndarray) -> np.ndarray:
     """Points at arc lengths ``targets`` (M, K) along polylines ``curve``
     (M, N, 3) whose arc tables are ``arc`` (M, N)."""
-    n = arc.shape[1]
-    idx = np.clip(np.sum(arc[:, None, :] <= targets[..., None], axis=2) - 1, 0, n - 2)
-    a0 = np.take_along_axis(arc, idx, axis=1)
-    a1 = np.take_along_axis(arc, idx + 1, axis=1)
+    m, n = arc.shape
+    # one search over all muscles' tables, each shifted past the one before
+    shift = (np.arange(m) * (2.0 * max(float(arc[:, -1].max()), float(np.abs(targets).max())) + 1.0))[:, None]
+    found = np.searchsorted((arc + shift).ravel(), (targets + shift).ravel(), side="right").reshape(targets.shape)
+    base = np.arange(m)[:, None] * n
+    flat = np.clip(found - base - 1, 0, n - 2) + base
+    table, points = arc.ravel(), curve.reshape(-1, 3)
+    a0, a1 = table[flat], table[flat + 1]
     frac = np.clip((targets - a0) / np.maximum(a1 - a0, 1e-300), 0.0, 1.0)[..., None]
-    p0 = np.take_along_axis(curve, idx[..., None], axis=1)
-    p1 = np.take_along_axis(curve, idx[..., None] + 1, axis=1)
-    return p0 + frac * (p1 - p0)
+    p0 = points[flat]
+    return p0 + frac * (points[flat + 1] - p0)
 
 
 def _angles_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -495,14 +554,22 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     """Default-mode posing (see :func:`pose_stack`)."""
     m, n_long, n_lat = len(stack.wireframes), stack.axial.shape[2], stack.axial.shape[3]
     names = stack.names
-    rot_o = np.stack([np.eye(3) if r is None else r for r in r_o])
-    rot_i = np.stack([np.eye(3) if r is None else r for r in r_i])
+    rot_o, rot_i = _end_matrices(r_o), _end_matrices(r_i)
     t0 = np.einsum("mij,mj->mi", rot_o, stack.rest_tangents[:, 0])
     t1 = np.einsum("mij,mj->mi", rot_i, stack.rest_tangents[:, -1])
-    twist = Rotation.from_matrix(rot_i @ np.swapaxes(rot_o, 1, 2)).as_rotvec()
+    if all(r is None for r in r_o + r_i):
+        twist = np.zeros((m, 3))
+    else:
+        twist = Rotation.from_matrix(rot_i @ np.swapaxes(rot_o, 1, 2)).as_rotvec()
     sigma = stack.dense_sigma
-    offsets = _rotate(sigma[..., None] * twist[:, None], np.einsum("mij,mnj->mni", rot_o, stack.dense_offsets))
-    curve = hermite_curve(o, i, t0, t1, sigma) + offsets
+    offsets = stack.dense_offsets
+    if any(r is not None for r in r_o):
+        offsets = np.einsum("mij,mnj->mni", rot_o, offsets)
+    turned = np.any(twist != 0.0)
+    if turned:
+        offsets = _rotate(sigma[..., None] * twist[:, None], offsets)
+    curve = hermite_curve(o, i, t0, t1, sigma, basis=stack.dense_basis)
+    curve += offsets
     given = _path_curves(paths, m, o, i, sigma.shape[1], names)
     for k, c in given.items():
         curve[k] = c
@@ -525,7 +592,10 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
         ends = curve[k, [1, -1]] - curve[k, [0, -2]]
         tangents[k, [0, -1]] = ends / np.linalg.norm(ends, axis=1, keepdims=True)
     fractions = targets / length[:, None]
-    base = _rodrigues(fractions[..., None] * twist[:, None]) @ rot_o[:, None]
+    if turned:
+        base = _rodrigues(fractions[..., None] * twist[:, None]) @ rot_o[:, None]
+    else:
+        base = np.broadcast_to(rot_o[:, None], (m, n_long, 3, 3))
     carried = np.einsum("msij,msj->msi", base, stack.rest_tangents)
     rotations = rotation_between(carried.reshape(-1, 3), tangents.reshape(-1, 3)).reshape(m, n_long, 3, 3) @ base
     depth_ratio = slice_depths(stack.arc_positions) / slice_depths(targets)
@@ -541,36 +611,42 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
         stack.axial,
     )
     centres_rel = centres - o[:, None, :]
-    axial = np.swapaxes(rotations @ np.swapaxes(stack.axial, 1, 2), 1, 2)
-    radial = np.swapaxes(rotations @ np.swapaxes(stack.radial, 1, 2), 1, 2)
-    axial += np.swapaxes(centres_rel, 1, 2)[..., None]
-    normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
-    shape = scales * (1.0 - stack.tendon)
-    target = stack.rest_slab_volumes.sum(axis=1)
-    correction = np.zeros(m)
-    if out is not None and out.stack is stack:
-        ext, grid, normal_grid = out.relative, out.grid, out.normal_grid
-    else:
-        ext = np.empty((m, 3, n_long + 2, n_lat + 2))
-        grid, normal_grid = np.empty(stack.axial.shape), np.empty(stack.axial.shape)
-    inner = ext[:, :, 1:-1, 1:-1]
-    for _ in range(VOLUME_STEPS):
-        factors = scales + correction[:, None] * shape
-        np.multiply(factors[:, None, :, None], radial, out=inner)
-        inner += axial
-        ext[:, :, 1:-1, -1] = inner[:, :, :, 0]
-        volumes, areas = slab_volumes(
-            inner, centres_rel, normals, stack.cap_heights, areas=True, nxt=ext[:, :, 1:-1, 2:]
-        )
-        total = volumes.sum(axis=1)
-        error = np.abs(total / target - 1.0)
-        if error.max() < VOLUME_TOL:
-            break
-        correction += (target - total) / _volume_slope(volumes, areas, factors, shape)
-    scales = factors
+    bulged, level, steer = scales, np.zeros(m, int), None
+    counts = np.full((m, len(TURN_SHARES)), np.inf)
+    settled = np.zeros(m, bool)
+    while True:
+        frames = rotations @ stack.rest_frames
+        normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
+        shape = bulged * (1.0 - stack.tendon)
+        coefficients = slab_polynomials(frames, centres_rel, stack)
+        x, error = solve_bulge(coefficients, bulged, shape, stack.rest_slab_volumes.sum(axis=1))
+        scales = bulged + x[:, None] * shape
+        depth = np.where(stack.rest_crossing, -np.inf, _crossing(frames, centres_rel, normals, scales, stack))
+        crossing = depth >= 0.0
+        pairs = crossing.sum(axis=1)
+        counts[np.arange(m), level] = np.maximum(depth, 0.0).max(axis=1)
+        change = (pairs > 0) & ~settled & (level < len(TURN_SHARES) - 1)
+        if np.any(change):
+            level[change] += 1
+        else:
+            # every share tried: each muscle keeps the one whose slices reach least past each other
+            best = np.argmin(counts, axis=1)
+            change = (pairs > 0) & ~settled & (best != level)
+            settled |= pairs > 0
+            if not np.any(change):
+                break
+            level[change] = best[change]
+        # slices that cross turn less of the way from the ends' shared-out
+        # rotations towards the line's tangent, as a wide muscle must
+        if steer is None:
+            rotations = np.array(rotations)
+            steer = Rotation.from_matrix((rotations @ np.swapaxes(base, 2, 3)).reshape(-1, 3, 3)).as_rotvec()
+            steer = steer.reshape(m, n_long, 3)
+        share = np.array(TURN_SHARES)[level[change]]
+        rotations[change] = _rodrigues(share[:, None, None] * steer[change]) @ base[change]
+    volumes = slab_values(coefficients, scales)
     for k in np.flatnonzero(error > 1e-5):
         warnings[k].append(f"{names[k]}: volume kept only to {100 * error[k]:.3g}%")
-    crossing = crossing_slices(inner, centres_rel, normals) & ~stack.rest_crossing
     for k in np.flatnonzero(crossing.any(axis=1)):
         pairs = np.flatnonzero(crossing[k])
         warnings[k].append(
@@ -578,6 +654,17 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
             + (f" (and {len(pairs) - 1} more pairs)" if len(pairs) > 1 else "")
             + " cross inside the muscle: the bend is too tight for its width"
         )
+    if out is not None and out.stack is stack:
+        ext, grid, normal_grid = out.relative, out.grid, out.normal_grid
+    else:
+        ext = np.empty((m, 3, n_long + 2, n_lat + 2))
+        grid, normal_grid = np.empty(stack.axial.shape), np.empty(stack.axial.shape)
+    inner = ext[:, :, 1:-1, 1:-1]
+    placed = np.empty((m, n_long, 3, 4))
+    placed[..., 0] = frames[..., 0]
+    np.multiply(frames[..., 1:], scales[..., None, None], out=placed[..., 1:3])
+    placed[..., 3] = centres_rel
+    np.matmul(placed, stack.local_placed, out=np.swapaxes(inner, 1, 2))
     ext[:, :, 0, 1:-1] = inner[:, :, 0]
     ext[:, :, -1, 1:-1] = inner[:, :, -1]
     ext[:, :, :, 0] = ext[:, :, :, -2]
@@ -600,21 +687,169 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     )
 
 
-def _volume_slope(volumes: np.ndarray, areas: np.ndarray, scales: np.ndarray, shape: np.ndarray) -> np.ndarray:
-    """Derivative of each muscle's total volume (M,) when the slice factors
-    change as ``shape`` (M, S) per unit.
+def ring_moments(local: np.ndarray) -> dict[str, np.ndarray]:
+    """The rest sums over each ring (and each pair of consecutive rings) that
+    a slab's volume is made of when every slice is posed as ``c + F diag(1,
+    f, f) p`` (see :func:`slab_polynomials`).
 
-    A slab's volume goes about as a frustum's, ``h (A0 + A1 + g) / 3`` with
-    ``g = sqrt(A0 A1)``, and a slice's area as its factor squared, so its
-    derivative by the first slice's factor is ``V (2 A0 + g) / ((A0 + A1 +
-    g) s0)``, likewise by the second's.
+    Parameters
+    ----------
+    local : (M, S, 3, L) ndarray
+        Every vertex's coordinates ``p`` in its slice's rest frame (along the
+        tangent, then across).
+
+    Returns
+    -------
+    dict
+        ``g`` (M, S, 3): ``sum p_l x p_(l+1)``; ``m1``, ``m2``, ``n`` (M, S - 1,
+        3, 3): ``sum (p_l x p_(l+1)) p'_(l+1)^T``, ``sum (p'_l x p'_(l+1))
+        p_l^T`` and ``sum (p'_(l+1) - p'_l) p_l^T`` (``p`` one slice, ``p'``
+        the next).
     """
-    a0, a1 = np.abs(areas[:, :-1]), np.abs(areas[:, 1:])
-    g = np.sqrt(a0 * a1)
-    total = a0 + a1 + g
-    back = (2 * a0 + g) * shape[:, :-1] / scales[:, :-1]
-    front = (2 * a1 + g) * shape[:, 1:] / scales[:, 1:]
-    return np.sum(volumes * (back + front) / total, axis=1)
+    p = np.moveaxis(local, 2, -1)
+    nxt = np.roll(p, -1, axis=2)
+    edge = _cross(p, nxt)
+    return {
+        "g": edge.sum(axis=2),
+        "m1": np.einsum("msli,mslj->msij", edge[:, :-1], nxt[:, 1:]),
+        "m2": np.einsum("msli,mslj->msij", edge[:, 1:], p[:, :-1]),
+        "n": np.einsum("msli,mslj->msij", nxt[:, 1:] - p[:, 1:], p[:, :-1]),
+    }
+
+
+#: Which entries of a 3x3 matrix each of its along/across blocks sums: (00,
+#: 0r, r0, rr), as (9, 4) columns.
+_BLOCKS = np.zeros((4, 3, 3))
+_BLOCKS[0, 0, 0] = _BLOCKS[1, 0, 1:] = _BLOCKS[2, 1:, 0] = _BLOCKS[3, 1:, 1:] = 1.0
+_BLOCKS = _BLOCKS.reshape(4, 9).T.copy()
+
+
+def _blocks(w: np.ndarray) -> np.ndarray:
+    """A 3x3 matrix's sums over its along/across blocks, (..., 4): 00, 0r, r0, rr."""
+    return w.reshape(w.shape[:-2] + (9,)) @ _BLOCKS
+
+
+def _transposed_times(frames: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``F^T v`` for stacks of 3x3 matrices (..., 3, 3) and vectors (..., 3)."""
+    return (v[..., None, :] @ frames)[..., 0, :]
+
+
+def slab_polynomials(frames: np.ndarray, centres: np.ndarray, stack: "WireframeStack") -> np.ndarray:
+    """Six times each slab's volume as a polynomial in its two slices' radial
+    factors, (M, S - 1, 8) coefficients of ``1, f0, f1, f0^2, f0 f1, f1^2,
+    f0^2 f1, f0 f1^2``.
+
+    A slice posed as ``c + F diag(1, f, f) p`` (frame ``F`` (M, S, 3, 3),
+    rest coordinates ``p``) has edge products ``diag(f^2, f, f) (p_l x
+    p_(l+1))`` in its frame, and the quads and fans of a slab (as
+    :func:`slab_volumes` takes them, end caps included) reduce to the rest
+    sums of :func:`ring_moments` contracted with the relative frame ``Q =
+    F_k^T F_(k+1)`` and the centres' step in frame ``k``: a few small
+    products per slab however many vertices a slice has, so the bulge that
+    keeps the volume is solved exactly without touching the grid.
+    """
+    q = np.swapaxes(frames[:, :-1], 2, 3) @ frames[:, 1:]
+    e = _transposed_times(frames[:, :-1], np.diff(centres, axis=1))
+    qt = np.swapaxes(q, 2, 3)
+    g = stack.ring_g
+    a00, a0r, ar0, arr = np.moveaxis(_blocks(q * stack.ring_m1), -1, 0)
+    b00, b0r, br0, brr = np.moveaxis(_blocks(qt * stack.ring_m2), -1, 0)
+    # row a of Q^T [e] (the step's cross-product matrix, transposed) is e x (column a of Q)
+    n00, n0r, nr0, nrr = np.moveaxis(_blocks(_cross(e[:, :, None], qt) * stack.ring_n), -1, 0)
+    step = _transposed_times(q, e) * g[:, 1:]
+    own = e * g[:, :-1]
+    k = np.empty(q.shape[:2] + (8,))
+    k[..., 0] = -n00
+    k[..., 1] = own[..., 1] + own[..., 2] + ar0 - n0r
+    k[..., 2] = step[..., 1] + step[..., 2] - nr0 - br0
+    k[..., 3] = own[..., 0] + a00
+    k[..., 4] = arr - nrr - brr
+    k[..., 5] = step[..., 0] - b00
+    k[..., 6] = a0r
+    k[..., 7] = -b0r
+    h = stack.cap_heights
+    k[:, 0, 1] += h[:, 0] * stack.ring_area[:, 0, 1]
+    k[:, 0, 3] += h[:, 0] * stack.ring_area[:, 0, 0]
+    k[:, -1, 2] += h[:, 1] * stack.ring_area[:, -1, 1]
+    k[:, -1, 5] += h[:, 1] * stack.ring_area[:, -1, 0]
+    return k
+
+
+def _crossing(
+    frames: np.ndarray, centres: np.ndarray, normals: np.ndarray, factors: np.ndarray, stack: "WireframeStack"
+) -> np.ndarray:
+    """:func:`crossing_slices` for slices posed as ``c + F diag(1, f, f) p``,
+    read from the rest coordinates ``p`` with each plane's normal taken into
+    the other slice's frame: (M, S - 1) how far (mm) each pair's slices reach
+    past each other's planes (crossing where >= 0; ``-inf`` for pairs kept
+    apart by the bound). Each coordinate's largest size per slice bounds how
+    far a slice reaches towards its neighbour's plane; only muscles whose
+    bound comes within a slice's plane are checked vertex by vertex."""
+    step = np.diff(centres, axis=1)
+    ahead = _transposed_times(frames[:, 1:], normals[:, :-1])
+    ahead[..., 1:] *= factors[:, 1:, None]
+    behind = _transposed_times(frames[:, :-1], normals[:, 1:])
+    behind[..., 1:] *= factors[:, :-1, None]
+    gap_ahead = np.sum(step * normals[:, :-1], axis=2)
+    gap_behind = np.sum(step * normals[:, 1:], axis=2)
+    extent = stack.local_extent
+    near = (gap_ahead - np.sum(np.abs(ahead) * extent[:, 1:], axis=2) <= 0.0) | (
+        gap_behind - np.sum(np.abs(behind) * extent[:, :-1], axis=2) <= 0.0
+    )
+    depth = np.full(step.shape[:2], -np.inf)
+    for k in np.flatnonzero(near.any(axis=1)):
+        low = (ahead[k, :, None] @ stack.local[k, 1:]).min(axis=(1, 2)) + gap_ahead[k]
+        high = (behind[k, :, None] @ stack.local[k, :-1]).max(axis=(1, 2)) - gap_behind[k]
+        depth[k] = np.maximum(-low, high)
+    return depth
+
+
+#: Values of the bulge at which :func:`solve_bulge` samples the cubic, and
+#: the inverse of their Vandermonde matrix (values -> coefficients).
+_NODES = np.array([-1.0, 0.0, 1.0, 2.0])
+_FIT = np.linalg.inv(np.vander(_NODES, 4, increasing=True))
+
+
+def solve_bulge(coefficients: np.ndarray, scales: np.ndarray, shape: np.ndarray, target: np.ndarray):
+    """The factor ``x`` per muscle (M,) for which the slices' radial factors
+    ``scales + x shape`` (M, S) give the closed surfaces' volumes ``target``
+    (M,).
+
+    The total is a cubic in ``x`` (each slab's volume is a cubic in its two
+    slices' factors, :func:`slab_polynomials`): its coefficients come from
+    its values at four bulges, and Newton steps from 0 find the root to
+    rounding.
+
+    Returns
+    -------
+    x : (M,) ndarray
+    error : (M,) ndarray
+        Relative volume error left (above rounding only when the cubic has
+        no root near the bulge).
+    """
+    factors = scales[None] + _NODES[:, None, None] * shape[None]
+    f0, f1 = factors[:, :, :-1], factors[:, :, 1:]
+    mono = np.stack([f0, f1, f0 * f0, f0 * f1, f1 * f1, f0 * f0 * f1, f0 * f1 * f1])
+    values = np.einsum("jnms,msj->nm", mono, coefficients[..., 1:]) + coefficients[..., 0].sum(axis=1)
+    cubic = _FIT @ (values - 6.0 * target)
+    x = np.zeros(len(target))
+    for _ in range(50):
+        value = cubic[0] + x * (cubic[1] + x * (cubic[2] + x * cubic[3]))
+        slope = cubic[1] + x * (2.0 * cubic[2] + 3.0 * x * cubic[3])
+        step = value / np.where(slope == 0.0, 1.0, slope)
+        x -= step
+        if np.all(np.abs(step) <= 1e-15 * (1.0 + np.abs(x))):
+            break
+    value = cubic[0] + x * (cubic[1] + x * (cubic[2] + x * cubic[3]))
+    return x, np.abs(value / (6.0 * target))
+
+
+def slab_values(coefficients: np.ndarray, factors: np.ndarray) -> np.ndarray:
+    """Slab volumes (M, S - 1) of :func:`slab_polynomials` at radial factors
+    (M, S)."""
+    f0, f1 = factors[:, :-1], factors[:, 1:]
+    mono = np.stack([np.ones_like(f0), f0, f1, f0 * f0, f0 * f1, f1 * f1, f0 * f0 * f1, f0 * f1 * f1], axis=-1)
+    return np.einsum("msj,msj->ms", coefficients, mono) / 6.0
 
 
 # ---------------------------------------------------------------------------
@@ -629,7 +864,14 @@ class WireframeStack:
 
     Default mode reads: each vertex's offset from its slice centre split
     along the rest line's tangent (``axial``) and across it (``radial``,
-    what bulging scales), the rest tangents, the slices' parameters on the
+    what the fan check reaches with), each slice's rest frame (``rest_frames``,
+    columns: its plane's normal, then its two in-plane axes) with every
+    vertex's coordinates in it (``local``, (M, S, 3, L); ``local_placed``
+    with a row of ones, so one matmul places a slice, centre included;
+    ``local_extent``, each coordinate's largest size), the ring sums its
+    slabs' volumes are made of (``ring_g``, ``ring_m1``, ``ring_m2``,
+    ``ring_n``, :func:`ring_moments`; ``ring_area``, twice a slice's area as
+    ``f^2`` and ``f`` coefficients of its in-plane factor), the rest tangents, the slices' parameters on the
     rest line (``sigma``) and the line's bow off its rest Hermite curve at
     :data:`DENSE` samples per gap (``dense_offsets``), the slices' arc
     positions and the line's arc length, the contraction solved in arc
@@ -656,6 +898,7 @@ class WireframeStack:
     rest_tangents: np.ndarray
     sigma: np.ndarray
     dense_sigma: np.ndarray
+    dense_basis: np.ndarray
     dense_offsets: np.ndarray
     arc_positions: np.ndarray
     arc_length: np.ndarray
@@ -666,10 +909,23 @@ class WireframeStack:
     rest_crossing: np.ndarray
     rest_fan: np.ndarray
     rest_radius: np.ndarray
+    rest_frames: np.ndarray
+    local_placed: np.ndarray
+    local_extent: np.ndarray
+    ring_g: np.ndarray
+    ring_m1: np.ndarray
+    ring_m2: np.ndarray
+    ring_n: np.ndarray
+    ring_area: np.ndarray
 
     @property
     def names(self) -> list[str]:
         return [w.name for w in self.wireframes]
+
+    @property
+    def local(self) -> np.ndarray:
+        """(M, S, 3, L) view: every vertex's coordinates in its slice's rest frame."""
+        return self.local_placed[:, :, :3]
 
 
 def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
@@ -719,6 +975,13 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
     rest_rel = np.ascontiguousarray(np.moveaxis(stack("vertices") - origin[:, None, None, :], -1, 1))
     centres_rel = centres - origin[:, None, :]
     slabs = slab_volumes(rest_rel, centres_rel, normals, cap_heights)
+    # bulging scales each slice in its own plane, so tilted slices stay planar
+    plane_frames = stack("frames")
+    rest_frames = np.stack([plane_frames[..., 2, :], plane_frames[..., 0, :], plane_frames[..., 1, :]], axis=-1)
+    local = np.ascontiguousarray(np.einsum("msji,mslj->msil", rest_frames, rel))
+    moments = ring_moments(local)
+    normals_local = np.einsum("msji,msj->msi", rest_frames, normals)
+    along = normals_local * moments["g"]
     return WireframeStack(
         wireframes=wfs,
         in_plane=np.ascontiguousarray(np.moveaxis(stack("in_plane"), -1, 1)),
@@ -738,6 +1001,7 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         rest_tangents=tangents,
         sigma=sigma,
         dense_sigma=dense_sigma,
+        dense_basis=hermite_basis(dense_sigma),
         dense_offsets=dense_offsets,
         arc_positions=arc_positions,
         arc_length=arc[:, -1].copy(),
@@ -748,6 +1012,14 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         rest_crossing=crossing_slices(rest_rel, centres_rel, normals),
         rest_fan=_angles_between(normals[:, :-1], normals[:, 1:]),
         rest_radius=np.linalg.norm(rel, axis=-1).max(axis=-1),
+        rest_frames=rest_frames,
+        local_placed=np.concatenate([local, np.ones(local[:, :, :1].shape)], axis=2),
+        local_extent=np.abs(local).max(axis=-1),
+        ring_g=moments["g"],
+        ring_m1=moments["m1"],
+        ring_m2=moments["m2"],
+        ring_n=moments["n"],
+        ring_area=np.stack([along[..., 0], along[..., 1] + along[..., 2]], axis=-1),
     )
 
 
@@ -928,6 +1200,17 @@ def _end_rotations(values, m: int, what: str) -> list[np.ndarray | None]:
     return [_as_matrix(v, what) for v in values]
 
 
+_IDENTITY = np.eye(3)
+_IDENTITY.flags.writeable = False
+
+
+def _end_matrices(rotations: list[np.ndarray | None]) -> np.ndarray:
+    """(M, 3, 3) end rotations, the identity where none is given."""
+    if all(r is None for r in rotations):
+        return np.broadcast_to(_IDENTITY, (len(rotations), 3, 3))
+    return np.stack([_IDENTITY if r is None else r for r in rotations])
+
+
 def _slice_rotations(r_origin: np.ndarray, r_insertion: np.ndarray, fractions: np.ndarray, mode: str) -> np.ndarray:
     """Rotations of the slices between two end rotations, distributed by
     fraction of length from the origin: linear Euler angles (x, y, z) in
@@ -967,10 +1250,15 @@ def pose_stack(
     that keeps them on the curve's tangent after the ends' rotations are
     shared out by arc length, and their radii scaled: first each slice by
     its change of depth (:func:`bulge_scales`, tendon rigid), then the
-    muscle part of every slice by one factor per muscle, solved by Newton
-    steps so that the closed surface (:func:`slab_volumes`, end caps
-    included) keeps its rest volume. Slices that cross inside the muscle
-    (a bend too tight for its width) give a warning naming the muscle.
+    muscle part of every slice by one factor per muscle, the root of a cubic
+    (:func:`slab_polynomials`, :func:`solve_bulge`), so that the closed
+    surface (:func:`slab_volumes`, end caps included) keeps its rest volume.
+    Radii scale in each slice's own plane, so slices tilted off the line stay
+    flat. Where consecutive slices would cross inside the muscle (a bend too
+    tight for a wide muscle), its slices turn less of the way from the ends'
+    shared-out rotations towards the tangent (:data:`TURN_SHARES`, keeping
+    the share whose slices reach least past each other's planes); slices
+    that still cross give a warning naming the muscle.
 
     Parameters
     ----------
