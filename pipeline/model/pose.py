@@ -719,9 +719,9 @@ def ring_moments(local: np.ndarray) -> dict[str, np.ndarray]:
 
 #: Which entries of a 3x3 matrix each of its along/across blocks sums: (00,
 #: 0r, r0, rr), as (9, 4) columns.
-_BLOCKS = np.zeros((4, 3, 3))
-_BLOCKS[0, 0, 0] = _BLOCKS[1, 0, 1:] = _BLOCKS[2, 1:, 0] = _BLOCKS[3, 1:, 1:] = 1.0
-_BLOCKS = _BLOCKS.reshape(4, 9).T.copy()
+_BLOCK_MASKS = np.zeros((4, 3, 3))
+_BLOCK_MASKS[0, 0, 0] = _BLOCK_MASKS[1, 0, 1:] = _BLOCK_MASKS[2, 1:, 0] = _BLOCK_MASKS[3, 1:, 1:] = 1.0
+_BLOCKS = _BLOCK_MASKS.reshape(4, 9).T.copy()
 
 
 def _blocks(w: np.ndarray) -> np.ndarray:
