@@ -26,7 +26,7 @@ RESOLUTIONS = (15, 40, 100)
 
 
 def _reference_positions(rest: list[float], tendon: list[float], length: float) -> list[float]:
-    """SPEC 6 contraction slice by slice (rest-gap weights, see
+    """The contraction slice by slice (rest-gap weights, see
     :func:`pipeline.model.wireframe.placement_coefficients`)."""
     n = len(rest)
     total = rest[-1]

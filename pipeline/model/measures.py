@@ -1,4 +1,4 @@
-"""Measures of a posed muscle (SPEC 6): slice areas and depths, the volume
+"""Measures of a posed muscle: slice areas and depths, the volume
 of the solid (total and muscle-only), the line of action and its length,
 mass and inertia; and the posed surface as a mesh.
 
@@ -27,7 +27,7 @@ from pipeline.model.pose import (
     _single_stack,
 )
 
-#: Muscle density, g/cm^3 (SPEC 6).
+#: Muscle density, g/cm^3.
 MUSCLE_DENSITY_G_CM3 = 1.06
 
 

@@ -1,5 +1,5 @@
-"""The dynamic muscle model, the thesis' ``domuscles`` (thesis 4.4 to 4.7,
-SPEC section 6): pose a wireframe for a new origin and insertion.
+"""The dynamic muscle model, the thesis' ``domuscles`` (thesis 4.4 to 4.7):
+pose a wireframe for a new origin and insertion.
 
 Per frame and muscle: slices are placed along the new line of action
 (contraction, tendon keeping its length), their radii scaled so each slice's
@@ -1239,13 +1239,13 @@ def pose_stack(
     paths: Sequence[np.ndarray | None] | None = None,
     out: PoseStack | None = None,
 ) -> PoseStack:
-    """Pose stacked muscles for new origins and insertions (SPEC 6).
+    """Pose stacked muscles for new origins and insertions.
 
     Default mode: the line of action is a curve from origin to insertion
     that leaves the origin along the origin slice's (rotated) rest tangent
     and reaches the insertion along the insertion's (:func:`hermite_curve`,
     plus the rest line's own bow carried with the ends' rotations), or the
-    given ``paths``. Slices are placed along its arc length by the SPEC 6
+    given ``paths``. Slices are placed along its arc length by the
     contraction (tendon keeping its length), turned by the smallest rotation
     that keeps them on the curve's tangent after the ends' rotations are
     shared out by arc length, and their radii scaled: first each slice by
@@ -1405,7 +1405,7 @@ def bulge_scales(depth_ratio: np.ndarray, tendon: np.ndarray, mode: str) -> np.n
     rigid and only its muscle part ``1 - t`` keeps its volume, so the area
     factor is ``t + (1 - t) * depth0 / depth``. Pure tendon keeps its geometry
     exactly, pure muscle bulges as in the thesis, and to first order in the
-    change of depth this is the SPEC's "exponent scaled by 1 - t"
+    change of depth this is the "exponent scaled by 1 - t" rule
     (``(depth0/depth) ** ((1 - t) / 2)``); unlike that rule it keeps the
     muscle-only volume exactly (see :func:`pipeline.model.measures.measure`).
     """
@@ -1429,7 +1429,7 @@ def pose(
     mode: str = "default",
     path: np.ndarray | None = None,
 ) -> Pose:
-    """Pose one muscle for a new origin and insertion (SPEC 6).
+    """Pose one muscle for a new origin and insertion.
 
     See :func:`pose_stack` for the parameters; rotations are single 3x3
     matrices or :class:`scipy.spatial.transform.Rotation` (or ``None``),

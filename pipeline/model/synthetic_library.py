@@ -15,20 +15,12 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.errors import MuscleBenchError
+from pipeline.geometry import loop_moments
 from pipeline.io.points import Plane, PointsMuscle, write_library
 
 #: Tendon layout by muscle index modulo 4: none, at the origin, at the
 #: insertion, at both ends. Values are for the first / last two planes.
 _TENDON_PATTERNS = ("none", "origin", "insertion", "both")
-
-
-def _polygon_centroid(points: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """Area-weighted centroid of a planar loop's fan tessellation."""
-    ref = points.mean(axis=0)
-    a, b = points - ref, np.roll(points, -1, axis=0) - ref
-    areas = 0.5 * np.cross(a, b) @ normal
-    centres = ref + (a + b) / 3.0
-    return (areas[:, None] * centres).sum(axis=0) / areas.sum()
 
 
 def _frame(direction: np.ndarray, twist: float) -> tuple[np.ndarray, np.ndarray]:
@@ -111,7 +103,7 @@ def make_synthetic_muscle(
                 points=points,
                 offset=points.mean(axis=0),
                 matrix=matrix,
-                centroid=_polygon_centroid(ring, tangents[j]),
+                centroid=loop_moments(ring, tangents[j])[1],
                 tendon=float(tendon_values[j]),
             )
         )
@@ -202,7 +194,7 @@ def make_oblique_muscle(
                 points=points,
                 offset=points.mean(axis=0),
                 matrix=matrix,
-                centroid=_polygon_centroid(ring, normal),
+                centroid=loop_moments(ring, normal)[1],
                 tendon=0.0,
             )
         )

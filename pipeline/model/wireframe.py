@@ -1,5 +1,5 @@
 """The muscle's wireframe: a (LONG, LAT) grid of control points built from
-the measured planes of a ``.points`` muscle (thesis 4.3, SPEC section 6).
+the measured planes of a ``.points`` muscle (thesis 4.3).
 
 Each measured plane's loop is put in order, oriented counter-clockwise about
 the line of action and started at one reference angle carried from plane to
@@ -32,10 +32,10 @@ from functools import cached_property
 import numpy as np
 
 from pipeline.errors import MuscleBenchError
+from pipeline.geometry import cardinal_segments, ring_signed_area, self_intersection
 from pipeline.io.points import Plane, PointsMuscle
 
 #: The thesis' Cardinal spline matrix (thesis 4.3.1), rows for t^3, t^2, t, 1.
-CARDINAL_MATRIX = np.array([[2.0, -2.0, 1.0, 1.0], [-3.0, 3.0, -2.0, -1.0], [0.0, 0.0, 1.0, 0.0], [1.0, 0.0, 0.0, 0.0]])
 #: Two points closer than this (mm) are one point (a loop's closing point).
 CLOSING_TOL_MM = 1e-6
 #: Tendon values at or under this count as no tendon (thesis 4.4: 0.0001 percent).
@@ -114,7 +114,7 @@ class Wireframe:
         Each centre's sideways offset from the rest line.
     placement : (2, LONG) ndarray
         Slice positions for a new length ``L`` are ``placement[0] +
-        placement[1] * L`` (SPEC 6 contraction, solved once; see
+        placement[1] * L`` (the contraction, solved once; see
         :func:`placement_coefficients`).
     cap_heights : (2,) ndarray
         Height of the end caps' apexes beyond the origin and insertion slices
@@ -178,38 +178,6 @@ class Wireframe:
 # Cardinal splines
 
 
-def cardinal_segments(
-    p0: np.ndarray, p1: np.ndarray, p2: np.ndarray, p3: np.ndarray, t: np.ndarray, *, alpha: float = 0.5
-) -> np.ndarray:
-    """Evaluate Cardinal spline segments, thesis 4.3.1 matrix form.
-
-    Parameters
-    ----------
-    p0, p1, p2, p3 : (..., D) ndarray
-        The point before, the two boundary points and the point after each
-        segment (broadcast together).
-    t : (...,) ndarray
-        Local parameter in [0, 1] per evaluation (broadcast with the points'
-        leading axes).
-    alpha : float
-        Tension; 0.5 in the thesis.
-
-    Returns
-    -------
-    (..., D) ndarray
-        ``p(t)``, equal to ``p1`` at t = 0 and ``p2`` at t = 1.
-    """
-    t = np.asarray(t, float)[..., None]
-    powers = np.concatenate([t**3, t**2, t, np.ones_like(t)], axis=-1)
-    weights = powers @ CARDINAL_MATRIX
-    return (
-        weights[..., 0:1] * p1
-        + weights[..., 1:2] * p2
-        + weights[..., 2:3] * (alpha * (p2 - p0))
-        + weights[..., 3:4] * (alpha * (p3 - p1))
-    )
-
-
 def _closed_spline(points: np.ndarray, params: np.ndarray, alpha: float) -> np.ndarray:
     """Evaluate the closed Cardinal spline through ``points`` (N, D) at global
     parameters in [0, N) (segment i runs from point i to point i+1)."""
@@ -218,7 +186,7 @@ def _closed_spline(points: np.ndarray, params: np.ndarray, alpha: float) -> np.n
     seg = np.minimum(np.floor(params).astype(int), n - 1)
     t = params - seg
     return cardinal_segments(
-        points[(seg - 1) % n], points[seg], points[(seg + 1) % n], points[(seg + 2) % n], t, alpha=alpha
+        points[(seg - 1) % n], points[seg], points[(seg + 1) % n], points[(seg + 2) % n], t, tension=alpha
     )
 
 
@@ -247,7 +215,7 @@ def open_spline(points: np.ndarray, knots: np.ndarray, u: np.ndarray, *, alpha: 
     seg = np.clip(np.searchsorted(knots, u, side="right") - 1, 0, len(p) - 2)
     t = (u - knots[seg]) / (knots[seg + 1] - knots[seg])
     flat = ext.reshape(len(ext), -1)
-    out = cardinal_segments(flat[seg], flat[seg + 1], flat[seg + 2], flat[seg + 3], t, alpha=alpha)
+    out = cardinal_segments(flat[seg], flat[seg + 1], flat[seg + 2], flat[seg + 3], t, tension=alpha)
     return out.reshape((len(u),) + p.shape[1:])
 
 
@@ -259,34 +227,10 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def _segments_cross(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Whether 2D segments a-b and c-d properly cross (broadcast)."""
-
-    def orient(p, q, r):
-        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
-
-    d1, d2 = orient(a, b, c), orient(a, b, d)
-    d3, d4 = orient(c, d, a), orient(c, d, b)
-    return (d1 * d2 < 0) & (d3 * d4 < 0)
-
-
 def is_simple_loop(points_2d: np.ndarray) -> bool:
     """Whether the closed polygon through ``points_2d`` (N, 2) in the given
     order is simple: no two non-adjacent edges cross."""
-    q = np.asarray(points_2d, float)
-    n = len(q)
-    if n < 4:
-        return True
-    a, b = q, np.roll(q, -1, axis=0)
-    i, j = np.triu_indices(n, k=2)
-    keep = ~((i == 0) & (j == n - 1))
-    i, j = i[keep], j[keep]
-    return not bool(np.any(_segments_cross(a[i], b[i], a[j], b[j])))
-
-
-def _shoelace(xy: np.ndarray) -> float:
-    x, y = xy[..., 0], xy[..., 1]
-    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    return self_intersection(points_2d) is None
 
 
 def order_loop(plane: Plane, axis: np.ndarray) -> np.ndarray:
@@ -324,7 +268,7 @@ def order_loop(plane: Plane, axis: np.ndarray) -> np.ndarray:
     if not is_simple_loop(xy):
         order = np.argsort(np.arctan2(xy[:, 1], xy[:, 0]), kind="stable")
         pts, xy = pts[order], xy[order]
-    if _shoelace(xy) < 0:
+    if ring_signed_area(xy) < 0:
         pts = pts[::-1]
     return pts
 
@@ -405,7 +349,7 @@ def resample_loop(
     h = rel @ normal
     xy = np.stack([rel @ reference, rel @ side], axis=1)
     loop_xy = np.stack([(loop - centre) @ reference, (loop - centre) @ side], axis=1)
-    area_resampled, area_measured = _shoelace(xy), _shoelace(loop_xy)
+    area_resampled, area_measured = ring_signed_area(xy), ring_signed_area(loop_xy)
     if area_resampled <= 0 or area_measured <= 0:
         raise MuscleBenchError(f"wireframe: expected a plane loop enclosing an area, got {area_measured:.6g} mm^2")
     scale = np.sqrt(area_measured / area_resampled)
@@ -413,7 +357,7 @@ def resample_loop(
 
 
 # ---------------------------------------------------------------------------
-# Placement (SPEC 6 contraction), solved once as an affine function of length
+# Placement (the contraction), solved once as an affine function of length
 
 
 def _place_pass(positions: np.ndarray, rest: np.ndarray, tendon: np.ndarray, start: int, stop: int, end: int) -> int:
@@ -436,7 +380,7 @@ def _place_pass(positions: np.ndarray, rest: np.ndarray, tendon: np.ndarray, sta
 
 
 def placement_coefficients(rest_positions: np.ndarray, tendon: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
-    """Solve the SPEC 6 contraction once for any new length.
+    """Solve the contraction once for any new length.
 
     From each end inward, while a slice's tendon value is above 1e-6 and not
     above the previous slice's, it is placed at ``L_s = t_s L0_s + (1 - t_s)
@@ -554,7 +498,7 @@ def _check_muscle(muscle: PointsMuscle) -> None:
 
 
 def build_wireframe(muscle: PointsMuscle, *, lat: int = 20, long: int = 20, alpha: float = 0.5) -> Wireframe:
-    """Build the wireframe of a measured muscle (thesis 4.3, SPEC 6).
+    """Build the wireframe of a measured muscle (thesis 4.3).
 
     Parameters
     ----------
