@@ -3,6 +3,7 @@ GUI, see it in 3D with its outline rings, and cancel leaving no file."""
 
 import numpy as np
 import pytest
+from PySide6.QtCore import Qt
 
 from app.document import StudyDocument
 from app.workspaces.reconstruct import (
@@ -90,6 +91,9 @@ def test_cancel_leaves_no_files(workspace, qtbot, phantom):
     ws.smoothing_combo.setCurrentText("thesis")
     cancelled = []
     task = ws.start_reconstruction([MUSCLE])
+    # the worker's first progress report cancels at once, in the worker's own
+    # thread, so the run stops at its next check however late the GUI hears of it
+    task.progress.connect(lambda stage, f: task.cancel(), Qt.ConnectionType.DirectConnection)
     task.progress.connect(lambda stage, f: ws.cancel())
     task.cancelledDone.connect(lambda: cancelled.append(True))
     qtbot.waitUntil(lambda: ws.task is None, timeout=120000)
