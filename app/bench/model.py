@@ -130,7 +130,8 @@ def run(quick: bool = False) -> dict:
         (a straight line and no volume solve: the baseline of the same run), the per-vertex reference's time at 40x40
         in thesis mode and the speed-up, the largest difference between the
         thesis pose and that reference (mm), the posed library's memory at
-        100x100, and ``fidelity`` (:func:`fidelity`).
+        100x100, ``fidelity`` (:func:`fidelity`), and ``skeleton``: library
+        muscles riding an OpenSim model's paths (:mod:`app.bench.skeleton`).
 
     Raises
     ------
@@ -183,6 +184,9 @@ def run(quick: bool = False) -> dict:
         "stacked wireframe arrays + peak traced allocation of one pose+measure frame, 31 muscles at 100x100"
     )
     result["fidelity"] = fidelity(quick)
+    from app.bench import skeleton
+
+    result["skeleton"] = skeleton.run(quick=quick)
     return result
 
 

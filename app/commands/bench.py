@@ -23,7 +23,6 @@ BENCHMARKS = {
     "timeline": "app.bench.timeline",
     "memory": "app.bench.memory",
     "batch": "app.bench.batch",
-    "skeleton": "app.bench.skeleton",
     "startup": "app.bench.startup",
     "points": "app.bench.points",
     "fuzz": "app.bench.fuzz",
