@@ -1,4 +1,4 @@
-"""``musclebench bench [model|outline|reconstruct|slice|timeline|memory|batch|skeleton|startup|all]``: the benchmarks.
+"""``musclebench bench [NAME|all]``: the benchmarks (model, outline, reconstruct, slice, timeline, ...).
 
 Each benchmark is a module of :mod:`app.bench` with ``run(quick=False) -> dict``;
 it measures its baseline in the same run and returns figures and ratios.

@@ -71,25 +71,14 @@ def parse_axis(text: str) -> tuple[float, float, float]:
     return values
 
 
-def read_mesh(path: str | Path):
-    """Read a surface with pyvista, with a clear message when it cannot."""
-    import pyvista as pv
-
-    path = Path(path)
-    if not path.is_file():
-        raise MuscleBenchError(f"{path}: expected a mesh file, got no such file")
-    try:
-        return pv.read(path)
-    except Exception as exc:  # pyvista/VTK raise many kinds for unreadable files
-        raise MuscleBenchError(f"{path}: expected a mesh pyvista reads (.vtp, .stl, .ply, .obj), got {exc}") from exc
-
-
 def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix.lower() != ".points":
         raise MuscleBenchError(f"{out}: expected an output file ending in .points")
     if args.muscle and not args.study:
         raise UsageError("slice: --muscle needs --study (the study whose outlines give the tendon values)")
+    from pipeline.io.meshes import read_mesh
+
     mesh = read_mesh(args.mesh)
     result = auto_slice(mesh, args.planes, origin=args.origin, tol_mm=args.tol, size=args.size, axis=args.axis)
     tendon, source = None, None

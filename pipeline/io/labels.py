@@ -22,6 +22,7 @@ by :func:`resample_labels` only when the user asks.
 from __future__ import annotations
 
 import csv
+import io
 import os
 import shlex
 import tempfile
@@ -34,8 +35,9 @@ import numpy as np
 from pipeline.errors import FormatError, MuscleBenchError
 from pipeline.geometry import WORLD_SPACE
 from pipeline.io.atomic import atomic_write_text, temporary_path
-from pipeline.io.images import natural_key
+from pipeline.io.images import MAX_IMAGE_BYTES, image_header, natural_key
 from pipeline.io.outlines import check_muscle_name
+from pipeline.io.validate import MAX_LABEL_MAP_BYTES, MAX_LABEL_VOXELS, check_file, read_bytes
 
 #: File names :func:`read_labels` and :func:`write_labels` know.
 LABEL_SUFFIXES = (".seg.nrrd", ".nrrd", ".nii", ".nii.gz")
@@ -308,6 +310,14 @@ def read_labels(
 def _nrrd(path: Path):
     import nrrd
 
+    check_file(path, limit=MAX_LABEL_MAP_BYTES, what="NRRD file")
+    try:
+        header = nrrd.read_header(str(path))
+        voxels = int(np.prod([int(s) for s in header.get("sizes", [])], dtype=np.int64))
+    except Exception as exc:  # pynrrd raises its own error types and ValueError
+        raise FormatError(path, None, f"expected an NRRD volume, got an unreadable header ({exc})") from exc
+    if voxels > MAX_LABEL_VOXELS:
+        raise FormatError(path, None, f"expected at most {MAX_LABEL_VOXELS} voxels, got {voxels}")
     try:
         return nrrd.read(str(path), index_order="F")
     except Exception as exc:  # pynrrd raises its own error types and ValueError
@@ -381,9 +391,15 @@ def _read_nrrd_labels(path: Path, names: dict | None) -> LabelMap:
 def _read_nifti(path: Path, names: dict | None) -> LabelMap:
     import nibabel as nib
 
+    check_file(path, limit=MAX_LABEL_MAP_BYTES, what="NIfTI file")
     try:
         img: Any = nib.load(str(path))
+        voxels = int(np.prod(img.shape, dtype=np.int64))
+        if voxels > MAX_LABEL_VOXELS:
+            raise FormatError(path, None, f"expected at most {MAX_LABEL_VOXELS} voxels, got {voxels}")
         data = np.asanyarray(img.dataobj)
+    except FormatError:
+        raise
     except Exception as exc:  # nibabel raises ImageFileError, EOFError, zlib errors...
         raise FormatError(path, None, f"expected a NIfTI image, got an unreadable file ({exc})") from exc
     while data.ndim > 3 and data.shape[-1] == 1:
@@ -399,8 +415,10 @@ def _read_nifti(path: Path, names: dict | None) -> LabelMap:
 def _png_values(path: Path) -> np.ndarray:
     from PIL import Image
 
+    data = read_bytes(path, limit=MAX_IMAGE_BYTES, what="mask image")
+    image_header(path, data)
     try:
-        with Image.open(path) as im:
+        with Image.open(io.BytesIO(data)) as im:
             if im.mode in ("RGB", "RGBA"):
                 rgb = np.asarray(im.convert("RGB"))
                 if not (np.array_equal(rgb[..., 0], rgb[..., 1]) and np.array_equal(rgb[..., 0], rgb[..., 2])):

@@ -27,6 +27,7 @@ import pyvista as pv
 from pipeline.errors import FormatError, MuscleBenchError
 from pipeline.geometry import WORLD_SPACE
 from pipeline.io.atomic import temporary_path
+from pipeline.io.validate import MAX_MESH_BYTES, check_file
 from pipeline.registry import Registry
 
 #: Field-data key holding a mesh's JSON metadata.
@@ -130,6 +131,28 @@ def _json_default(value):
     raise TypeError(f"cannot store {type(value).__name__} in mesh metadata")
 
 
+def read_mesh(path: str | Path) -> pv.PolyData:
+    """A surface from any mesh file pyvista reads (``.vtp``, ``.stl``, ``.ply``, ``.obj``, ...).
+
+    Raises
+    ------
+    FormatError
+        When the file is missing, not a regular file, over
+        :data:`~pipeline.io.validate.MAX_MESH_BYTES`, unreadable, or no surface.
+    """
+    path = check_file(path, limit=MAX_MESH_BYTES, what="file")
+    try:
+        mesh = pv.read(path)
+    except Exception as exc:  # pyvista/VTK raise many kinds for unreadable files
+        raise FormatError(path, None, f"expected a mesh pyvista reads (.vtp, .stl, .ply, .obj), got {exc}") from exc
+    if not isinstance(mesh, pv.PolyData):
+        try:
+            mesh = mesh.extract_surface()
+        except Exception as exc:  # noqa: BLE001 - composite or empty datasets have no surface
+            raise FormatError(path, None, f"expected a surface mesh, got a {type(mesh).__name__}") from exc
+    return mesh
+
+
 def read_vtp(path: str | Path) -> tuple[pv.PolyData, dict]:
     """Read a ``.vtp`` mesh and its MuscleBench metadata (empty if none).
 
@@ -138,9 +161,7 @@ def read_vtp(path: str | Path) -> tuple[pv.PolyData, dict]:
     FormatError
         When the file is missing, not a mesh, or its metadata is not JSON.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise FormatError(path, None, "expected a .vtp mesh file, got no such file")
+    path = check_file(path, limit=MAX_MESH_BYTES, what=".vtp mesh file")
     try:
         mesh = pv.read(path)
     except Exception as exc:  # VTK raises various errors on broken files

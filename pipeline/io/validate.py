@@ -48,6 +48,11 @@ MAX_POINTS_BYTES = 256 * 1024 * 1024
 MAX_POINTS_PER_PLANE = 2048
 #: Largest coordinate, in mm or pixels, accepted anywhere (a kilometre).
 MAX_COORDINATE = 1e6
+#: The largest mesh file read (``.vtp``, ``.stl``, ...), in bytes.
+MAX_MESH_BYTES = 1024 * 1024 * 1024
+#: The largest label-map file read (NRRD, NIfTI), in bytes, and the most voxels it may hold.
+MAX_LABEL_MAP_BYTES = 8 * 1024 * 1024 * 1024
+MAX_LABEL_VOXELS = 4_000_000_000
 
 _KINDS = {
     stat.S_IFDIR: "a folder",
@@ -93,6 +98,15 @@ def open_regular(path: str | Path, *, what: str = "file", limit: int | None = No
         os.close(fd)
         raise FormatError(path, None, problem)
     return os.fdopen(fd, "rb")
+
+
+def check_file(path: str | Path, *, limit: int, what: str = "file") -> Path:
+    """``path``, once it is known to be a regular file of at most ``limit``
+    bytes (see :func:`open_regular`): the gate for readers that take a file
+    name (VTK, pynrrd, nibabel)."""
+    with open_regular(path, what=what, limit=limit):
+        pass
+    return Path(path)
 
 
 def read_bytes(path: str | Path, *, limit: int, what: str = "file") -> bytes:

@@ -21,6 +21,7 @@ from app.slicer_commands import SlicerSlice, SliceSet
 from app.workspaces.slicer.guide import LineGuide, main_axis
 from app.workspaces.slicer.meshes import MESH_PREFERENCE, find_muscle_meshes, phantom_truth
 from pipeline.errors import MuscleBenchError
+from pipeline.io.meshes import read_mesh
 from pipeline.io.points import read_points
 from pipeline.slicing.planes import check_slice_order, check_surface, line_of_action, slice_mesh
 from widgets.plane_widget import PlaneWidget
@@ -155,10 +156,7 @@ class SlicerController:
     def open_mesh_file(self, path: str | Path) -> None:
         """Slice any mesh file; the muscle is named after the file (``_low`` etc. dropped)."""
         path = Path(path)
-        try:
-            mesh = pv.read(path)
-        except Exception as exc:  # noqa: BLE001 - VTK readers raise many types
-            raise MuscleBenchError(f"{path}: expected a mesh file VTK can read, got an unreadable one ({exc})") from exc
+        mesh = read_mesh(path)
         name = path.stem
         for kind in MESH_PREFERENCE:
             name = name.removesuffix(f"_{kind}")
