@@ -528,6 +528,17 @@ def write_points(path: str | Path, muscle: PointsMuscle) -> Path:
     return atomic_write_text(path, format_points(muscle))
 
 
+def save_study_points(study, muscle: PointsMuscle) -> Path:
+    """Write ``muscle`` to ``points/<name>.points`` of ``study`` under the
+    study's write lock; a study opened read-only is refused."""
+    from pipeline.io.lock import check_writable, study_lock
+    from pipeline.io.outlines import check_muscle_name
+
+    check_writable(study)
+    with study_lock(study.root):
+        return write_points(study.points_dir / f"{check_muscle_name(muscle.name)}.points", muscle)
+
+
 def write_library(folder: str | Path, muscles: list[PointsMuscle]) -> list[Path]:
     """Write each muscle to ``folder/<name>.points`` atomically.
 

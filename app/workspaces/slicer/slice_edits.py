@@ -4,7 +4,7 @@
 :class:`~app.workspaces.slicer.workspace.SlicerWorkspace`. Slices are added,
 moved, deleted, reversed, auto-placed (:func:`pipeline.slicing.auto.auto_slice`
 in a worker), given tendon values (:func:`pipeline.slicing.tendon.tendon_fractions`)
-and exported (:func:`pipeline.io.points.write_points`).
+and exported (:func:`pipeline.io.points.save_study_points`).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from app.worker import run_task
 from app.workspaces.slicer.meshes import auto_slice_task
 from app.workspaces.slicer.slices_panel import TENDON_COLUMN
 from pipeline.errors import MuscleBenchError
-from pipeline.io.points import write_points
+from pipeline.io.points import save_study_points
 from pipeline.slicing.planes import check_slice_order, line_of_action, slice_mesh
 
 SLICE_RGB = np.array([0.15, 0.85, 0.3])
@@ -198,7 +198,7 @@ class SliceEdits:
                     f"{self.muscle or 'muscle'}: expected at least 2 slices to export, got {len(self.slice_set)}"
                 )
             check_slice_order([s.cut for s in self.slice_set.slices], names="slices")
-            path = write_points(self.document.study.points_dir / f"{self.muscle}.points", self.slice_set.to_muscle())
+            path = save_study_points(self.document.study, self.slice_set.to_muscle())
             self.document.pointsChanged.emit(self.muscle)
             self.document.message.emit(f"{self.muscle}: {len(self.slice_set)} slices written to {path}")
         return path

@@ -322,3 +322,22 @@ def test_fuzz_mutated_valid_file_only_format_error(edits):
         elif tokens:
             tokens[index] += "\n"
     _parse_or_format_error(" ".join(tokens))
+
+
+def test_study_points_are_saved_under_the_lock_and_refused_read_only(small_phantom_copy):
+    import dataclasses
+
+    from pipeline.io.lock import lock_holder
+    from pipeline.io.points import read_points, save_study_points
+    from pipeline.model.synthetic_library import make_synthetic_library
+
+    muscle = make_synthetic_library(1, seed=3)[0]
+    path = save_study_points(small_phantom_copy, muscle)
+    assert path == small_phantom_copy.points_dir / f"{muscle.name}.points"
+    assert len(read_points(path).planes) == len(muscle.planes)
+    assert lock_holder(small_phantom_copy.root) is None
+    frozen = dataclasses.replace(small_phantom_copy, read_only="another window edits it")
+    path.unlink()
+    with pytest.raises(MuscleBenchError, match="read-only"):
+        save_study_points(frozen, muscle)
+    assert not path.exists()
