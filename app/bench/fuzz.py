@@ -8,6 +8,9 @@ inputs come from hypothesis strategies, derandomised so that two runs try
 the same inputs, plus the hand-made cases a fuzzing run found (a FIFO, a
 link to ``/dev/zero``, a decompression bomb, 100,000 nested brackets ...).
 ``tests/fuzz`` runs the same cases and requires zero tracebacks and hangs.
+
+One module (a little over 500 lines) holds every case so that one command
+counts them all.
 """
 
 from __future__ import annotations

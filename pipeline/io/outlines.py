@@ -14,6 +14,10 @@ made it and when.
 Undo is a pure difference model: an :class:`OutlineEdit` holds one slice's
 outline before and after an edit, and :func:`apply_edit` applies or reverts
 it; the GUI's undo command wraps the two.
+
+The outline data and its file stay in one module (a little over 500 lines):
+the undo model, the merge of concurrent saves and the file format change
+together.
 """
 
 from __future__ import annotations

@@ -5,7 +5,9 @@ This module holds the data model, its reader (:func:`read_points`,
 :func:`read_library`, :func:`parse_points`) and writer (:func:`write_points`,
 :func:`write_library`, :func:`format_points`). The reader names the file and
 line of anything it rejects; the writer writes the format's layout exactly, with
-6 decimals, atomically.
+6 decimals, atomically. The data model, reader and writer stay in one module
+(a little over 500 lines) because each is the other's specification: a
+change to the format is made in all three at once.
 """
 
 from __future__ import annotations

@@ -13,6 +13,9 @@
 
 Interpolation between outlined slices is :mod:`pipeline.outline.interpolate`,
 the whole seed-to-stack workflow :mod:`pipeline.outline.workflow`.
+
+Propagation stays one module (a little over 500 lines): its band, component
+choice, edge snapping and stopping rules are one algorithm.
 """
 
 from __future__ import annotations

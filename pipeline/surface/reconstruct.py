@@ -20,6 +20,10 @@ more pixels apart), 3D Slicer's
 windowed-sinc smoothing, and one quadric collapse sequence replayed to the
 high- and low-resolution sets within the same tolerances (99% of the
 smoothed vertices within them).
+
+The chain, its parameters and its all-or-nothing write stay in one module
+(a little over 500 lines): the parameters recorded in each mesh are the
+chain's own.
 """
 
 from __future__ import annotations
