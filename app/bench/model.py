@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.model.measures import measure_stack, pose_mesh, self_intersecting_faces
-from pipeline.model.pose import pose_stack, slab_volumes, stack_wireframes
+from pipeline.model.pose import pose_stack, stack_wireframes
+from pipeline.model.slabs import slab_volumes
 from pipeline.model.synthetic_library import make_oblique_muscle, make_synthetic_library
 from pipeline.model.trajectory import flex_trajectory, stretch_trajectory
 from pipeline.model.wireframe import TENDON_TOL, build_wireframe

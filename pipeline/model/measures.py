@@ -4,7 +4,7 @@ mass and inertia; and the posed surface as a mesh.
 
 The solid is the closed surface: the triangulated grid with a cone cap over
 each end slice (the tip beyond the end plane). Its volume is the sum of its
-slabs' (:func:`pipeline.model.pose.slab_volumes`, by the divergence
+slabs' (:func:`pipeline.model.slabs.slab_volumes`, by the divergence
 theorem), right for oblique and non-parallel slices; it is what
 ``pyvista.PolyData.volume`` gives for :func:`pose_mesh`.
 """
@@ -18,14 +18,11 @@ from typing import cast
 import numpy as np
 
 from pipeline.errors import MuscleBenchError
-from pipeline.model.pose import (
-    Pose,
-    PoseStack,
-    _cross,
-    _extend,
-    _fan_vectors,
-    _single_stack,
-)
+from pipeline.model.normals import _extend
+from pipeline.model.pose import _single_stack
+from pipeline.model.posed import Pose, PoseStack
+from pipeline.model.rotations import _cross
+from pipeline.model.slabs import _fan_vectors
 
 #: Muscle density, g/cm^3.
 MUSCLE_DENSITY_G_CM3 = 1.06
@@ -148,7 +145,7 @@ def _areas(ext: np.ndarray, slice_normals: np.ndarray) -> np.ndarray:
     """Slice areas (M, S): the fan area vector of each closed loop
     (``sum(p_i x p_(i+1)) / 2``, whatever the apex) on the slice normal.
     ``ext`` holds component-first grids padded as
-    :func:`pipeline.model.pose._extend` does."""
+    :func:`pipeline.model.normals._extend` does."""
     fan = _fan_vectors(ext[:, :, 1:-1, 1:-1], ext[:, :, 1:-1, 2:])
     return 0.5 * np.einsum("mcs,msc->ms", fan, slice_normals)
 
@@ -166,7 +163,7 @@ def _check_density(density_g_cm3: float) -> float:
 
 
 def measure_stack(poses: PoseStack, *, density_g_cm3: float = MUSCLE_DENSITY_G_CM3) -> list[Measures]:
-    """Measure every muscle of a :class:`~pipeline.model.pose.PoseStack`
+    """Measure every muscle of a :class:`~pipeline.model.posed.PoseStack`
     (see :func:`measure`)."""
     density = _check_density(density_g_cm3)
     stack = poses.stack

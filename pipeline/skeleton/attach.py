@@ -23,7 +23,7 @@ from scipy.spatial.transform import Rotation
 
 from pipeline.errors import MuscleBenchError
 from pipeline.io.points import Plane, PointsMuscle
-from pipeline.model.pose import rotation_between
+from pipeline.model.rotations import rotation_between
 from pipeline.model.wireframe import build_wireframe
 from pipeline.skeleton.model import SkeletonModel, SkeletonPose
 

@@ -26,8 +26,10 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pipeline.errors import CancelledError, MuscleBenchError
+from pipeline.model.line_of_action import DENSE
 from pipeline.model.measures import measure_stack
-from pipeline.model.pose import DENSE, PoseStack, pose_stack, slab_volumes, stack_wireframes, with_surface
+from pipeline.model.pose import PoseStack, pose_stack, stack_wireframes, with_surface
+from pipeline.model.slabs import slab_volumes
 from pipeline.model.trajectory import parse_trajectory
 from pipeline.model.wireframe import build_wireframe
 from pipeline.skeleton.attach import Attachment
@@ -281,7 +283,7 @@ class SkeletonRig:
 
     def _pose_along(self, paths, origin_rotations=None, insertion_rotations=None) -> PoseStack:
         """The model's pose along the smoothed ``paths`` (one per muscle),
-        each given as :data:`~pipeline.model.pose.DENSE` evenly spaced
+        each given as :data:`~pipeline.model.line_of_action.DENSE` evenly spaced
         points per slice gap."""
         count = DENSE * (self.stack.axial.shape[2] - 1) + 1
         curves = [path_curve(p.points).resample(count) for p in paths]
@@ -347,7 +349,7 @@ class SkeletonRig:
         every ring (across the slice's axis, the model's radial offsets) is
         scaled by ``1 + k (1 - tendon)`` before the push, tendon rigid as in
         the model's bulge, with ``k`` per muscle solved by secant steps so
-        the pushed solid (:func:`pipeline.model.pose.slab_volumes`, end caps
+        the pushed solid (:func:`pipeline.model.slabs.slab_volumes`, end caps
         included) holds :attr:`rest_volume_mm3`. Returns the fitted poses
         and each muscle's remaining depth.
         """

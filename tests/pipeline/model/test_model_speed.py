@@ -7,8 +7,10 @@ import pyvista as pv
 from scipy.spatial.transform import Rotation
 
 from app.bench.model import find_real_meshes
+from pipeline.model.bulge import slab_polynomials, slab_values, solve_bulge
 from pipeline.model.measures import measure, pose_mesh, self_intersecting_faces
-from pipeline.model.pose import pose, slab_polynomials, slab_values, slab_volumes, solve_bulge, stack_wireframes
+from pipeline.model.pose import pose, stack_wireframes
+from pipeline.model.slabs import slab_volumes
 from pipeline.model.synthetic_library import make_oblique_muscle, make_synthetic_library
 from pipeline.model.wireframe import build_wireframe
 from pipeline.slicing.auto import auto_slice

@@ -6,9 +6,9 @@ from scipy.spatial.transform import Rotation
 
 from pipeline.errors import MuscleBenchError
 from pipeline.io.points import read_points, write_points
+from pipeline.model.materials import mix_materials
 from pipeline.model.measures import measure, measure_stack, pose_mesh
 from pipeline.model.pose import (
-    mix_materials,
     pose,
     pose_stack,
     pose_to_points,

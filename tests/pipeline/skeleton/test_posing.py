@@ -5,7 +5,7 @@ import pytest
 
 from pipeline.errors import MuscleBenchError
 from pipeline.model.measures import pose_mesh
-from pipeline.model.pose import rotation_between
+from pipeline.model.rotations import rotation_between
 from pipeline.model.synthetic_library import make_synthetic_library
 from pipeline.skeleton.attach import attach_library
 from pipeline.skeleton.posing import path_curve, push_out_of_wraps
