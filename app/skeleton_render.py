@@ -2,7 +2,7 @@
 in a Qt plotter, and rendering a played trajectory to PNG frames.
 
 The muscles are drawn with the timeline's actors (:func:`widgets.scene_actors.add_scene_actors`
-on a :class:`pipeline.playback.scene.SceneMesh`), the bones as one lit,
+on a :class:`pipeline.playback.mesh.SceneMesh`), the bones as one lit,
 bone-coloured actor on :class:`pipeline.skeleton.bones.BoneMeshes`.
 """
 
@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.playback.scene import FrameWriter, SceneMesh
+from pipeline.playback.export import FrameWriter
+from pipeline.playback.mesh import SceneMesh
 from pipeline.skeleton.bones import BoneMeshes
 from pipeline.skeleton.posing import SkeletonFrame
 

@@ -18,7 +18,7 @@ from app.errors import show_error
 from app.skeleton_render import add_bone_actor, frame_view
 from app.worker import run_task
 from pipeline.errors import MuscleBenchError
-from pipeline.playback.scene import SceneMesh
+from pipeline.playback.mesh import SceneMesh
 from pipeline.skeleton.bones import BoneMeshes
 from pipeline.skeleton.model import load_model
 from pipeline.skeleton.posing import build_rig, play_skeleton

@@ -3,7 +3,7 @@ the ``render`` command so both draw the same picture."""
 
 from __future__ import annotations
 
-from pipeline.playback.scene import SceneMesh, actor_material
+from pipeline.playback.mesh import SceneMesh, actor_material
 
 
 def _scene_actor(

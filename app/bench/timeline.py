@@ -164,7 +164,8 @@ def _previous_path_fps(app, scene, res: int, seconds: float) -> dict:
     from PySide6.QtWidgets import QHBoxLayout, QLabel, QWidget
     from pyvistaqt import QtInteractor
 
-    from pipeline.playback.scene import PlaybackParams, SceneMesh, actor_material
+    from pipeline.playback.mesh import SceneMesh, actor_material
+    from pipeline.playback.scene import PlaybackParams
 
     scene.set_params(PlaybackParams(lat=res, long=res, frames=scene.params.frames))
     mesh = SceneMesh(scene.frame(0).poses)

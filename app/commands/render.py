@@ -25,12 +25,8 @@ from app.commands.skeleton_options import add_skeleton_options, run_render
 from pipeline.errors import MuscleBenchError
 from pipeline.io.points import read_library
 from pipeline.model.trajectory import spec_help
-from pipeline.playback.scene import (
-    FrameWriter,
-    PlaybackParams,
-    Scene,
-    play_frames,
-)
+from pipeline.playback.export import FrameWriter, play_frames
+from pipeline.playback.scene import PlaybackParams, Scene
 from widgets.scene_actors import add_scene_actors
 
 #: Set in the environment of the re-run under xvfb-run, so it happens once.

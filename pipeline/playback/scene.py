@@ -3,13 +3,12 @@
 A :class:`Scene` holds the library's muscles, the chosen ones, their
 wireframes at the current resolution (built once per resolution and cached),
 a trajectory per muscle, and computes frame ``i``: every chosen muscle posed
-together (:func:`pipeline.model.pose.pose_stack`). A :class:`SceneMesh`
-holds the merged surface and the lines of action as
-:class:`pyvista.PolyData` whose points and normals are overwritten in place
-each frame, so a view keeps one actor per layer for the whole playback.
+together (:func:`pipeline.model.pose.pose_stack`). The meshes a view
+draws it with are in :mod:`pipeline.playback.mesh`, the exports in
+:mod:`pipeline.playback.export`.
 
 The workspace, ``musclebench render``, the exports and the benchmark all go
-through this module, so they draw the same frames.
+through this frame loop, so they draw the same frames.
 
 A frame where some muscle's origin and insertion meet (length under
 :data:`MIN_LENGTH_MM`) cannot be posed: it is *skipped* (no poses, a warning
@@ -18,25 +17,19 @@ naming the muscle and time), and the view keeps the previous frame.
 
 from __future__ import annotations
 
-import csv
-import io
 import os
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Callable, Generator, Iterable, Iterator, Sequence, cast
+from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
 from pipeline.errors import CancelledError, MuscleBenchError
-from pipeline.io.atomic import atomic_write_bytes, atomic_write_text, temporary_path
 from pipeline.io.points import PointsMuscle
-from pipeline.io.series import write_series
-from pipeline.model.measures import measure_stack, pose_mesh
+from pipeline.model.measures import measure_stack
 from pipeline.model.pose import (
     MODES,
     PoseStack,
     WireframeStack,
-    load_materials,
     pose_stack,
     stack_wireframes,
 )
@@ -301,7 +294,7 @@ class Scene:
 
     def adopt_wireframes(self, other: "Scene") -> None:
         """Take the wireframes ``other`` (a :meth:`snapshot` a worker filled,
-        see :func:`prepare_scene_mesh`) has built, so this scene need not
+        see :func:`pipeline.playback.mesh.prepare_scene_mesh`) has built, so this scene need not
         build them again."""
         self._wireframes.update(other._wireframes)
 
@@ -501,410 +494,6 @@ def _frame_rotations(per_muscle: list[np.ndarray | None], index: int):
     return [None if r is None else r[index] for r in per_muscle]
 
 
-# ---------------------------------------------------------------------------
-# Meshes updated in place
-
-
-def actor_material() -> dict[str, float]:
-    """Lighting coefficients of the muscle surface from thesis Table 4.1.
-
-    The per-vertex colour (point data ``"RGB"``, the diffuse mix by tendon
-    value) carries the muscle-to-tendon colour; VTK has one specular colour
-    and power per actor, so these are the muscle material's (the tendon
-    parts are a minority of each muscle). Shading is smooth from the model's
-    own normals (point data ``"Normals"``), never recomputed by VTK.
-
-    Returns
-    -------
-    dict
-        ``ambient``, ``diffuse``, ``specular`` (0 to 1) and
-        ``specular_power``, as :meth:`pyvista.Plotter.add_mesh` names them.
-    """
-    m = load_materials()["muscle"]
-    diffuse = m["diffuse"]
-    ambient_ratio = float(np.mean(m["ambient"]) / max(np.mean(diffuse), 1e-9))
-    return {
-        "ambient": float(np.clip(0.25 * ambient_ratio, 0.0, 1.0)),
-        "diffuse": 0.85,
-        "specular": float(np.clip(np.mean(m["specular"]), 0.0, 1.0)),
-        "specular_power": float(m["shininess"]),
-    }
-
-
-class SceneMesh:
-    """The merged surface of the chosen muscles and their lines of action,
-    as PolyData overwritten in place by :meth:`update`.
-
-    ``surface`` has the layout of :func:`pipeline.model.measures.pose_mesh` per
-    muscle (LONG x LAT grid vertices, then the two end centres), muscles one
-    after another; point data ``Normals``, ``tendon`` and ``RGB``.
-    ``grid`` shares the surface's points and draws the wireframe: each
-    slice's closed loop and each longitudinal strip. ``lines`` holds one
-    polyline per muscle through its slice centres; ``ends`` the origins and
-    insertions.
-
-    Parameters
-    ----------
-    poses : PoseStack
-        A frame's poses; fixes the number of muscles and the resolution.
-    """
-
-    def __init__(self, poses: PoseStack):
-        import pyvista as pv
-
-        self.n_muscles, self.n_long, self.n_lat = poses.vertices.shape[:3]
-        per = [pose_mesh(p) for p in poses.poses]
-        self.points_per_muscle = per[0].n_points
-        faces = [
-            m.faces.reshape(-1, 4)
-            + np.array([0, k * self.points_per_muscle, k * self.points_per_muscle, k * self.points_per_muscle])
-            for k, m in enumerate(per)
-        ]
-        self.surface = pv.PolyData(np.vstack([m.points for m in per]), np.vstack(faces).ravel())
-        for key in ("Normals", "tendon", "RGB"):
-            self.surface.point_data[key] = np.concatenate([m.point_data[key] for m in per])
-        self.surface.point_data["muscle"] = np.repeat(np.arange(self.n_muscles, dtype=np.int32), self.points_per_muscle)
-        self.surface.point_data.active_normals_name = "Normals"
-        centres = poses.centres.reshape(-1, 3)
-        cells = np.hstack(
-            [
-                np.full((self.n_muscles, 1), self.n_long),
-                np.arange(self.n_muscles * self.n_long).reshape(self.n_muscles, self.n_long),
-            ]
-        )
-        self.lines = pv.PolyData(centres.copy(), lines=cells.ravel())
-        self.grid = pv.PolyData()
-        self.grid.SetPoints(self.surface.GetPoints())
-        self.grid.lines = _grid_lines(self.n_muscles, self.n_long, self.n_lat, self.points_per_muscle)
-        self.ends = pv.PolyData(np.vstack([poses.origins, poses.insertions]))
-        # Plain numpy views of the VTK arrays: writing through them costs no
-        # per-call wrapper work; the arrays are marked modified once per frame.
-        self._points = np.asarray(self.surface.points).reshape(self.n_muscles, self.points_per_muscle, 3)
-        self._normals = np.asarray(self.surface.point_data["Normals"]).reshape(
-            self.n_muscles, self.points_per_muscle, 3
-        )
-        self._centres = np.asarray(self.lines.points)
-        self._ends = np.asarray(self.ends.points)
-        self.update(poses)
-
-    def matches(self, poses: PoseStack) -> bool:
-        """Whether ``poses`` has this mesh's muscles count and resolution."""
-        return poses.vertices.shape[:3] == (self.n_muscles, self.n_long, self.n_lat)
-
-    def update(self, poses: PoseStack) -> None:
-        """Overwrite points and normals with ``poses`` (same shape)."""
-        if not self.matches(poses):
-            raise MuscleBenchError(
-                f"scene mesh: expected poses of shape {(self.n_muscles, self.n_long, self.n_lat)}, got "
-                f"{poses.vertices.shape[:3]}"
-            )
-        grid = self.n_long * self.n_lat
-        self._points[:, :grid] = poses.vertices.reshape(self.n_muscles, grid, 3)
-        self._points[:, grid] = poses.cap_points[:, 0]
-        self._points[:, grid + 1] = poses.cap_points[:, 1]
-        self._normals[:, :grid] = poses.normals.reshape(self.n_muscles, grid, 3)
-        self._normals[:, grid] = -poses.slice_normals[:, 0]
-        self._normals[:, grid + 1] = poses.slice_normals[:, -1]
-        # Only the two arrays that changed are marked: the mapper then
-        # re-uploads their buffers and keeps the triangle index buffer.
-        self.surface.GetPoints().Modified()
-        self.surface.GetPointData().GetNormals().Modified()
-        self._centres[:] = poses.centres.reshape(-1, 3)
-        self.lines.GetPoints().Modified()
-        n = self.n_muscles
-        self._ends[:n] = poses.origins
-        self._ends[n:] = poses.insertions
-        self.ends.GetPoints().Modified()
-
-
-def prepare_scene_mesh(
-    scene: Scene, index: int = 0, *, progress: ProgressFn | None = None, cancelled: CancelledFn | None = None
-) -> SceneMesh | None:
-    """Build everything drawing ``scene`` needs after its resolution or its
-    chosen muscles changed, off the GUI thread.
-
-    Builds (and caches in ``scene``) each chosen muscle's wireframe, their
-    stack, and a :class:`SceneMesh` of frame ``index``, or of the first frame
-    the model can pose when that one is skipped. Building the wireframes of
-    31 muscles takes about half a second, so a view runs this in a worker on
-    a :meth:`Scene.snapshot` and then adopts the result
-    (:meth:`Scene.adopt_wireframes`).
-
-    Parameters
-    ----------
-    scene : Scene
-        A scene nobody else is changing meanwhile (a snapshot).
-    index : int
-        The frame to draw first.
-    progress, cancelled : callable, optional, keyword-only
-        Worker callbacks; cancelling raises :class:`CancelledError`.
-
-    Returns
-    -------
-    SceneMesh or None
-        None when every frame is skipped.
-    """
-    names = scene.chosen
-    for k, name in enumerate(names):
-        _check_cancel(cancelled)
-        scene.wireframe(name)
-        if progress is not None:
-            progress("building wireframes", (k + 1) / len(names))
-    _check_cancel(cancelled)
-    skipped = scene.skipped_frames()
-    if skipped.all():
-        return None
-    index = min(max(int(index), 0), scene.params.frames - 1)
-    if skipped[index]:
-        index = int(np.argmin(skipped))
-    return SceneMesh(cast(PoseStack, scene.frame(index).poses))
-
-
-def _grid_lines(n_muscles: int, n_long: int, n_lat: int, stride: int) -> np.ndarray:
-    """VTK line cells of the wireframe grids: per muscle, a closed loop per
-    slice and an open strip per latitudinal index."""
-    cells = []
-    for m in range(n_muscles):
-        index = m * stride + np.arange(n_long * n_lat).reshape(n_long, n_lat)
-        loops = np.hstack([np.full((n_long, 1), n_lat + 1), index, index[:, :1]])
-        strips = np.hstack([np.full((n_lat, 1), n_long), index.T])
-        cells += [loops.ravel(), strips.ravel()]
-    return np.concatenate(cells)
-
-
-def path_polydata(paths: Sequence[EndPaths]):
-    """The origin and insertion paths of muscles as polylines (two per muscle),
-    with point data ``end`` (0 origin, 1 insertion)."""
-    import pyvista as pv
-
-    pts, cells, ends = [], [], []
-    n = 0
-    for p in paths:
-        for k, track in enumerate((p.origins, p.insertions)):
-            pts.append(track)
-            cells.append(np.concatenate([[len(track)], n + np.arange(len(track))]))
-            ends.append(np.full(len(track), k))
-            n += len(track)
-    if not pts:
-        return pv.PolyData()
-    mesh = pv.PolyData(np.vstack(pts), lines=np.concatenate(cells))
-    mesh.point_data["end"] = np.concatenate(ends)
-    return mesh
-
-
-# ---------------------------------------------------------------------------
-# Exports (run in a worker: they take progress and cancelled callbacks)
-
-#: Columns of the per-frame measures CSV.
-MEASURE_COLUMNS = (
-    "frame",
-    "time_s",
-    "muscle",
-    "length_mm",
-    "chord_mm",
-    "volume_mm3",
-    "muscle_volume_mm3",
-    "skipped",
-)
-
-
 def _check_cancel(cancelled: CancelledFn | None) -> None:
     if cancelled is not None and cancelled():
         raise CancelledError("export cancelled")
-
-
-def measures_table(
-    scene: Scene, *, progress: ProgressFn | None = None, cancelled: CancelledFn | None = None
-) -> list[dict]:
-    """Per frame and chosen muscle: length, volumes, and whether the frame was skipped."""
-    rows: list[dict] = []
-    f = scene.params.frames
-    for i in range(f):
-        _check_cancel(cancelled)
-        frame = scene.frame(i)
-        if frame.skipped:
-            rows.extend(
-                {
-                    "frame": i,
-                    "time_s": frame.time_s,
-                    "muscle": n,
-                    "length_mm": float("nan"),
-                    "chord_mm": float(scene.end_paths(n).lengths[i]),
-                    "volume_mm3": float("nan"),
-                    "muscle_volume_mm3": float("nan"),
-                    "skipped": 1,
-                }
-                for n in scene.chosen
-            )
-        else:
-            for m in measure_stack(cast(PoseStack, frame.poses)):
-                rows.append({"frame": i, "time_s": frame.time_s, "muscle": m.name, **m.as_dict(), "skipped": 0})
-        if progress is not None:
-            progress("measuring frames", (i + 1) / f)
-    return rows
-
-
-def export_measures_csv(
-    scene: Scene, path: str | Path, *, progress: ProgressFn | None = None, cancelled: CancelledFn | None = None
-) -> Path:
-    """Write the measures of every frame and chosen muscle as CSV (atomic).
-
-    Columns :data:`MEASURE_COLUMNS`; one row per frame and muscle; skipped
-    frames have empty volumes and ``skipped`` 1.
-    """
-    rows = measures_table(scene, progress=progress, cancelled=cancelled)
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(MEASURE_COLUMNS)
-    for r in rows:
-        writer.writerow(
-            [r["frame"], f"{r['time_s']:.6f}", r["muscle"]]
-            + ["" if np.isnan(r[k]) else f"{r[k]:.6f}" for k in MEASURE_COLUMNS[3:7]]
-            + [r["skipped"]]
-        )
-    return atomic_write_text(path, buf.getvalue())
-
-
-def export_vtp_series(
-    scene: Scene,
-    folder: str | Path,
-    *,
-    stem: str = "muscles",
-    progress: ProgressFn | None = None,
-    cancelled: CancelledFn | None = None,
-) -> Path:
-    """Write every frame's merged surface as ``.vtp`` and a ``.pvd`` index for ParaView.
-
-    One part per frame, ``<stem>_<frame:04d>.vtp``, at the frame's time in
-    seconds, with point data ``Normals``, ``tendon``, ``RGB`` and ``muscle``
-    (the index of the muscle among the chosen ones). A skipped frame repeats
-    the previous surface, so the series has one step per frame. The index
-    is written last: a cancelled export leaves no ``.pvd``.
-
-    Returns
-    -------
-    Path
-        The ``.pvd`` index.
-    """
-    return write_series(folder, stem, list(scene.times), _frame_meshes(scene, stem, progress, cancelled))
-
-
-def play_frames(scene: Scene, *, what: str, cancelled: CancelledFn | None = None) -> tuple[SceneMesh, Iterator[Frame]]:
-    """A scene mesh and every frame of ``scene`` in order, for exports.
-
-    The mesh starts at the first frame the model can pose; each frame is
-    drawn into it as the iterator yields it (a skipped frame leaves the
-    last drawing), posed into the arrays of the frame before (so a yielded
-    frame's poses are only valid until the next one). ``what`` names the
-    export in the error raised when every frame is skipped; ``cancelled``
-    is checked before each frame.
-    """
-    skipped = scene.skipped_frames()
-    if skipped.all():
-        raise MuscleBenchError(f"{what}: expected at least one frame the model can pose, got every frame skipped")
-    first = scene.frame(int(np.argmin(skipped)))
-    mesh = SceneMesh(cast(PoseStack, first.poses))
-
-    def frames() -> Iterator[Frame]:
-        poses = first.poses
-        for i in range(scene.params.frames):
-            _check_cancel(cancelled)
-            frame = scene.frame(i, out=poses)
-            if frame.poses is not None:
-                mesh.update(frame.poses)
-                poses = frame.poses
-            yield frame
-
-    return mesh, frames()
-
-
-def _frame_meshes(scene: Scene, stem: str, progress: ProgressFn | None, cancelled: CancelledFn | None):
-    """Yield each frame's parts for :func:`pipeline.io.series.write_series`."""
-    mesh, frames = play_frames(scene, what="series", cancelled=cancelled)
-    f = scene.params.frames
-    for i, _ in enumerate(frames):
-        yield [(stem, mesh.surface.copy(deep=True))]
-        if progress is not None:
-            progress("writing the .vtp series", (i + 1) / f)
-
-
-class FrameWriter:
-    """Writes rendered frames as numbered PNGs or as an MP4 movie.
-
-    PNG frames are written one by one, each atomically. A movie is encoded
-    by imageio-ffmpeg (which ships its own ffmpeg) into a temporary file
-    beside the target and renamed on :meth:`close`; :meth:`abort` removes it.
-
-    Parameters
-    ----------
-    target : str or Path
-        A folder for PNG frames, or a ``.mp4`` file.
-    fps : float
-        Movie frame rate.
-    stem : str
-        PNG file names: ``<stem>_0000.png``.
-    """
-
-    def __init__(self, target: str | Path, *, fps: float = 30.0, stem: str = "frame"):
-        self.target = Path(target)
-        self.movie = self.target.suffix.lower() == ".mp4"
-        self.fps = float(fps)
-        self.stem = stem
-        self.files: list[Path] = []
-        self.count = 0
-        self._writer: Generator[None, np.ndarray | None, None] | None = None
-        self._tmp: Path | None = None
-        if not self.movie:
-            self.target.mkdir(parents=True, exist_ok=True)
-
-    def write(self, image: np.ndarray) -> None:
-        """Append one ``(H, W, 3) uint8`` frame."""
-        image = np.ascontiguousarray(image[..., :3], dtype=np.uint8)
-        if self.movie:
-            if self._writer is None:
-                import imageio_ffmpeg
-
-                self._tmp = temporary_path(self.target)
-                h, w = image.shape[:2]
-                self._size = (w - w % 2, h - h % 2)
-                self._writer = imageio_ffmpeg.write_frames(
-                    str(self._tmp),
-                    self._size,
-                    fps=self.fps,
-                    codec="libx264",
-                    pix_fmt_out="yuv420p",
-                    output_params=["-f", "mp4"],
-                    macro_block_size=1,
-                    ffmpeg_log_level="error",
-                )
-                self._writer.send(None)
-            w, h = self._size
-            self._writer.send(np.ascontiguousarray(image[:h, :w]))
-        else:
-            from PIL import Image
-
-            buf = io.BytesIO()
-            Image.fromarray(image).save(buf, format="PNG", compress_level=1)
-            path = self.target / f"{self.stem}_{self.count:04d}.png"
-            atomic_write_bytes(path, buf.getvalue())
-            self.files.append(path)
-        self.count += 1
-
-    def close(self) -> list[Path]:
-        """Finish; returns the files written."""
-        if self.movie and self._writer is not None:
-            self._writer.close()
-            self._writer = None
-            os.replace(cast(Path, self._tmp), self.target)
-            self.files = [self.target]
-        return list(self.files)
-
-    def abort(self) -> None:
-        """Stop and remove a half-written movie (PNGs already written stay)."""
-        if self._writer is not None:
-            try:
-                self._writer.close()
-            finally:
-                self._writer = None
-        if self._tmp is not None and self._tmp.exists():
-            self._tmp.unlink()

@@ -3,7 +3,8 @@ import pytest
 import pyvista as pv
 
 from pipeline.model.synthetic_library import make_synthetic_library
-from pipeline.playback.scene import PlaybackParams, Scene, actor_material, prepare_scene_mesh
+from pipeline.playback.mesh import actor_material, prepare_scene_mesh
+from pipeline.playback.scene import PlaybackParams, Scene
 from widgets.scene_actors import add_scene_actors
 
 

@@ -16,7 +16,8 @@ from app.errors import error_dialog, show_error
 from app.worker import run_task
 from app.workspaces.timeline.jobs import plot_measures, prepare_drawing
 from pipeline.errors import MuscleBenchError
-from pipeline.playback.scene import Scene, SceneMesh, path_polydata, pose_frame
+from pipeline.playback.mesh import SceneMesh, path_polydata
+from pipeline.playback.scene import Scene, pose_frame
 from widgets.measure_plots import PlotPicture
 from widgets.scene_actors import add_scene_actors
 

@@ -18,7 +18,7 @@ from PySide6.QtWidgets import QFileDialog
 from app.errors import error_dialog, show_error
 from app.worker import run_task
 from app.workspaces.timeline.jobs import write_frames
-from pipeline.playback.scene import FrameWriter, export_measures_csv, export_vtp_series
+from pipeline.playback.export import FrameWriter, export_measures_csv, export_vtp_series
 
 #: Wait between two exported frames, ms (the GUI's other work runs in between).
 EXPORT_TICK_MS = 1

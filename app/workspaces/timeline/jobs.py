@@ -7,7 +7,9 @@ import queue
 from pathlib import Path
 
 from pipeline.errors import CancelledError
-from pipeline.playback.scene import FrameWriter, Scene, prepare_scene_mesh
+from pipeline.playback.export import FrameWriter
+from pipeline.playback.mesh import prepare_scene_mesh
+from pipeline.playback.scene import Scene
 from widgets.measure_plots import PlotPicture, render_measure_plots
 
 

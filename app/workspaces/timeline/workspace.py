@@ -11,14 +11,14 @@ current muscle's measures that follow the playhead, the keyframe editor,
 and the exports.
 
 Every frame comes from :class:`pipeline.playback.scene.Scene`; the view's
-PolyData are overwritten in place (:class:`pipeline.playback.scene.SceneMesh`), so
+PolyData are overwritten in place (:class:`pipeline.playback.mesh.SceneMesh`), so
 a frame costs one pose of every muscle, one upload of points and normals and
 one render. During playback the next frame is posed on a worker thread while
 the current one renders (VTK releases Python's lock while it draws), so the
 model's share of a frame overlaps the drawing. When the resolution or the
 chosen muscles change, the new wireframes and meshes (half a second for 31
 muscles) are built in a worker while the view keeps its last frame, then
-swapped in (:func:`pipeline.playback.scene.prepare_scene_mesh`). PNG and movie
+swapped in (:func:`pipeline.playback.mesh.prepare_scene_mesh`). PNG and movie
 exports render on the GUI thread one frame per timer tick and hand the
 images to a writer in a worker; the ``.vtp`` series and the measures CSV run
 wholly in a worker. Both show progress and Cancel.
@@ -39,7 +39,8 @@ from app.workspaces.timeline.drawing import TimelineDrawing
 from app.workspaces.timeline.exports import TimelineExports
 from app.workspaces.timeline.layout import build_layout
 from pipeline.model.trajectory import Keyframe
-from pipeline.playback.scene import Scene, SceneMesh
+from pipeline.playback.mesh import SceneMesh
+from pipeline.playback.scene import Scene
 
 
 class TimelineWorkspace(TimelineController, TimelineDrawing, TimelineExports, QWidget):

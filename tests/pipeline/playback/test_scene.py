@@ -10,17 +10,9 @@ from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.model.measures import pose_mesh
 from pipeline.model.synthetic_library import make_synthetic_library
 from pipeline.model.trajectory import Keyframe, write_keyframes_csv
-from pipeline.playback.scene import (
-    FrameWriter,
-    PlaybackParams,
-    Scene,
-    SceneMesh,
-    export_measures_csv,
-    export_vtp_series,
-    path_polydata,
-    pose_frame,
-    prepare_scene_mesh,
-)
+from pipeline.playback.export import FrameWriter, export_measures_csv, export_vtp_series
+from pipeline.playback.mesh import SceneMesh, path_polydata, prepare_scene_mesh
+from pipeline.playback.scene import PlaybackParams, Scene, pose_frame
 
 LIB = make_synthetic_library(3, planes=6, points_per_plane=16)
 
