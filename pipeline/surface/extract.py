@@ -17,6 +17,14 @@ import numpy as np
 import pyvista as pv
 
 from pipeline.errors import MuscleBenchError
+from pipeline.surface.caps import END_CAPS, end_tapers, taper_slope
+from pipeline.surface.fields import (
+    BETWEEN_SLICES,
+    far_field_value,
+    refine_slice_fields,
+    slice_distance_volume,
+    sub_slices,
+)
 from pipeline.surface.mesh import (
     face_components,
     keep_largest_component,
@@ -24,17 +32,7 @@ from pipeline.surface.mesh import (
     signed_volume,
     triangles_of,
 )
-from pipeline.surface.volume import (
-    BETWEEN_SLICES,
-    END_CAPS,
-    MuscleVolume,
-    end_tapers,
-    far_field_value,
-    refine_slice_fields,
-    slice_distance_volume,
-    sub_slices,
-    taper_slope,
-)
+from pipeline.surface.volume import MuscleVolume
 
 #: The surface extraction methods, by their CLI names.
 SURFACE_METHODS = ("shape-based", "flying-edges", "mc", "surface-nets", "discrete-flying-edges")
@@ -48,7 +46,7 @@ class SurfaceParams:
     ----------
     method : str
         ``"shape-based"`` (the default: flying edges on each slice's blurred
-        in-plane signed distance, :func:`pipeline.surface.volume.slice_distance_volume`,
+        in-plane signed distance, :func:`pipeline.surface.fields.slice_distance_volume`,
         so the surface morphs between slices with no ridges),
         ``"flying-edges"`` (VTK on the binary volume: the same mesh as
         marching cubes, faster), ``"mc"`` (scikit-image's marching cubes, the
@@ -63,15 +61,15 @@ class SurfaceParams:
     end_cap : str
         Shape-based: how the surface closes beyond the last outlines,
         ``"taper"`` (the shrinking of the last cross-sections continued) or
-        ``"dome"`` (see :func:`pipeline.surface.volume.slice_distance_volume`).
+        ``"dome"`` (see :func:`pipeline.surface.fields.slice_distance_volume`).
     between_slices : str
         Shape-based: how each pixel's distance runs between the slices,
         ``"cubic"`` (a Catmull-Rom spline in z through four slices, on
-        sub-slices, :func:`pipeline.surface.volume.refine_slice_fields`) or
+        sub-slices, :func:`pipeline.surface.fields.refine_slice_fields`) or
         ``"linear"`` (flying edges on the slices alone).
     sub_slice_px : float
         Shape-based, cubic: the thinnest sub-slice in pixels
-        (:func:`pipeline.surface.volume.sub_slices`); slices closer than twice it
+        (:func:`pipeline.surface.fields.sub_slices`); slices closer than twice it
         are contoured as they are.
     nets_iterations : int
         Smoothing iterations of surface nets (0: the raw voxel-face surface).

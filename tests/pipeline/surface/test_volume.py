@@ -4,22 +4,10 @@ import numpy as np
 import pytest
 
 from pipeline.errors import MuscleBenchError
+from pipeline.surface.caps import EndTaper, cap_field, closing_point, end_taper, end_tapers, section_gauge, taper_slope
 from pipeline.surface.extract import SurfaceParams, extract_surface
-from pipeline.surface.volume import (
-    EndTaper,
-    VolumeParams,
-    cap_field,
-    check_mask_stack,
-    closing_point,
-    crop_mask_stack,
-    end_taper,
-    end_tapers,
-    interpolate_slices,
-    refine_slice_fields,
-    section_gauge,
-    sub_slices,
-    taper_slope,
-)
+from pipeline.surface.fields import interpolate_slices, refine_slice_fields, sub_slices
+from pipeline.surface.volume import VolumeParams, check_mask_stack, crop_mask_stack
 
 AFFINE = np.array([[0.5, 0, 0, 10.0], [0, 0.5, 0, -4.0], [0, 0, -4.0, 30.0], [0, 0, 0, 1]])
 
