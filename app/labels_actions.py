@@ -5,7 +5,7 @@ masks and traces it into outlines in a worker
 (:func:`pipeline.outline.labels.plan_label_import`), then pushes the changed
 slices of every muscle as one undo step (status ``imported``). A label map
 on another grid is resampled only when the user agrees. Exporting writes the
-outlines as a ``.seg.nrrd`` or NIfTI (:func:`pipeline.io.labels.write_labels`).
+outlines as a ``.seg.nrrd`` or NIfTI (:func:`pipeline.io.label_write.write_labels`).
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ def _plan(study, path, resample, *, progress, cancelled):
 
 
 def _export(study, path, *, progress, cancelled):
-    from pipeline.io.labels import write_labels
+    from pipeline.io.label_write import write_labels
     from pipeline.outline.labels import labels_from_study
 
     progress("rasterising the outlines", 0.2)

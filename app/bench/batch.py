@@ -92,7 +92,8 @@ def real(quick: bool = False, workers: int = 2, keep: str | Path | None = None) 
     """The real-mesh check; ``{"skipped": reason}`` without the data. ``quick`` takes the two smallest muscles."""
     import pyvista as pv
 
-    from pipeline.io.labels import read_labels, write_labels
+    from pipeline.io.label_write import write_labels
+    from pipeline.io.labels import read_labels
     from pipeline.io.meshes import read_vtp
     from pipeline.outline.labels import study_from_labels
     from pipeline.surface.reconstruct import evaluate_mesh, mesh_paths

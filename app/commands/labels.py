@@ -82,7 +82,7 @@ def run_import(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    from pipeline.io.labels import write_labels
+    from pipeline.io.label_write import write_labels
     from pipeline.io.study import Study
     from pipeline.outline.labels import labels_from_study
 

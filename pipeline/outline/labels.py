@@ -16,7 +16,8 @@ import numpy as np
 
 from pipeline.errors import MuscleBenchError
 from pipeline.io.atomic import atomic_write_json
-from pipeline.io.labels import PALETTE, STUDY_ORIENTATION, LabelMap, Segment, fit_to_grid, reorient_labels
+from pipeline.io.label_grid import fit_to_grid, reorient_labels
+from pipeline.io.labels import PALETTE, STUDY_ORIENTATION, LabelMap, Segment
 from pipeline.io.outlines import (
     MuscleOutlines,
     OutlineEdit,
@@ -115,7 +116,7 @@ def plan_label_import(study, lm: LabelMap, *, resample: bool = False) -> LabelIm
 
     The label map must lie on the study's grid within half a voxel, or be
     resampled onto it when ``resample`` is True (see
-    :func:`pipeline.io.labels.fit_to_grid`). An imported muscle keeps its
+    :func:`pipeline.io.label_grid.fit_to_grid`). An imported muscle keeps its
     earlier outlines on slices the label does not reach.
     """
     grid = (study.n_slices, *study.shape)

@@ -8,7 +8,7 @@ import pytest
 import pyvista as pv
 
 from app.cli import main
-from pipeline.io.labels import write_labels
+from pipeline.io.label_write import write_labels
 from pipeline.io.outlines import load_outlines
 from pipeline.io.study import Study
 from pipeline.outline.masks import OUTLINES, MaskSource

@@ -7,7 +7,8 @@ import pytest
 import pyvista as pv
 
 from pipeline.errors import MuscleBenchError
-from pipeline.io.labels import read_labels, write_labels
+from pipeline.io.label_write import write_labels
+from pipeline.io.labels import read_labels
 from pipeline.io.outlines import load_outlines
 from pipeline.io.study import Study
 from pipeline.outline.labels import labels_from_study, plan_label_import, save_label_import, study_from_labels
