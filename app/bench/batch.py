@@ -52,7 +52,7 @@ VHM_PIXEL_MM, VHM_SLICE_MM = 0.33, 1.0
 
 def phantom_label_study(root: Path, *, slices: int, size: int):
     """A phantom study whose muscles' outlines are traced from its truth labels."""
-    from pipeline.io.labels import LabelMap, Segment
+    from pipeline.io.label_map import LabelMap, Segment
     from pipeline.outline.labels import plan_label_import, save_label_import
     from pipeline.phantom.generate import make_phantom_study
     from pipeline.phantom.truth import load_truth

@@ -36,7 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run_from_labels(args: argparse.Namespace) -> int:
     from app.cli import UsageError
-    from pipeline.io.labels import label_kind, read_labels, read_names
+    from pipeline.io.label_map import label_kind
+    from pipeline.io.labels import read_labels, read_names
     from pipeline.outline.labels import study_from_labels
 
     if label_kind(args.file) == "png":

@@ -1,4 +1,4 @@
-"""Putting a :class:`~pipeline.io.labels.LabelMap` on a study's grid.
+"""Putting a :class:`~pipeline.io.label_map.LabelMap` on a study's grid.
 
 :func:`fit_to_grid` reorients a label map losslessly to the study's index
 axes, places a cropped one inside the study's stack, and compares the grids
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.errors import MuscleBenchError
-from pipeline.io.labels import STUDY_ORIENTATION, LabelMap, _check_affine
+from pipeline.io.label_map import STUDY_ORIENTATION, LabelMap, _check_affine
 
 
 def reorient_labels(lm: LabelMap, orientation: np.ndarray = STUDY_ORIENTATION) -> LabelMap:

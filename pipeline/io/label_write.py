@@ -1,4 +1,4 @@
-"""Writing a :class:`~pipeline.io.labels.LabelMap`: a 3D Slicer segmentation
+"""Writing a :class:`~pipeline.io.label_map.LabelMap`: a 3D Slicer segmentation
 (``.seg.nrrd``) or a NIfTI label map with an ITK-SNAP label description.
 
 Every file is written to a temporary file beside the target and renamed, so
@@ -17,7 +17,7 @@ import numpy as np
 from pipeline.errors import MuscleBenchError
 from pipeline.geometry import WORLD_SPACE
 from pipeline.io.atomic import atomic_write_text, temporary_path
-from pipeline.io.labels import LPS_TO_RAS, LabelMap, Segment, label_kind
+from pipeline.io.label_map import LPS_TO_RAS, LabelMap, Segment, label_kind
 
 
 def _temporary_with(path: Path, suffix: str) -> Path:

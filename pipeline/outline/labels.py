@@ -17,7 +17,7 @@ import numpy as np
 from pipeline.errors import MuscleBenchError
 from pipeline.io.atomic import atomic_write_json
 from pipeline.io.label_grid import fit_to_grid, reorient_labels
-from pipeline.io.labels import PALETTE, STUDY_ORIENTATION, LabelMap, Segment
+from pipeline.io.label_map import PALETTE, STUDY_ORIENTATION, LabelMap, Segment
 from pipeline.io.outlines import (
     MuscleOutlines,
     OutlineEdit,

@@ -12,7 +12,7 @@ import csv
 import io
 import os
 from pathlib import Path
-from typing import Generator, Iterator, cast
+from typing import TYPE_CHECKING, Generator, Iterator, cast
 
 import numpy as np
 
@@ -21,8 +21,10 @@ from pipeline.io.atomic import atomic_write_bytes, atomic_write_text, temporary_
 from pipeline.io.series import write_series
 from pipeline.model.measures import measure_stack
 from pipeline.model.pose import PoseStack
-from pipeline.playback.mesh import SceneMesh
-from pipeline.playback.scene import CancelledFn, Frame, ProgressFn, Scene, _check_cancel
+from pipeline.playback.mesh import SceneMesh, _check_cancel
+
+if TYPE_CHECKING:
+    from pipeline.playback.scene import CancelledFn, Frame, ProgressFn, Scene
 
 #: Columns of the per-frame measures CSV.
 MEASURE_COLUMNS = (

@@ -8,14 +8,21 @@ Kept apart from the frame loop because only drawing and exporting need VTK.
 
 from __future__ import annotations
 
-from typing import Sequence, cast
+from typing import TYPE_CHECKING, Sequence, cast
 
 import numpy as np
 
-from pipeline.errors import MuscleBenchError
+from pipeline.errors import CancelledError, MuscleBenchError
 from pipeline.model.measures import pose_mesh
 from pipeline.model.pose import PoseStack, load_materials
-from pipeline.playback.scene import CancelledFn, EndPaths, ProgressFn, Scene, _check_cancel
+
+if TYPE_CHECKING:
+    from pipeline.playback.scene import CancelledFn, EndPaths, ProgressFn, Scene
+
+
+def _check_cancel(cancelled: CancelledFn | None) -> None:
+    if cancelled is not None and cancelled():
+        raise CancelledError("export cancelled")
 
 
 def actor_material() -> dict[str, float]:

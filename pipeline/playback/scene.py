@@ -5,7 +5,8 @@ wireframes at the current resolution (built once per resolution and cached),
 a trajectory per muscle, and computes frame ``i``: every chosen muscle posed
 together (:func:`pipeline.model.pose.pose_stack`). The meshes a view
 draws it with are in :mod:`pipeline.playback.mesh`, the exports in
-:mod:`pipeline.playback.export`.
+:mod:`pipeline.playback.export`; their public names are importable from here
+too.
 
 The workspace, ``musclebench render``, the exports and the benchmark all go
 through this frame loop, so they draw the same frames.
@@ -23,7 +24,7 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
-from pipeline.errors import CancelledError, MuscleBenchError
+from pipeline.errors import MuscleBenchError
 from pipeline.io.points import PointsMuscle
 from pipeline.model.measures import measure_stack
 from pipeline.model.pose import (
@@ -35,6 +36,37 @@ from pipeline.model.pose import (
 )
 from pipeline.model.trajectory import TrajectoryChoice, parse_trajectory
 from pipeline.model.wireframe import Wireframe, build_wireframe
+from pipeline.playback.export import (
+    MEASURE_COLUMNS,
+    FrameWriter,
+    export_measures_csv,
+    export_vtp_series,
+    measures_table,
+    play_frames,
+)
+from pipeline.playback.mesh import SceneMesh, actor_material, path_polydata, prepare_scene_mesh
+
+__all__ = [
+    "DEFAULT_TRAJECTORY",
+    "MEASURE_COLUMNS",
+    "MIN_LENGTH_MM",
+    "EndPaths",
+    "Frame",
+    "FrameInputs",
+    "FrameWriter",
+    "PlaybackParams",
+    "Scene",
+    "SceneMesh",
+    "actor_material",
+    "export_measures_csv",
+    "export_vtp_series",
+    "measures_table",
+    "path_polydata",
+    "play_frames",
+    "pose_frame",
+    "prepare_scene_mesh",
+    "trajectory_end_paths",
+]
 
 #: A muscle shorter than this (mm) in a frame makes the frame skipped.
 MIN_LENGTH_MM = 1e-3
@@ -492,8 +524,3 @@ def _frame_rotations(per_muscle: list[np.ndarray | None], index: int):
     if all(r is None for r in per_muscle):
         return None
     return [None if r is None else r[index] for r in per_muscle]
-
-
-def _check_cancel(cancelled: CancelledFn | None) -> None:
-    if cancelled is not None and cancelled():
-        raise CancelledError("export cancelled")

@@ -13,7 +13,7 @@ import numpy as np
 import pyvista as pv
 
 from pipeline.errors import MuscleBenchError
-from pipeline.io.labels import PALETTE, LabelMap, Segment
+from pipeline.io.label_map import PALETTE, LabelMap, Segment
 
 
 def voxelize_meshes(

@@ -62,7 +62,7 @@ def test_import_refuses_another_grid_and_resamples_when_asked(seg_file, tmp_path
     capsys.readouterr()
     shifted = lm.affine.copy()
     shifted[0, 3] += 1.5  # three pixels to the left
-    from pipeline.io.labels import LabelMap
+    from pipeline.io.label_map import LabelMap
 
     write_labels(tmp_path / "shifted.nii.gz", LabelMap(lm.layers[:1], shifted, lm.segments[:1], "shifted"))
     code, out, err = run_json(["labels", "import", str(tmp_path / "s"), str(tmp_path / "shifted.nii.gz")], capsys)

@@ -5,8 +5,9 @@ import pytest
 import pyvista as pv
 
 from app.main_window import MainWindow
+from pipeline.io.label_map import LabelMap
 from pipeline.io.label_write import write_labels
-from pipeline.io.labels import LabelMap, read_labels
+from pipeline.io.labels import read_labels
 from pipeline.io.outlines import load_outlines
 from pipeline.outline.labels import study_from_labels
 from pipeline.outline.masks import OUTLINES, MaskSource

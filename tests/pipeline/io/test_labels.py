@@ -8,8 +8,9 @@ from PIL import Image
 
 from pipeline.errors import FormatError, MuscleBenchError
 from pipeline.io.label_grid import fit_to_grid, geometry_differences
+from pipeline.io.label_map import LPS_TO_RAS, LabelMap, Segment
 from pipeline.io.label_write import write_labels
-from pipeline.io.labels import LPS_TO_RAS, LabelMap, Segment, read_labels, read_names, read_png_masks
+from pipeline.io.labels import read_labels, read_names, read_png_masks
 
 #: A study-like grid: 0.5 mm pixels, 2 mm slices, slice 0 at z = 10, placed at x = -20, y = 5.
 AFFINE = np.array([[0.5, 0, 0, -20.0], [0, 0.5, 0, 5.0], [0, 0, -2.0, 10.0], [0, 0, 0, 1]])

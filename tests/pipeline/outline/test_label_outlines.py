@@ -74,7 +74,7 @@ def test_import_replaces_changed_slices_and_keeps_a_copy(balls_map, tmp_path):
     k = int(np.flatnonzero(lm.mask("biceps").any(axis=(1, 2)))[3])
     edited[0, k] = 0
     edited[0, k, 10:14, 10:14] = 1
-    from pipeline.io.labels import LabelMap
+    from pipeline.io.label_map import LabelMap
 
     plan = plan_label_import(study, LabelMap(edited, lm.affine, lm.segments, "edited"))
     assert plan.replaced("biceps") == [k] and plan.replaced("brachialis") == []
