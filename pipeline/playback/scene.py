@@ -36,37 +36,16 @@ from pipeline.model.pose import (
 )
 from pipeline.model.trajectory import TrajectoryChoice, parse_trajectory
 from pipeline.model.wireframe import Wireframe, build_wireframe
-from pipeline.playback.export import (
-    MEASURE_COLUMNS,
-    FrameWriter,
-    export_measures_csv,
-    export_vtp_series,
-    measures_table,
-    play_frames,
-)
-from pipeline.playback.mesh import SceneMesh, actor_material, path_polydata, prepare_scene_mesh
-
-__all__ = [
-    "DEFAULT_TRAJECTORY",
-    "MEASURE_COLUMNS",
-    "MIN_LENGTH_MM",
-    "EndPaths",
-    "Frame",
-    "FrameInputs",
-    "FrameWriter",
-    "PlaybackParams",
-    "Scene",
-    "SceneMesh",
-    "actor_material",
-    "export_measures_csv",
-    "export_vtp_series",
-    "measures_table",
-    "path_polydata",
-    "play_frames",
-    "pose_frame",
-    "prepare_scene_mesh",
-    "trajectory_end_paths",
-]
+from pipeline.playback.export import MEASURE_COLUMNS as MEASURE_COLUMNS
+from pipeline.playback.export import FrameWriter as FrameWriter
+from pipeline.playback.export import export_measures_csv as export_measures_csv
+from pipeline.playback.export import export_vtp_series as export_vtp_series
+from pipeline.playback.export import measures_table as measures_table
+from pipeline.playback.export import play_frames as play_frames
+from pipeline.playback.mesh import SceneMesh as SceneMesh
+from pipeline.playback.mesh import actor_material as actor_material
+from pipeline.playback.mesh import path_polydata as path_polydata
+from pipeline.playback.mesh import prepare_scene_mesh as prepare_scene_mesh
 
 #: A muscle shorter than this (mm) in a frame makes the frame skipped.
 MIN_LENGTH_MM = 1e-3
