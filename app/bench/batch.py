@@ -52,7 +52,7 @@ VHM_PIXEL_MM, VHM_SLICE_MM = 0.33, 1.0
 
 def phantom_label_study(root: Path, *, slices: int, size: int):
     """A phantom study whose muscles' outlines are traced from its truth labels."""
-    from pipeline.io.labels import LabelMap, Segment
+    from pipeline.io.label_map import LabelMap, Segment
     from pipeline.outline.labels import plan_label_import, save_label_import
     from pipeline.phantom.generate import make_phantom_study
     from pipeline.phantom.truth import load_truth
@@ -92,7 +92,8 @@ def real(quick: bool = False, workers: int = 2, keep: str | Path | None = None) 
     """The real-mesh check; ``{"skipped": reason}`` without the data. ``quick`` takes the two smallest muscles."""
     import pyvista as pv
 
-    from pipeline.io.labels import read_labels, write_labels
+    from pipeline.io.label_write import write_labels
+    from pipeline.io.labels import read_labels
     from pipeline.io.meshes import read_vtp
     from pipeline.outline.labels import study_from_labels
     from pipeline.surface.reconstruct import evaluate_mesh, mesh_paths

@@ -1,11 +1,7 @@
-"""Label maps in and out: 3D Slicer segmentations, NRRD and NIfTI label maps, PNG masks.
+"""Label maps in: 3D Slicer segmentations, NRRD and NIfTI label maps, PNG masks.
 
-A :class:`LabelMap` is a stack of integer layers on one voxel grid, its
-affine (``[col, row, k, 1]`` to world mm in
-:data:`pipeline.geometry.WORLD_SPACE`, left-posterior-superior, as a study's)
-and the segments it holds: a name, a colour, a layer and the value that marks
-the segment's voxels in that layer. Layers let segments overlap, as in 3D
-Slicer; a plain label map has one.
+Reads a :class:`~pipeline.io.label_map.LabelMap` (the model, in
+:mod:`pipeline.io.label_map`) from a file, checking it as untrusted input.
 
 Files are read and written with pynrrd (``.seg.nrrd``, ``.nrrd``) and
 nibabel (``.nii``, ``.nii.gz``; NIfTI's world is right-anterior-superior, so
@@ -13,20 +9,18 @@ x and y are negated on the way in and out); PNG masks with Pillow. Arrays are
 ``(K, H, W)`` (slice, row, column) like the study's mask stacks; files store
 the column first.
 
-:func:`fit_to_grid` puts a label map on a study's grid: losslessly when
-:func:`geometry_differences` finds the grids the same within half a voxel,
-by :func:`resample_labels` only when the user asks.
-:mod:`pipeline.outline.labels` turns the labels into outlines and back.
+:func:`pipeline.io.label_grid.fit_to_grid` puts a label map on a study's
+grid: losslessly when the grids are the same within half a voxel, by
+resampling only when the user asks. :mod:`pipeline.io.label_write` writes
+label maps out. The public names of the model, the grid fitting and the
+writers are importable from here too. :mod:`pipeline.outline.labels` turns the labels into outlines and back.
 """
 
 from __future__ import annotations
 
 import csv
 import io
-import os
 import shlex
-import tempfile
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -34,138 +28,43 @@ import numpy as np
 
 from pipeline.errors import FormatError, MuscleBenchError
 from pipeline.geometry import WORLD_SPACE
-from pipeline.io.atomic import atomic_write_text, temporary_path
 from pipeline.io.images import MAX_IMAGE_BYTES, image_header, natural_key
+from pipeline.io.label_grid import (
+    fit_to_grid,
+    geometry_differences,
+    io_study_orientation,
+    place_crop,
+    reorient_labels,
+    resample_labels,
+)
+from pipeline.io.label_map import LABEL_SUFFIXES, LPS_TO_RAS, PALETTE, STUDY_ORIENTATION, LabelMap, Segment, label_kind
+from pipeline.io.label_write import flatten_layers, write_labels, write_nifti, write_segmentation
 from pipeline.io.outlines import check_muscle_name
 from pipeline.io.validate import MAX_LABEL_MAP_BYTES, MAX_LABEL_VOXELS, check_file, read_bytes
 
-#: File names :func:`read_labels` and :func:`write_labels` know.
-LABEL_SUFFIXES = (".seg.nrrd", ".nrrd", ".nii", ".nii.gz")
-
-#: NIfTI's world (RAS) from ours (LPS): x and y negated.
-LPS_TO_RAS = np.diag([-1.0, -1.0, 1.0, 1.0])
-
-#: Index axes (col, row, k) of a study's grid as world axes and signs (nibabel orientation).
-STUDY_ORIENTATION = np.array([[0.0, 1.0], [1.0, 1.0], [2.0, -1.0]])
-
-#: Segment colours when a file names none (RGB 0 to 1).
-PALETTE = (
-    (0.89, 0.10, 0.11),
-    (0.22, 0.49, 0.72),
-    (0.30, 0.69, 0.29),
-    (0.60, 0.31, 0.64),
-    (1.00, 0.50, 0.00),
-    (1.00, 1.00, 0.20),
-    (0.65, 0.34, 0.16),
-    (0.97, 0.51, 0.75),
-    (0.40, 0.76, 0.65),
-    (0.99, 0.55, 0.38),
-)
-
-
-@dataclass(frozen=True)
-class Segment:
-    """One labelled structure: its name, colour, layer and label value."""
-
-    name: str
-    value: int = 1
-    layer: int = 0
-    color: tuple[float, ...] = PALETTE[0]
-
-    def to_dict(self) -> dict:
-        return {"name": self.name, "value": self.value, "layer": self.layer, "color": list(self.color)}
-
-
-@dataclass
-class LabelMap:
-    """Integer layers on one grid, its affine and the segments they hold.
-
-    Attributes
-    ----------
-    layers : (L, K, H, W) ndarray of unsigned int
-        0 is background; a segment's voxels hold its value in its layer.
-    affine : (4, 4) ndarray
-        ``[col, row, k, 1]`` to world mm, left-posterior-superior.
-    segments : list of Segment
-    source : str
-        Where the map came from, for messages.
-    unknown : list of (int, int)
-        ``(layer, value)`` pairs found in the data that no segment names.
-    cropped : bool
-        The file may hold a crop of the grid it was drawn on (3D Slicer
-        writes segmentations cropped to their extent), so it is placed on a
-        study's grid by its origin, whole voxels away.
-    """
-
-    layers: np.ndarray
-    affine: np.ndarray
-    segments: list = field(default_factory=list)
-    source: str = "label map"
-    unknown: list = field(default_factory=list)
-    cropped: bool = False
-
-    def __post_init__(self) -> None:
-        layers = np.asarray(self.layers)
-        if layers.ndim == 3:
-            layers = layers[None]
-        if layers.ndim != 4 or 0 in layers.shape:
-            raise MuscleBenchError(f"{self.source}: expected a non-empty 3D label volume, got shape {layers.shape}")
-        if not np.issubdtype(layers.dtype, np.integer):
-            raise MuscleBenchError(f"{self.source}: label values must be integers, got {layers.dtype}")
-        self.layers = layers
-        self.affine = _check_affine(self.affine, self.source)
-
-    @property
-    def shape(self) -> tuple[int, ...]:
-        """``(K, H, W)`` of the grid."""
-        return tuple(int(n) for n in self.layers.shape[1:])
-
-    @property
-    def spacing(self) -> np.ndarray:
-        """Voxel size in mm along col, row and slice."""
-        return np.linalg.norm(self.affine[:3, :3], axis=0)
-
-    def segment(self, name: str) -> Segment:
-        for s in self.segments:
-            if s.name == name:
-                return s
-        raise MuscleBenchError(f"{self.source}: no segment {name!r}; it has {', '.join(s.name for s in self.segments)}")
-
-    def mask(self, segment: Segment | str) -> np.ndarray:
-        """``(K, H, W)`` bool voxels of ``segment``."""
-        seg = self.segment(segment) if isinstance(segment, str) else segment
-        return self.layers[seg.layer] == seg.value
-
-    def boxes(self) -> dict[str, tuple[slice, slice, slice] | None]:
-        """Each segment's bounding box as ``(K, H, W)`` slices (None when empty), in one pass per layer."""
-        from scipy.ndimage import find_objects
-
-        out: dict[str, tuple[slice, slice, slice] | None] = {}
-        for layer in range(self.layers.shape[0]):
-            segs = [s for s in self.segments if s.layer == layer]
-            if not segs:
-                continue
-            top = max(s.value for s in segs)
-            data = self.layers[layer]
-            if data.max(initial=0) > top:
-                data = np.where(data <= top, data, 0)
-            objects = find_objects(data, max_label=top)
-            for s in segs:
-                out[s.name] = objects[s.value - 1] if s.value >= 1 else None
-        return out
-
-    def empty_segments(self) -> list[str]:
-        """Names of the segments with no voxels."""
-        return [name for name, box in self.boxes().items() if box is None]
-
-
-def _check_affine(affine, source: str) -> np.ndarray:
-    a = np.asarray(affine, float)
-    if a.shape != (4, 4) or not np.all(np.isfinite(a)):
-        raise MuscleBenchError(f"{source}: expected a finite 4x4 affine, got {a.tolist() if a.size <= 16 else a.shape}")
-    if abs(np.linalg.det(a[:3, :3])) < 1e-12:
-        raise MuscleBenchError(f"{source}: the voxel axes are degenerate (space directions {a[:3, :3].T.tolist()})")
-    return a
+__all__ = [
+    "LABEL_SUFFIXES",
+    "LPS_TO_RAS",
+    "PALETTE",
+    "STUDY_ORIENTATION",
+    "LabelMap",
+    "Segment",
+    "fit_to_grid",
+    "flatten_layers",
+    "geometry_differences",
+    "io_study_orientation",
+    "label_kind",
+    "place_crop",
+    "read_labels",
+    "read_names",
+    "read_png_masks",
+    "read_segmentation",
+    "reorient_labels",
+    "resample_labels",
+    "write_labels",
+    "write_nifti",
+    "write_segmentation",
+]
 
 
 def _unknown_values(layers: np.ndarray, segments: list[Segment]) -> list[tuple[int, int]]:
@@ -259,23 +158,6 @@ def _named_segments(layers: np.ndarray, names: dict | None) -> list[Segment]:
 
 
 # -- reading ----------------------------------------------------------------
-def label_kind(path: str | Path) -> str:
-    """``"seg.nrrd"``, ``"nrrd"``, ``"nifti"`` or ``"png"`` (a folder) for ``path``."""
-    path = Path(path)
-    name = path.name.lower()
-    if path.is_dir():
-        return "png"
-    if name.endswith(".seg.nrrd"):
-        return "seg.nrrd"
-    if name.endswith(".nrrd"):
-        return "nrrd"
-    if name.endswith((".nii", ".nii.gz")):
-        return "nifti"
-    raise MuscleBenchError(
-        f"{path}: expected a label map ({', '.join(LABEL_SUFFIXES)}) or a folder of PNG masks, got {path.name!r}"
-    )
-
-
 def read_labels(
     path: str | Path, *, names: dict | None = None, grid: tuple[np.ndarray, tuple[int, ...]] | None = None
 ) -> LabelMap:
@@ -476,316 +358,3 @@ def read_png_masks(
     if not subfolders:
         segments = _named_segments(layers, names)
     return LabelMap(layers, affine, segments, str(folder), _unknown_values(layers, segments))
-
-
-# -- geometry -----------------------------------------------------------------
-def reorient_labels(lm: LabelMap, orientation: np.ndarray = STUDY_ORIENTATION) -> LabelMap:
-    """The same voxels with the index axes flipped and swapped to ``orientation`` (a study's by default).
-
-    Lossless: only the order in which the voxels are stored changes, and the
-    affine with it, so every voxel keeps its place in the world.
-    """
-    from nibabel.orientations import apply_orientation, inv_ornt_aff, io_orientation, ornt_transform
-
-    current = io_orientation(lm.affine)
-    transform = ornt_transform(current, np.asarray(orientation, float))
-    if np.array_equal(transform, [[0, 1], [1, 1], [2, 1]]):
-        return lm
-    ijk = lm.layers.transpose(3, 2, 1, 0)
-    moved = apply_orientation(ijk, transform)
-    affine = lm.affine @ inv_ornt_aff(transform, ijk.shape[:3])
-    return LabelMap(
-        np.ascontiguousarray(moved.transpose(3, 2, 1, 0)), affine, lm.segments, lm.source, lm.unknown, lm.cropped
-    )
-
-
-def geometry_differences(
-    lm: LabelMap, affine: np.ndarray, shape: tuple[int, ...], *, tolerance_voxels: float = 0.5
-) -> list[str]:
-    """How the label map's grid differs from ``affine`` and ``shape`` by more than ``tolerance_voxels``.
-
-    Size must match exactly; spacing, orientation and origin are compared by
-    how far they move a voxel centre (at the far corner of the grid), in
-    voxels of the study. An empty list means the grids agree.
-    """
-    a = np.asarray(affine, float)
-    shape = tuple(int(n) for n in shape)
-    diffs = []
-    if lm.shape != shape:
-        diffs.append(f"size {_xyz(lm.shape[::-1], '{:d}')} voxels, the study's {_xyz(shape[::-1], '{:d}')}")
-    extent = np.array(shape[::-1], float) - 1.0
-    spacing = np.linalg.norm(a[:3, :3], axis=0)
-    mine = lm.spacing
-    if np.any(np.abs(mine - spacing) * np.maximum(extent, 1.0) > tolerance_voxels * spacing):
-        diffs.append(f"spacing {_xyz(mine)} mm, the study's {_xyz(spacing)} mm")
-    units = lm.affine[:3, :3] / mine
-    study_units = a[:3, :3] / spacing
-    drift = np.linalg.norm(units - study_units, axis=0) * extent * spacing
-    if np.any(drift > tolerance_voxels * spacing.min()):
-        angles = np.degrees(np.arccos(np.clip((units * study_units).sum(axis=0), -1.0, 1.0)))
-        diffs.append(
-            "orientation: the column, row and slice axes turn by "
-            f"{_xyz(angles, '{:.2f}')} degrees from the study's (directions {np.round(lm.affine[:3, :3].T, 4).tolist()}"
-            f", the study's {np.round(a[:3, :3].T, 4).tolist()})"
-        )
-    offset = np.linalg.solve(a[:3, :3], lm.affine[:3, 3] - a[:3, 3])
-    if np.any(np.abs(offset) > tolerance_voxels):
-        diffs.append(
-            f"origin {_xyz(lm.affine[:3, 3])} mm, the study's {_xyz(a[:3, 3])} mm "
-            f"(off by {_xyz(offset, '{:.2f}')} voxels)"
-        )
-    return diffs
-
-
-def place_crop(lm: LabelMap, affine: np.ndarray, shape: tuple[int, ...]) -> LabelMap | None:
-    """A cropped label map padded onto a grid with the same spacing and orientation, by its origin.
-
-    Returns None when spacing or orientation differ (the full check then
-    names them). Raises when labelled voxels would fall outside the grid.
-    """
-    shape = tuple(int(n) for n in shape)
-    a = np.asarray(affine, float)
-    axes = [d for d in geometry_differences(lm, a, shape) if d.startswith(("spacing", "orientation"))]
-    if axes:
-        return None
-    start = np.round(np.linalg.solve(a[:3, :3], lm.affine[:3, 3] - a[:3, 3])).astype(int)[::-1]  # (k, row, col)
-    stop = start + np.array(lm.shape)
-    lo, hi = np.maximum(start, 0), np.minimum(stop, shape)
-    out = np.zeros((lm.layers.shape[0], *shape), lm.layers.dtype)
-    inside = tuple(slice(int(a0 - s0), int(b0 - s0)) for a0, b0, s0 in zip(lo, hi, start))
-    kept = int(np.count_nonzero(lm.layers[(slice(None), *inside)])) if np.all(hi > lo) else 0
-    lost = int(np.count_nonzero(lm.layers)) - kept
-    if lost:
-        raise MuscleBenchError(
-            f"{lm.source}: {lost} labelled voxels lie outside the study's grid "
-            f"(the label map starts at voxel {_xyz(start[::-1], '{:d}')} of the study, which has "
-            f"{_xyz(shape[::-1], '{:d}')})"
-        )
-    if np.all(hi > lo):
-        out[(slice(None), *(slice(int(l0), int(h0)) for l0, h0 in zip(lo, hi)))] = lm.layers[(slice(None), *inside)]
-    return LabelMap(out, a, lm.segments, lm.source, lm.unknown)
-
-
-def _xyz(values, fmt: str = "{:.4g}") -> str:
-    return " x ".join(fmt.format(int(v)) if "d" in fmt else fmt.format(float(v) + 0.0) for v in values)
-
-
-def resample_labels(lm: LabelMap, affine: np.ndarray, shape: tuple[int, ...]) -> LabelMap:
-    """The label map on another grid, nearest voxel (labels never blend)."""
-    from scipy.ndimage import affine_transform
-
-    a = _check_affine(affine, "study")
-    shape = tuple(int(n) for n in shape)
-    to_source = np.linalg.solve(lm.affine, a)  # study ijk -> label ijk
-    out = np.empty((lm.layers.shape[0], *shape), lm.layers.dtype)
-    for i, layer in enumerate(lm.layers):
-        moved = affine_transform(
-            layer.transpose(2, 1, 0),
-            to_source[:3, :3],
-            offset=to_source[:3, 3],
-            output_shape=shape[::-1],
-            order=0,
-            mode="constant",
-            cval=0,
-        )
-        out[i] = moved.transpose(2, 1, 0)
-    return LabelMap(out, a, lm.segments, lm.source, lm.unknown)
-
-
-def fit_to_grid(
-    lm: LabelMap, affine: np.ndarray, shape: tuple[int, ...], *, resample: bool = False
-) -> tuple[LabelMap, list[str]]:
-    """The label map on a study's grid: reoriented losslessly, then checked, or resampled when asked.
-
-    Returns the label map on the grid and the differences resampling removed
-    (empty when none was needed).
-
-    Raises
-    ------
-    MuscleBenchError
-        When the grids differ beyond half a voxel and ``resample`` is False,
-        naming every difference.
-    """
-    oriented = reorient_labels(lm, io_study_orientation(affine))
-    if oriented.cropped:
-        placed = place_crop(oriented, affine, shape)
-        if placed is not None:
-            return placed, []
-    diffs = geometry_differences(oriented, affine, shape)
-    if not diffs:
-        return LabelMap(oriented.layers, np.asarray(affine, float), lm.segments, lm.source, lm.unknown), []
-    if not resample:
-        raise MuscleBenchError(
-            f"{lm.source}: the label map's geometry differs from the study's: {'; '.join(diffs)} "
-            "(resample it onto the study's grid with --resample)"
-        )
-    return resample_labels(lm, affine, shape), diffs
-
-
-def io_study_orientation(affine: np.ndarray) -> np.ndarray:
-    """The nibabel orientation of a grid's index axes."""
-    from nibabel.orientations import io_orientation
-
-    return io_orientation(np.asarray(affine, float))
-
-
-# -- writing ----------------------------------------------------------------
-def _temporary_with(path: Path, suffix: str) -> Path:
-    """A fresh temporary name beside ``path`` ending in ``suffix`` (nibabel picks compression by name)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
-    os.close(fd)
-    return Path(tmp)
-
-
-def _replace(write, tmp: Path, path: Path) -> Path:
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
-
-
-def _segment_extent(box) -> str:
-    if box is None:
-        return "0 -1 0 -1 0 -1"
-    k, r, c = box
-    return f"{c.start} {c.stop - 1} {r.start} {r.stop - 1} {k.start} {k.stop - 1}"
-
-
-def write_segmentation(path: str | Path, lm: LabelMap) -> Path:
-    """Write a 3D Slicer segmentation (``.seg.nrrd``), atomically.
-
-    One layer is a 3D volume; several are 4D with the layer axis first (kind
-    ``list``), as Slicer writes overlapping segments. Each segment's
-    ``SegmentN_ID``, ``_Name``, ``_Color``, ``_LabelValue``, ``_Layer``,
-    ``_Extent`` and ``_Tags`` are in the header; the space is
-    left-posterior-superior.
-    """
-    import nrrd
-
-    path = Path(path)
-    if not path.name.lower().endswith(".seg.nrrd"):
-        raise MuscleBenchError(f"{path}: a segmentation is written as .seg.nrrd")
-    data = lm.layers.transpose(0, 3, 2, 1)  # (L, col, row, k)
-    directions = lm.affine[:3, :3].T
-    header: dict = {"type": str(np.dtype(data.dtype)), "space": WORLD_SPACE, "space origin": lm.affine[:3, 3].copy()}
-    if data.shape[0] == 1:
-        data = data[0]
-        header.update({"dimension": 3, "space directions": directions, "kinds": ["domain"] * 3})
-    else:
-        header.update(
-            {
-                "dimension": 4,
-                "space directions": np.vstack([np.full(3, np.nan), directions]),
-                "kinds": ["list", "domain", "domain", "domain"],
-            }
-        )
-    header["encoding"] = "gzip"
-    boxes = lm.boxes()
-    for i, seg in enumerate(lm.segments):
-        if not seg.name or "|" in seg.name:
-            raise MuscleBenchError(f"segment name must be non-empty without '|', got {seg.name!r}")
-        key = f"Segment{i}_"
-        header.update(
-            {
-                key + "ID": f"Segment_{i + 1}",
-                key + "Name": seg.name,
-                key + "NameAutoGenerated": "0",
-                key + "Color": " ".join(f"{c:.6g}" for c in seg.color),
-                key + "ColorAutoGenerated": "0",
-                key + "LabelValue": str(seg.value),
-                key + "Layer": str(seg.layer),
-                key + "Extent": _segment_extent(boxes.get(seg.name)),
-                key + "Tags": "Segmentation.Status:inprogress|Source:MuscleBench|",
-            }
-        )
-    header.update(
-        {
-            "Segmentation_MasterRepresentation": "Binary labelmap",
-            "Segmentation_ContainedRepresentationNames": "Binary labelmap|",
-            "Segmentation_ReferenceImageExtentOffset": "0 0 0",
-            "Segmentation_ConversionParameters": "",
-        }
-    )
-    return _replace(
-        lambda tmp: nrrd.write(str(tmp), np.ascontiguousarray(data), header, index_order="F"),
-        temporary_path(path),
-        path,
-    )
-
-
-def flatten_layers(lm: LabelMap) -> tuple[np.ndarray, list[Segment], int]:
-    """One ``(K, H, W)`` layer holding every segment, each with its own value.
-
-    Returns the layer, the renumbered segments and the number of voxels where
-    a later segment covered an earlier one (a single label map cannot hold
-    overlaps).
-    """
-    top = len(lm.segments)
-    flat = np.zeros(lm.shape, np.uint8 if top < 256 else np.uint16)
-    segments, overlaps = [], 0
-    boxes = lm.boxes()
-    for i, seg in enumerate(lm.segments):
-        box = boxes.get(seg.name)
-        segments.append(Segment(seg.name, i + 1, 0, seg.color))
-        if box is None:
-            continue
-        inside = lm.layers[seg.layer][box] == seg.value
-        overlaps += int(np.count_nonzero(flat[box][inside]))
-        flat[box][inside] = i + 1
-    return flat, segments, overlaps
-
-
-def write_nifti(path: str | Path, lm: LabelMap) -> tuple[Path, Path, int]:
-    """Write a NIfTI label map (``.nii`` or ``.nii.gz``) and an ITK-SNAP label description beside it.
-
-    The affine is stored as both the qform and the sform (scanner space, mm)
-    in NIfTI's right-anterior-superior world, so ITK-SNAP, 3D Slicer and
-    nibabel place the voxels where the study does. Segments get the values 1
-    to N; their names and colours go to ``<name>.label.txt`` (ITK-SNAP's
-    *Import label descriptions*; :func:`read_names` reads it back).
-
-    Returns
-    -------
-    path, names_path, overlapping_voxels
-    """
-    import nibabel as nib
-
-    path = Path(path)
-    name = path.name.lower()
-    suffix = ".nii.gz" if name.endswith(".nii.gz") else ".nii" if name.endswith(".nii") else None
-    if suffix is None:
-        raise MuscleBenchError(f"{path}: a NIfTI label map is written as .nii or .nii.gz")
-    flat, segments, overlaps = flatten_layers(lm)
-    ras = LPS_TO_RAS @ lm.affine
-    img = nib.Nifti1Image(np.ascontiguousarray(flat.transpose(2, 1, 0)), ras)
-    img.set_qform(ras, code=1)
-    img.set_sform(ras, code=1)
-    img.header.set_xyzt_units("mm")
-    img.header.set_intent("label")
-    _replace(lambda tmp: nib.save(img, str(tmp)), _temporary_with(path, suffix), path)
-    names_path = path.with_name(path.name[: -len(suffix)] + ".label.txt")
-    lines = [
-        "# ITK-SnAP Label Description File",
-        "# IDX   -R-  -G-  -B-  -A--  VIS MSH  LABEL",
-        '    0     0    0    0        0  0  0    "Clear Label"',
-    ]
-    for seg in segments:
-        r, g, b = (int(round(255 * c)) for c in seg.color)
-        lines.append(f'{seg.value:5d} {r:5d} {g:4d} {b:4d}        1  1  1    "{seg.name}"')
-    atomic_write_text(names_path, "\n".join(lines) + "\n")
-    return path, names_path, overlaps
-
-
-def write_labels(path: str | Path, lm: LabelMap) -> dict:
-    """Write ``lm`` as ``.seg.nrrd`` or NIfTI by the name of ``path``; what was written."""
-    kind = label_kind(path)
-    if kind == "seg.nrrd":
-        return {"path": str(write_segmentation(path, lm)), "format": "3D Slicer segmentation", "overlapping_voxels": 0}
-    if kind == "nifti":
-        out, names, overlaps = write_nifti(path, lm)
-        return {"path": str(out), "names": str(names), "format": "NIfTI label map", "overlapping_voxels": overlaps}
-    raise MuscleBenchError(f"{path}: labels are exported as .seg.nrrd, .nii or .nii.gz")
