@@ -97,7 +97,7 @@ def test_cancel_leaves_no_files(workspace, qtbot, phantom):
     task.progress.connect(lambda stage, f: ws.cancel())
     task.cancelledDone.connect(lambda: cancelled.append(True))
     # the workspace's own slot and this test's are two queued events: wait for both
-    qtbot.waitUntil(lambda: ws.task is None and cancelled, timeout=120000)
+    qtbot.waitUntil(lambda: ws.task is None and bool(cancelled), timeout=120000)
     assert cancelled == [True]
     assert sorted(p.name for p in phantom.meshes_dir.iterdir()) == []
     assert "cancelled" in ws.progress_label.text()
