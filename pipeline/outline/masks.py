@@ -160,6 +160,7 @@ def _crop(mask: np.ndarray) -> tuple[np.ndarray, tuple[int, int, int]]:
     """``mask`` cut to the box of its set voxels, and the box's origin."""
     if not mask.any():
         return np.zeros((0, 0, 0), bool), (0, 0, 0)
-    lo = [int(np.flatnonzero(mask.any(axis=tuple(a for a in range(3) if a != ax)))[0]) for ax in range(3)]
-    hi = [int(np.flatnonzero(mask.any(axis=tuple(a for a in range(3) if a != ax)))[-1]) + 1 for ax in range(3)]
+    spans = [np.flatnonzero(mask.any(axis=tuple(a for a in range(3) if a != ax))) for ax in range(3)]
+    lo = [int(s[0]) for s in spans]
+    hi = [int(s[-1]) + 1 for s in spans]
     return mask[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]].copy(), (lo[0], lo[1], lo[2])

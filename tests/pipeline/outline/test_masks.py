@@ -45,3 +45,26 @@ def test_a_missing_muscle_or_source_is_named(small_phantom, tmp_path):
         MaskSource.outlines(small_phantom, "biceps")
     with pytest.raises(MuscleBenchError, match="mask source must be one of"):
         MaskSource.named(small_phantom, "biceps", "guess")
+
+
+def test_the_muscle_box_holds_the_same_voxels_as_the_whole_stack(small_phantom_copy):
+    study = small_phantom_copy
+    truth = load_truth(study)
+    muscle = truth.muscles[0]
+    for k in range(muscle.first_slice, muscle.last_slice + 1, 3):
+        outline = outline_from_mask(truth.labels[k] == muscle.label, status="edited")
+        save_outlines(study, MuscleOutlines(muscle.name, {**load_outlines_slices(study, muscle.name), k: outline}))
+    for source in (MaskSource.outlines(study, muscle.name), MaskSource.truth(study, muscle.name)):
+        whole = source.muscle_masks()
+        box, (k0, r0, c0) = source.muscle_box()
+        assert box.sum() == whole.sum() > 0
+        placed = np.zeros_like(whole)
+        placed[k0 : k0 + box.shape[0], r0 : r0 + box.shape[1], c0 : c0 + box.shape[2]] = box
+        np.testing.assert_array_equal(placed, whole)
+        assert box.shape[0] < whole.shape[0]
+
+
+def load_outlines_slices(study, muscle):
+    from pipeline.io.outlines import load_outlines
+
+    return dict(load_outlines(study, muscle).slices)
