@@ -4,6 +4,7 @@ import json
 
 import cv2
 import numpy as np
+import pytest
 
 from app.cli import main
 from pipeline.io.study import Study
@@ -84,6 +85,7 @@ def _cli_seed_and_propagate(study, seed, tendon_args, capsys):
     return sorted(json.loads((study.root / "outlines" / "biceps.json").read_text())["slices"], key=int)
 
 
+@pytest.mark.slow
 def test_outline_tendon_is_kept_with_the_muscle_and_propagate_takes_it_in(small_phantom_copy, tmp_path, capsys):
     """A scripted seed, tendon sample and propagation reach every slice the GUI's (simulated) user reaches."""
     import shutil

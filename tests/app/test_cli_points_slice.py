@@ -177,6 +177,7 @@ def test_slice_command_tendon_bad_input_exits_2(small_phantom, biceps_mesh, tmp_
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_slice_command_axis(tmp_path, capsys):
     from app.bench.slice import bent_capsule
 

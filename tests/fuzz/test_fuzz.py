@@ -8,6 +8,9 @@ import pytest
 
 from app.bench import fuzz
 
+# the fuzz cases take seconds together; they run in `make test`, not `make test-fast`
+pytestmark = pytest.mark.slow
+
 
 def _check(tally: fuzz.Tally) -> None:
     print(tally.line())

@@ -70,7 +70,7 @@ def test_self_intersection_of_a_large_ring_in_bounded_blocks(monkeypatch):
 
     t = np.linspace(0, 2 * np.pi, 5000, endpoint=False)
     circle = np.column_stack([np.cos(t), np.sin(t)])
-    monkeypatch.setattr(geometry, "_PAIRS_PER_BLOCK", 10_000)
+    monkeypatch.setattr(geometry, "_PAIRS_PER_BLOCK", 200_000)
     assert geometry.self_intersection(circle) is None
     bow = circle.copy()
     bow[2500:2600] = bow[2500:2600][::-1] * [1, -1]

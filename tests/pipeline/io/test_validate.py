@@ -133,6 +133,7 @@ def test_points_bom_accepted_and_degenerate_planes_refused(tmp_path):
         read_points(path)
 
 
+@pytest.mark.slow
 def test_images_bombs_and_truncation(tmp_path):
     bomb = tmp_path / "bomb.png"
     bomb.write_bytes(png_bytes(20000, 20000))

@@ -33,6 +33,7 @@ def test_the_border_taken_is_the_one_around_the_seed_not_an_island_on_the_ray():
     assert mask[ring].mean() > 0.95 and found.outline.area_px > 4000
 
 
+@pytest.mark.slow
 def test_the_real_slice_at_a_loose_distance_keeps_the_seed_inside(real_slice_path):
     from pipeline.io.images import load_image
 

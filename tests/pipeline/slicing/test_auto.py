@@ -50,6 +50,7 @@ def test_auto_slice_bent_capsule_converges_on_the_arc(capsule):
     )
 
 
+@pytest.mark.slow
 def test_auto_slice_few_planes(capsule):
     mesh, arc = capsule
     result = auto_slice(mesh, 6)
@@ -102,6 +103,7 @@ def test_axis_options_are_checked(capsule):
         AutoSliceParams(n_planes=5, smoothing=float("nan"))
 
 
+@pytest.mark.slow
 def test_axis_pull_follows_a_tilted_wide_muscle_not_the_axis():
     """A wide ellipsoid tilted 8 degrees from the given axis: pulled towards
     the axis itself its planes stayed 4.8 to 5.3 degrees off its long axis;
