@@ -71,6 +71,13 @@ def hermite_curve(
     spreads over the muscle instead of gathering at the ends. ``basis``,
     :func:`hermite_basis` of ``sigma``, when the caller has it.
     """
+    controls = _hermite_controls(origins, insertions, t0, t1)
+    return (hermite_basis(sigma) if basis is None else basis) @ controls
+
+
+def _hermite_controls(origins: np.ndarray, insertions: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+    """The (M, 4, 3) controls of :func:`hermite_curve`: origin, origin
+    handle, insertion, insertion handle."""
     line = insertions - origins
     chord = np.linalg.norm(line, axis=1)
     direction = line / chord[:, None]
@@ -80,20 +87,54 @@ def hermite_curve(
         half = 0.5 * (1.0 + cos_alpha)
         return (chord * np.minimum(1.0 / np.maximum(half, 1e-12), MAX_HANDLE))[:, None]
 
-    controls = np.stack([origins, handle(t0) * t0, insertions, handle(t1) * t1], axis=1)
-    return (hermite_basis(sigma) if basis is None else basis) @ controls
+    return np.stack([origins, handle(t0) * t0, insertions, handle(t1) * t1], axis=1)
+
+
+def hermite_tangents(
+    origins: np.ndarray, insertions: np.ndarray, t0: np.ndarray, t1: np.ndarray, sigma: np.ndarray
+) -> np.ndarray:
+    """Unit tangents (M, K, 3) of :func:`hermite_curve` at parameters
+    ``sigma`` (M, K)."""
+    s = np.asarray(sigma, float)
+    derivative = np.stack([6 * s * s - 6 * s, 3 * s * s - 4 * s + 1, 6 * s - 6 * s * s, 3 * s * s - 2 * s], axis=-1)
+    tangents = derivative @ _hermite_controls(origins, insertions, t0, t1)
+    return tangents / np.linalg.norm(tangents, axis=2, keepdims=True)
+
+
+def fitted_end_tangents(centres: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """Unit end tangents (M, 2, 3) of the cubic Hermite curve from the first
+    to the last of ``centres`` (M, S, 3) that passes closest to all of them
+    at parameters ``sigma`` (M, S), by least squares in its two end handles.
+
+    A smooth line through slice centres that wander sideways (a wide muscle's
+    centroids): the slices' orientations are carried along it, so a pose
+    turns consecutive slices by the line's bend, not by the wander. Where the
+    fit is degenerate (two slices) the polyline's end directions are used.
+    """
+    out = np.empty((len(centres), 2, 3))
+    ends = centre_tangents(centres)[:, [0, -1]]
+    basis = hermite_basis(sigma)
+    for k in range(len(centres)):
+        known = basis[k][:, [0, 2]] @ centres[k, [0, -1]]
+        handles = np.linalg.lstsq(basis[k][:, [1, 3]], centres[k] - known, rcond=None)[0]
+        chord = float(np.linalg.norm(centres[k, -1] - centres[k, 0]))
+        size = np.linalg.norm(handles, axis=1)
+        ok = (size > 1e-6 * chord) & (np.sum(handles * ends[k], axis=1) > 0.0)
+        out[k] = np.where(ok[:, None], handles / np.maximum(size, 1e-300)[:, None], ends[k])
+    return out
 
 
 def _along(curve: np.ndarray, arc: np.ndarray, targets: np.ndarray) -> np.ndarray:
     """Points at arc lengths ``targets`` (M, K) along polylines ``curve``
-    (M, N, 3) whose arc tables are ``arc`` (M, N)."""
+    (M, N, C) whose arc tables are ``arc`` (M, N), linear between samples
+    (any trailing components, such as a curve parameter, interpolate alike)."""
     m, n = arc.shape
     # one search over all muscles' tables, each shifted past the one before
     shift = (np.arange(m) * (2.0 * max(float(arc[:, -1].max()), float(np.abs(targets).max())) + 1.0))[:, None]
     found = np.searchsorted((arc + shift).ravel(), (targets + shift).ravel(), side="right").reshape(targets.shape)
     base = np.arange(m)[:, None] * n
     flat = np.clip(found - base - 1, 0, n - 2) + base
-    table, points = arc.ravel(), curve.reshape(-1, 3)
+    table, points = arc.ravel(), curve.reshape(m * n, -1)
     a0, a1 = table[flat], table[flat + 1]
     frac = np.clip((targets - a0) / np.maximum(a1 - a0, 1e-300), 0.0, 1.0)[..., None]
     p0 = points[flat]

@@ -31,7 +31,14 @@ from pipeline.errors import MuscleBenchError
 from pipeline.io.points import Plane, PointsMuscle
 from pipeline.model.bulge import bulge_scales, slab_polynomials, slab_values, solve_bulge
 from pipeline.model.crossing import TURN_SHARES, _crossing, fan_limited
-from pipeline.model.line_of_action import _along, _arc_table, _path_curves, centre_tangents, hermite_curve
+from pipeline.model.line_of_action import (
+    _along,
+    _arc_table,
+    _path_curves,
+    centre_tangents,
+    hermite_curve,
+    hermite_tangents,
+)
 from pipeline.model.materials import load_materials
 from pipeline.model.normals import _extend, _normals_soa
 from pipeline.model.posed import Pose, PoseStack
@@ -79,13 +86,18 @@ def pose_stack(
     """Pose stacked muscles for new origins and insertions.
 
     Default mode: the line of action is a curve from origin to insertion
-    that leaves the origin along the origin slice's (rotated) rest tangent
-    and reaches the insertion along the insertion's (:func:`~pipeline.model.line_of_action.hermite_curve`,
-    plus the rest line's own bow carried with the ends' rotations), or the
-    given ``paths``. Slices are placed along its arc length by the
-    contraction (tendon keeping its length), turned by the smallest rotation
-    that keeps them on the curve's tangent after the ends' rotations are
-    shared out by arc length, and their radii scaled: first each slice by
+    that leaves the origin along the rest line's (rotated) tangent there and
+    reaches the insertion along the insertion's
+    (:func:`~pipeline.model.line_of_action.hermite_curve`, the rest line
+    being the smooth Hermite curve that best fits the rest slice centres,
+    :func:`~pipeline.model.line_of_action.fitted_end_tangents`, plus the
+    centres' own bow off it carried with the ends' rotations), or the given
+    ``paths``. Slices are placed along its arc length by the contraction
+    (tendon keeping its length), turned by the smallest rotation that takes
+    the smooth curve's rest tangent at each slice to its posed tangent (a
+    path's own tangent) after the ends' rotations are shared out by arc
+    length, so slices wandering sideways off the line do not swing against
+    each other, and their radii scaled: first each slice by
     its change of depth (:func:`~pipeline.model.bulge.bulge_scales`, tendon rigid), then the
     muscle part of every slice by one factor per muscle, the root of a cubic
     (:func:`~pipeline.model.bulge.slab_polynomials`, :func:`~pipeline.model.bulge.solve_bulge`), so that the closed
@@ -239,8 +251,8 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     m, n_long, n_lat = len(stack.wireframes), stack.axial.shape[2], stack.axial.shape[3]
     names = stack.names
     rot_o, rot_i = _end_matrices(r_o), _end_matrices(r_i)
-    t0 = np.einsum("mij,mj->mi", rot_o, stack.rest_tangents[:, 0])
-    t1 = np.einsum("mij,mj->mi", rot_i, stack.rest_tangents[:, -1])
+    t0 = np.einsum("mij,mj->mi", rot_o, stack.line_tangents[:, 0])
+    t1 = np.einsum("mij,mj->mi", rot_i, stack.line_tangents[:, -1])
     if all(r is None for r in r_o + r_i):
         twist = np.zeros((m, 3))
     else:
@@ -268,19 +280,23 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
             f"{length[k]:.2f} mm; every slice was scaled to it"
         )
         targets[k] = stack.arc_positions[k] * (length[k] / stack.arc_length[k])
-    centres = _along(curve, arc, targets)
-    tangents = centre_tangents(centres)
-    hermite = np.array([k not in given for k in range(m)])
-    tangents[hermite, 0], tangents[hermite, -1] = t0[hermite], t1[hermite]
+    placed = _along(np.concatenate([curve, sigma[..., None]], axis=2), arc, targets)
+    centres = np.ascontiguousarray(placed[..., :3])
+    # slices turn with the smooth curve's tangent (the bow carried along), a
+    # given path's slices with the path's own
+    tangents = hermite_tangents(o, i, t0, t1, placed[..., 3])
+    rest_tangents = np.array(stack.line_tangents)
     for k in given:
+        tangents[k] = centre_tangents(centres[k : k + 1])[0]
         ends = curve[k, [1, -1]] - curve[k, [0, -2]]
         tangents[k, [0, -1]] = ends / np.linalg.norm(ends, axis=1, keepdims=True)
+        rest_tangents[k] = stack.rest_tangents[k]
     fractions = targets / length[:, None]
     if turned:
         base = _rodrigues(fractions[..., None] * twist[:, None]) @ rot_o[:, None]
     else:
         base = np.broadcast_to(rot_o[:, None], (m, n_long, 3, 3))
-    carried = np.einsum("msij,msj->msi", base, stack.rest_tangents)
+    carried = np.einsum("msij,msj->msi", base, rest_tangents)
     rotations = rotation_between(carried.reshape(-1, 3), tangents.reshape(-1, 3)).reshape(m, n_long, 3, 3) @ base
     depth_ratio = slice_depths(stack.arc_positions) / slice_depths(targets)
     scales = bulge_scales(depth_ratio, stack.tendon, "default")

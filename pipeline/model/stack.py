@@ -11,7 +11,16 @@ from typing import Sequence
 import numpy as np
 
 from pipeline.errors import MuscleBenchError
-from pipeline.model.line_of_action import DENSE, _arc_table, _dense, centre_tangents, hermite_basis, hermite_curve
+from pipeline.model.line_of_action import (
+    DENSE,
+    _arc_table,
+    _dense,
+    centre_tangents,
+    fitted_end_tangents,
+    hermite_basis,
+    hermite_curve,
+    hermite_tangents,
+)
 from pipeline.model.rotations import _angles_between
 from pipeline.model.slabs import crossing_slices, ring_moments, slab_volumes
 from pipeline.model.wireframe import Wireframe, placement_coefficients
@@ -32,8 +41,12 @@ class WireframeStack:
     ``local_extent``, each coordinate's largest size), the ring sums its
     slabs' volumes are made of (``ring_g``, ``ring_m1``, ``ring_m2``,
     ``ring_n``, :func:`~pipeline.model.slabs.ring_moments`; ``ring_area``, twice a slice's area as
-    ``f^2`` and ``f`` coefficients of its in-plane factor), the rest tangents, the slices' parameters on the
-    rest line (``sigma``) and the line's bow off its rest Hermite curve at
+    ``f^2`` and ``f`` coefficients of its in-plane factor), the rest tangents (``rest_tangents``, of the slice
+    centres' polyline; ``line_tangents``, of the smooth rest Hermite curve
+    whose end tangents best fit the centres,
+    :func:`~pipeline.model.line_of_action.fitted_end_tangents`, along which
+    slices are carried), the slices' parameters on the
+    rest line (``sigma``) and the line's bow off that curve at
     :data:`~pipeline.model.line_of_action.DENSE` samples per gap (``dense_offsets``), the slices' arc
     positions and the line's arc length, the contraction solved in arc
     length (``arc_placement``), the end caps' heights, every slab's rest
@@ -57,6 +70,7 @@ class WireframeStack:
     axial: np.ndarray
     radial: np.ndarray
     rest_tangents: np.ndarray
+    line_tangents: np.ndarray
     sigma: np.ndarray
     dense_sigma: np.ndarray
     dense_basis: np.ndarray
@@ -123,7 +137,9 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
     sigma /= sigma[:, -1:]
     sigma[:, -1] = 1.0
     dense_sigma = _dense(sigma)
-    rest_curve = hermite_curve(origin, stack("insertion"), tangents[:, 0], tangents[:, -1], dense_sigma)
+    ends = fitted_end_tangents(centres, sigma)
+    line_tangents = hermite_tangents(origin, stack("insertion"), ends[:, 0], ends[:, 1], sigma)
+    rest_curve = hermite_curve(origin, stack("insertion"), ends[:, 0], ends[:, 1], dense_sigma)
     residual = centres - rest_curve[:, ::DENSE]
     dense_offsets = _dense(residual)
     dense_rest = rest_curve + dense_offsets
@@ -160,6 +176,7 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         axial=np.ascontiguousarray(np.moveaxis(axial, -1, 1)),
         radial=np.ascontiguousarray(np.moveaxis(rel - axial, -1, 1)),
         rest_tangents=tangents,
+        line_tangents=line_tangents,
         sigma=sigma,
         dense_sigma=dense_sigma,
         dense_basis=hermite_basis(dense_sigma),
