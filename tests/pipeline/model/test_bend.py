@@ -101,7 +101,7 @@ def test_paths_are_checked():
 
 @pytest.mark.parametrize("near", ["origin", "insertion"])
 def test_flexion_bends_without_folding(near):
-    for k, muscle in enumerate([*make_synthetic_library(4, seed=3), make_oblique_muscle()]):
+    for muscle in [*make_synthetic_library(4, seed=3), make_oblique_muscle()]:
         wf = build_wireframe(muscle, lat=24, long=24)
         rest = abs(pose_mesh(pose(wf, wf.origin, wf.insertion)).volume)
         for degrees in (60, 120):
@@ -109,11 +109,7 @@ def test_flexion_bends_without_folding(near):
             p = pose(wf, o, i, insertion_rotation=r)
             mesh = pose_mesh(p)
             assert abs(mesh.volume) == pytest.approx(rest, rel=1e-6), muscle.name
-            folds = self_intersecting_faces(mesh)
-            if k < 4 or degrees == 60:
-                assert folds == 0 and not p.warnings, (muscle.name, degrees, p.warnings)
-            else:  # planes 60 degrees off the line, bent 120 degrees: a fold is told
-                assert folds == 0 or any("cross inside the muscle" in w for w in p.warnings)
+            assert self_intersecting_faces(mesh) == 0 and not p.warnings, (muscle.name, degrees, p.warnings)
             # the end planes are held as the bones hold them; the line bends between
             np.testing.assert_allclose(p.slice_normals[0], wf.frames[0, 2], atol=1e-9)
             np.testing.assert_allclose(p.slice_normals[-1], r @ wf.frames[-1, 2], atol=1e-9)
@@ -143,3 +139,55 @@ def test_points_info_reports_crossing_planes(tmp_path, capsys):
     assert main(["points", "info", str(path), "--json"]) == 0
     pairs = json.loads(capsys.readouterr().out)["files"][0]["crossing_planes"]
     assert pairs == [list(p) for p in crossing_planes(make_oblique_muscle("steep", tilts_deg=(5.0, 80.0)))]
+
+
+def _wandering_muscle(*, half_width=45.0, half_depth=12.0, length=200.0, planes=20, shift=8.0, points=60):
+    """A wide flat muscle cut by parallel planes whose centres zigzag sideways,
+    as a wide real muscle's centroids do from slice to slice."""
+    out = []
+    theta = 2 * np.pi * np.arange(points) / points
+    for k in range(planes):
+        u = k / (planes - 1)
+        size = 0.3 + 0.7 * np.sin(np.pi * u) ** 0.5
+        centre = np.array([shift * (-1) ** k * np.sin(np.pi * u), 0.0, -length * u])
+        ring = centre + np.c_[half_width * size * np.cos(theta), half_depth * size * np.sin(theta), np.zeros(points)]
+        m = np.eye(4)
+        m[1, :3], m[2, :3] = (0.0, -1.0, 0.0), (0.0, 0.0, -1.0)
+        out.append(Plane(points=ring, offset=ring.mean(0), matrix=m, centroid=centre, tendon=0.0))
+    return PointsMuscle("wandering", out)
+
+
+@pytest.mark.parametrize("near", ["origin", "insertion"])
+def test_slices_whose_centres_wander_sideways_bend_without_folding(near):
+    wf = build_wireframe(_wandering_muscle(), lat=24, long=24)
+    rest = abs(pose_mesh(pose(wf, wf.origin, wf.insertion)).volume)
+    line = wf.insertion - wf.origin
+    pivot = wf.insertion - 0.1 * line if near == "insertion" else wf.origin + 0.1 * line
+    for degrees in (90, 120):
+        # bent across its width, the way its slices wander
+        r = Rotation.from_rotvec(np.radians(degrees) * np.array([0.0, 1.0, 0.0])).as_matrix()
+        p = pose(wf, wf.origin, pivot + r @ (wf.insertion - pivot), insertion_rotation=r)
+        mesh = pose_mesh(p)
+        assert abs(mesh.volume) == pytest.approx(rest, rel=1e-6)
+        assert self_intersecting_faces(mesh) == 0 and not p.warnings, (degrees, p.warnings)
+
+
+@pytest.mark.slow
+def test_a_wide_real_muscle_bends_120_degrees_without_folding():
+    from app.bench.model import find_real_meshes
+    from pipeline.slicing.auto import auto_slice
+
+    name = "VHF_Left_Muscle_GluteusMaximus_smooth.stl"
+    folder = find_real_meshes()
+    if folder is None or not (folder / name).is_file():
+        pytest.skip(f"no {name} in shared/data/real-meshes beside or above the checkout")
+    source = pv.read(folder / name).triangulate().clean()
+    wf = build_wireframe(auto_slice(source, 20, axis=(0.0, 0.0, 1.0)).to_muscle("gluteus maximus"), lat=40, long=40)
+    rest = abs(pose_mesh(pose(wf, wf.origin, wf.insertion)).volume)
+    for near in ("origin", "insertion"):
+        for degrees in (110, 120):
+            o, i, r = _flex(wf, degrees, near=near)
+            p = pose(wf, o, i, insertion_rotation=r)
+            mesh = pose_mesh(p)
+            assert abs(mesh.volume) == pytest.approx(rest, rel=1e-6)
+            assert self_intersecting_faces(mesh) == 0 and not p.warnings, (near, degrees, p.warnings)
