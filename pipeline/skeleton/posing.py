@@ -8,8 +8,10 @@ the muscle model poses each muscle along that curve
 tendons, slices perpendicular to the curve, the solid's volume kept), its
 origin and insertion planes riding the bodies that hold the path's ends.
 
-What the model cannot know is the bones: each frame pushes the surface out
-of the wrap objects its path wraps over, restores the solid's volume the
+What the model cannot know is the bones: each frame presses every slice
+that cuts into a wrap object of its path onto it (its vertices move towards
+the slice's centre, so the slice flattens against the bone in its own
+plane and nothing folds), restores the solid's volume the
 push took by scaling the muscle part of every ring (tendon rigid, as the
 model bulges), measures how deep the surface still cuts into them
 (:func:`pipeline.skeleton.wrap.wrap_depth`) and warns above
@@ -36,6 +38,15 @@ from pipeline.skeleton.attach import Attachment
 from pipeline.skeleton.model import SkeletonModel, SkeletonPose
 from pipeline.skeleton.wrap import MAX_WRAP_DEPTH_MM, WrapObject, wrap_depth
 
+#: First-order moves of a pressed vertex towards its slice's centre.
+PUSH_PASSES = 12
+#: How deep (mm) a pressed vertex may stay when the moves stop.
+PUSH_TOL_MM = 0.01
+#: The most of the way to its slice's centre a pressed vertex moves.
+PUSH_REACH = 0.97
+#: The smallest cosine between a vertex's way to its centre and the bone's
+#: normal that a move is scaled by (a bone met edge on).
+PUSH_FACING = 0.1
 #: Secant steps at most on the volume after the push out of the wrap objects,
 #: and the relative volume error they stop at.
 FIT_STEPS = 12
@@ -148,11 +159,18 @@ def push_out_of_wraps(
     wraps: Sequence[tuple[WrapObject, np.ndarray]],
     centres: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float]:
-    """Vertices inside any of ``wraps`` moved onto its surface along its
-    outward normal; returns them and the deepest depth found before.
+    """Vertices inside any of ``wraps`` moved onto its surface; returns them
+    and the deepest depth found before.
 
-    With ``centres`` (for each vertex, its slice's point on the path), a
-    vertex whose path point is itself more than :data:`MAX_WRAP_DEPTH_MM`
+    A vertex moves along the object's outward normal, or, with ``centres``
+    (for each vertex, its slice's point on the path), towards its slice's
+    centre, in steps of first-order
+    moves onto the surface (:data:`PUSH_PASSES`, never past
+    :data:`PUSH_REACH` of the way to the centre): a slice pressed on a bone
+    flattens against it, keeps its plane and the order of its vertices
+    around its centre, so neither the ring nor consecutive slices fold.
+
+    With ``centres``, a vertex whose path point is itself more than :data:`MAX_WRAP_DEPTH_MM`
     inside the object stays: OpenSim lets a path cross a wrap object outside
     its active quadrant (or start inside it), and a slice there cannot be
     pushed out around the path.
@@ -160,12 +178,38 @@ def push_out_of_wraps(
     out = np.array(vertices, float)
     deepest = 0.0
     for wrap, ground in wraps:
-        depth, normal = wrap_depth(out, wrap, ground)
-        if centres is not None:
-            depth[wrap_depth(centres, wrap, ground)[0] > MAX_WRAP_DEPTH_MM] = 0.0
-        if depth.size and depth.max() > 0:
-            deepest = max(deepest, float(depth.max()))
-            out += depth[:, None] * normal
+        held = None if centres is None else wrap_depth(centres, wrap, ground)[0] > MAX_WRAP_DEPTH_MM
+        if centres is None:
+            depth, normal = wrap_depth(out, wrap, ground)
+            if held is not None:
+                depth[held] = 0.0
+            if depth.size and depth.max() > 0:
+                deepest = max(deepest, float(depth.max()))
+                out += depth[:, None] * normal
+            continue
+        depth = wrap_depth(out, wrap, ground)[0]
+        if held is not None:
+            depth[held] = 0.0
+        pressed = np.flatnonzero(depth > 0.0)
+        if not pressed.size:
+            continue
+        deepest = max(deepest, float(depth.max()))
+        points = out[pressed]
+        offset = points - centres[pressed]
+        room = PUSH_REACH * np.linalg.norm(offset, axis=1)
+        inward = -offset / np.maximum(room / PUSH_REACH, 1e-12)[:, None]
+        active = np.arange(len(points))
+        for _ in range(PUSH_PASSES):
+            depth, normal = wrap_depth(points[active], wrap, ground)
+            keep = (depth > PUSH_TOL_MM) & (room[active] > 1e-9)
+            active, depth, normal = active[keep], depth[keep], normal[keep]
+            if not active.size:
+                break
+            facing = np.maximum(np.sum(inward[active] * normal, axis=1), PUSH_FACING)
+            move = np.minimum(depth / facing, room[active])
+            room[active] -= move
+            points[active] += move[:, None] * inward[active]
+        out[pressed] = points
     return out, deepest
 
 

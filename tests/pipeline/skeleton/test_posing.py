@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pipeline.errors import MuscleBenchError
-from pipeline.model.measures import pose_mesh
+from pipeline.model.measures import pose_mesh, self_intersecting_faces
 from pipeline.model.rotations import rotation_between
 from pipeline.model.synthetic_library import make_synthetic_library
 from pipeline.skeleton.attach import attach_library
@@ -75,6 +75,8 @@ def test_arm26_flexion_keeps_lengths_true_volume_and_stays_out_of_the_bones(arm2
         np.testing.assert_allclose(volumes, rig.rest_volume_mm3, rtol=1e-3)
         rest = volumes if rest is None else rest
         assert frame.wrap_depth_mm.max() <= 1.0
+        # pressed on the bones, the surfaces flatten without folding
+        assert [self_intersecting_faces(pose_mesh(p)) for p in frame.poses.poses] == [0] * len(rig.attachments)
         for p, a in zip(frame.poses.poses, rig.attachments):
             path = frame.skeleton.paths[a.muscle]
             np.testing.assert_allclose(p.centres[0], path.points[0], atol=1e-6)
@@ -85,9 +87,23 @@ def test_arm26_flexion_keeps_lengths_true_volume_and_stays_out_of_the_bones(arm2
 def test_a_slice_whose_path_runs_inside_the_wrap_is_left_in_place():
     sphere = WrapObject("s", "sphere", "b", np.eye(4), {"radius": 5.0})
     vertices = [[0, 0, 3.0], [0, 0, 4.5]]
-    moved, _ = push_out_of_wraps(vertices, [(sphere, np.eye(4))], np.array([[0, 0, 1.0], [0, 0, 4.5]]))
-    # the first vertex's path point is 4 mm inside: it stays; the second's is 0.5 mm inside: pushed out
-    np.testing.assert_allclose(moved, [[0, 0, 3.0], [0, 0, 5.0]])
+    moved, _ = push_out_of_wraps(vertices, [(sphere, np.eye(4))], np.array([[0, 0, 1.0], [0, 0, 5.5]]))
+    # the first vertex's path point is 4 mm inside: it stays; the second's is outside: pushed out towards it
+    np.testing.assert_allclose(moved, [[0, 0, 3.0], [0, 0, 5.0]], atol=1e-9)
+
+
+def test_a_slice_pressed_on_a_bone_flattens_against_it_in_its_plane_and_order():
+    sphere = WrapObject("s", "sphere", "b", np.eye(4), {"radius": 5.0})
+    centre = np.array([0.0, 0.0, 5.5])
+    theta = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
+    ring = centre + 3.0 * np.c_[np.cos(theta), np.zeros_like(theta), np.sin(theta)]
+    moved, deepest = push_out_of_wraps(ring, [(sphere, np.eye(4))], np.repeat(centre[None], len(ring), axis=0))
+    assert deepest > 1.0
+    assert np.linalg.norm(moved, axis=1).min() > 5.0 - 1e-3
+    np.testing.assert_allclose(moved[:, 1], 0.0, atol=1e-12)
+    # every vertex moved towards the centre along its own spoke: the ring keeps its order
+    angles = np.unwrap(np.arctan2(moved[:, 2] - centre[2], moved[:, 0]))
+    np.testing.assert_allclose(angles, np.unwrap(theta), atol=1e-9)
 
 
 @pytest.mark.slow
