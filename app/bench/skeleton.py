@@ -66,18 +66,21 @@ def _real_part(path: Path, angles: np.ndarray) -> dict:
     library = real_library(path.parents[2])
     rig = arm26_rig(path, library=library)
     rest = rest_volumes(rig)
-    length, volume, depth = [], [], []
+    length, volume, depth, folds = [], [], [], []
     for angle in angles:
         frame = rig.frame({"r_elbow_flex": float(angle)})
+        meshes = [pose_mesh(p) for p in frame.poses.poses]
         length.append(100 * np.abs(frame.length_mm / frame.opensim_length_mm - 1))
-        volume.append(100 * np.abs(np.array([pose_mesh(p).volume for p in frame.poses.poses]) / rest - 1))
+        volume.append(100 * np.abs(np.array([m.volume for m in meshes]) / rest - 1))
         depth.append(frame.wrap_depth_mm)
+        folds.append([self_intersecting_faces(m) for m in meshes])
     names = [f"{a.library} on {a.muscle}" for a in rig.attachments]
     return {
         "scales": {n: a.scale for n, a in zip(names, rig.attachments)},
         "max_length_error_pct": dict(zip(names, np.max(length, axis=0).tolist())),
         "max_volume_error_pct": dict(zip(names, np.max(volume, axis=0).tolist())),
         "max_wrap_depth_mm": dict(zip(names, np.max(depth, axis=0).tolist())),
+        "max_self_intersecting_faces": dict(zip(names, np.max(folds, axis=0).tolist())),
     }
 
 
@@ -186,6 +189,7 @@ def run(quick: bool = False) -> dict:
         "length_within_0.5pct": max(out["max_length_error_pct"].values()) <= 0.5,
         "volume_within_0.1pct": max(out["max_volume_error_pct"].values()) <= 0.1,
         "wrap_depth_at_most_1mm": max(out["max_wrap_depth_mm"].values()) <= 1.0,
+        "no_self_intersecting_faces": max(out["max_self_intersecting_faces"].values()) == 0,
     }
     if not quick and (path.parents[2] / "real-meshes").is_dir():
         out["real_meshes"] = _real_part(path, np.linspace(0.0, 130.0, 14))
