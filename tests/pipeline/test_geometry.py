@@ -65,6 +65,7 @@ def test_loop_moments_give_the_area_and_centroid_of_a_non_convex_loop():
     assert loop_moments(loop, np.array([0.0, 0.0, -1.0]))[0] == pytest.approx(-3.0)
 
 
+@pytest.mark.slow
 def test_self_intersection_of_a_large_ring_in_bounded_blocks(monkeypatch):
     import pipeline.geometry as geometry
 
