@@ -1,10 +1,9 @@
 """Benchmark of the muscle model: all 31 synthetic muscles posed and
 measured per frame over a stretch, at 15x15, 40x40 and 100x100, against
 thesis mode and a plain per-vertex Python implementation of thesis mode's
-posing (kept here, not in the pipeline) measured in the same run; and the
-model's fidelity (:func:`fidelity`): the volume of the written surface and
-its folds over stretch and flex trajectories, in both modes, on the real
-meshes beside the checkout and on a synthetic muscle with oblique planes.
+posing (kept here, not in the pipeline) measured in the same run; with the
+model's fidelity (:mod:`app.bench.fidelity`) and its poses on a skeleton
+(:mod:`app.bench.skeleton`).
 """
 
 from __future__ import annotations
@@ -12,15 +11,16 @@ from __future__ import annotations
 import math
 import time
 import tracemalloc
-from pathlib import Path
 
 import numpy as np
 
-from pipeline.model.measures import measure_stack, pose_mesh, self_intersecting_faces
+from app.bench.fidelity import REAL_MESHES as REAL_MESHES
+from app.bench.fidelity import fidelity
+from app.bench.fidelity import find_real_meshes as find_real_meshes
+from pipeline.model.measures import measure_stack
 from pipeline.model.pose import pose_stack, stack_wireframes
-from pipeline.model.slabs import slab_volumes
-from pipeline.model.synthetic_library import make_oblique_muscle, make_synthetic_library
-from pipeline.model.trajectory import flex_trajectory, stretch_trajectory
+from pipeline.model.synthetic_library import make_synthetic_library
+from pipeline.model.trajectory import stretch_trajectory
 from pipeline.model.wireframe import TENDON_TOL, build_wireframe
 
 RESOLUTIONS = (15, 40, 100)
@@ -131,7 +131,7 @@ def run(quick: bool = False) -> dict:
         (a straight line and no volume solve: the baseline of the same run), the per-vertex reference's time at 40x40
         in thesis mode and the speed-up, the largest difference between the
         thesis pose and that reference (mm), the posed library's memory at
-        100x100, ``fidelity`` (:func:`fidelity`), and ``skeleton``: library
+        100x100, ``fidelity`` (:func:`app.bench.fidelity.fidelity`), and ``skeleton``: library
         muscles riding an OpenSim model's paths (:mod:`app.bench.skeleton`).
 
     Raises
@@ -188,141 +188,4 @@ def run(quick: bool = False) -> dict:
     from app.bench import skeleton
 
     result["skeleton"] = skeleton.run(quick=quick)
-    return result
-
-
-# ---------------------------------------------------------------------------
-# Fidelity: the solid's volume and folds on real muscles and oblique planes
-
-#: Where the real meshes are looked for, under the checkout's parent folders.
-REAL_MESHES = Path("shared") / "data" / "real-meshes"
-#: Flex trajectories: the joint's distance from the end, as a fraction of the
-#: line, and the largest angle (degrees).
-FLEX_PIVOT = 0.1
-FLEX_DEGREES = 120.0
-#: Resolution of the fidelity runs (the timeline's 40 x 40).
-FIDELITY_RES = 40
-
-
-def find_real_meshes() -> Path | None:
-    """``shared/data/real-meshes`` beside the checkout or above it, if there."""
-    root = Path(__file__).resolve().parents[2]
-    for folder in (root, *root.parents):
-        candidate = folder / REAL_MESHES
-        if candidate.is_dir() and any(candidate.glob("*.stl")):
-            return candidate
-    return None
-
-
-def _flex_about(wf, near: str):
-    line = wf.insertion - wf.origin
-    axis = np.cross(line, np.eye(3)[int(np.argmin(np.abs(line)))])
-    pivot = wf.insertion - FLEX_PIVOT * line if near == "insertion" else wf.origin + FLEX_PIVOT * line
-    return flex_trajectory(pivot, axis, FLEX_DEGREES, rest_origin=wf.origin, rest_insertion=wf.insertion)
-
-
-def muscle_fidelity(muscle, *, source_volume_mm3: float | None, frames: int) -> dict:
-    """Play one muscle over a stretch 0.6..1.4 and flexes of 0..120 degrees
-    about joints near either end, in both modes, through
-    :class:`pipeline.playback.scene.Scene`, and measure every frame's written
-    surface as a user would: its volume with pyvista and its self-crossing
-    triangles with pymeshlab."""
-    import pyvista as pv
-
-    from pipeline.playback.scene import PlaybackParams, Scene
-
-    out: dict = {"name": muscle.name}
-    for mode in ("default", "thesis"):
-        scene = Scene([muscle], params=PlaybackParams(lat=FIDELITY_RES, long=FIDELITY_RES, mode=mode, frames=frames))
-        wf = scene.wireframe(muscle.name)
-        trajectories = {
-            "stretch": stretch_trajectory(0.6, 1.4, rest_origin=wf.origin, rest_insertion=wf.insertion),
-            "flex_near_origin": _flex_about(wf, "origin"),
-            "flex_near_insertion": _flex_about(wf, "insertion"),
-        }
-        scene.set_trajectory("stretch:1:1")
-        rest = pose_mesh(scene.frame(0).poses.poses[0])
-        v0 = abs(float(pv.PolyData(rest.points, rest.faces).volume))
-        if mode == "default":
-            out["rest_volume_mm3"] = v0
-            out["rest_self_intersecting_faces"] = self_intersecting_faces(rest)
-            if source_volume_mm3 is not None:
-                out["source_volume_mm3"] = source_volume_mm3
-                out["rest_vs_source_pct"] = 100.0 * (v0 / source_volume_mm3 - 1.0)
-        worst, faces, warned, elapsed = {}, 0, [], 0.0
-        for key, trajectory in trajectories.items():
-            scene.set_trajectory(trajectory)
-            change = 0.0
-            for i in range(frames):
-                start = time.perf_counter()
-                frame = scene.frame(i)
-                measure_stack(frame.poses)
-                elapsed += time.perf_counter() - start
-                mesh = pose_mesh(frame.poses.poses[0])
-                change = max(change, abs(abs(float(mesh.volume)) / v0 - 1.0))
-                if mode == "default":
-                    faces = max(faces, self_intersecting_faces(mesh))
-                    warned.extend(frame.warnings)
-            worst[key] = 100.0 * change
-        out[mode] = {"max_volume_change_pct": worst, "ms_per_frame": 1e3 * elapsed / (frames * len(trajectories))}
-        if mode == "default":
-            out[mode]["max_self_intersecting_faces"] = faces
-            out[mode]["warnings"] = warned
-    return out
-
-
-def _oblique_source_volume(muscle, *, step: float = 0.25) -> float:
-    """Volume of the spindle of :func:`make_oblique_muscle` between its end
-    planes, by a grid of ``step`` mm (the solid the model's rest surface
-    should hold, without its end caps)."""
-    first, last = muscle.planes[0], muscle.planes[-1]
-    points = np.vstack([p.points for p in muscle.planes])
-    low, high = points.min(axis=0) - 1.0, points.max(axis=0) + 1.0
-    axes = [np.arange(a + step / 2, b, step) for a, b in zip(low, high)]
-    x, y, z = np.meshgrid(*axes, indexing="ij")
-    grid = np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
-    length = 70.0
-    u = np.clip(-grid[:, 2] / length, 0.0, 1.0)
-    scale = 0.35 + 0.65 * np.sin(np.pi * u) ** 0.8
-    inside = np.hypot(grid[:, 0] / (9.0 * scale), grid[:, 1] / (6.0 * scale)) <= 1.0
-    direction = last.centroid - first.centroid
-    n0 = first.normal * np.sign(first.normal @ direction)
-    n1 = last.normal * np.sign(last.normal @ direction)
-    between = ((grid - first.centroid) @ n0 >= 0) & ((grid - last.centroid) @ n1 <= 0)
-    return float(np.count_nonzero(inside & between)) * step**3
-
-
-def fidelity(quick: bool = False) -> dict:
-    """The ``fidelity`` part of the benchmark: :func:`muscle_fidelity` on the
-    real meshes (sliced with 20 planes along z, as ``musclebench slice MESH
-    OUT --planes 20 --axis z`` does) when they are there, and on the
-    synthetic oblique-plane muscle (:func:`make_oblique_muscle`)."""
-    import pyvista as pv
-
-    from pipeline.slicing.auto import auto_slice
-
-    frames = 5 if quick else 13
-    result: dict = {"resolution": f"{FIDELITY_RES}x{FIDELITY_RES}", "frames_per_trajectory": frames}
-    oblique = make_oblique_muscle()
-    entry = muscle_fidelity(oblique, source_volume_mm3=None, frames=frames)
-    wf = build_wireframe(oblique, lat=FIDELITY_RES, long=FIDELITY_RES)
-    rest = pose_stack(stack_wireframes([wf]), wf.origin[None], wf.insertion[None])
-    flat = slab_volumes(
-        rest.relative[:, :, 1:-1, 1:-1], rest.centres - rest.origins[:, None, :], rest.slice_normals, np.zeros((1, 2))
-    )
-    source = _oblique_source_volume(oblique)
-    entry["source_between_end_planes_mm3"] = source
-    entry["rest_between_end_planes_vs_source_pct"] = 100.0 * (float(flat.sum()) / source - 1.0)
-    result["synthetic_oblique"] = entry
-    folder = find_real_meshes()
-    if folder is None:
-        result["real_meshes"] = f"skipped: no {REAL_MESHES} beside or above the checkout"
-        return result
-    meshes = sorted(folder.glob("*.stl"))[: 2 if quick else None]
-    real = []
-    for path in meshes:
-        mesh = pv.read(path).triangulate().clean()
-        muscle = auto_slice(mesh, 20, axis=(0.0, 0.0, 1.0)).to_muscle(path.stem)
-        real.append(muscle_fidelity(muscle, source_volume_mm3=abs(float(mesh.volume)), frames=frames))
-    result["real_meshes"] = {"folder": str(folder), "muscles": real}
     return result

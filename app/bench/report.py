@@ -4,8 +4,9 @@
 always the figures of one run on one machine, never typed by hand. The
 layout follows the JSON: a table of the scalar figures of each object, one
 table for an object whose members are objects of the same figures (one row
-each, such as per-muscle results), one table for a list of objects, and a
-section for anything nested deeper.
+each, such as per-muscle results), one table for a list of objects (an
+object inside a row spreads over columns ``part: figure``, so every cell is
+one figure), and a section for anything nested deeper.
 """
 
 from __future__ import annotations
@@ -35,14 +36,46 @@ def _is_flat(value: Any) -> bool:
     return isinstance(value, _SCALARS) or (isinstance(value, list) and all(isinstance(v, _SCALARS) for v in value))
 
 
+def _columns(rows) -> list[str]:
+    """Every key of the rows, each new one after the key it follows in its row."""
+    columns: list[str] = []
+    for row in rows:
+        after = -1
+        for key in row:
+            if key not in columns:
+                columns.insert(after + 1, key)
+            after = columns.index(key)
+    return columns
+
+
 def _table(header: list[str], rows: list[list[Any]]) -> list[str]:
     out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     out += ["| " + " | ".join(_cell(v) for v in row) + " |" for row in rows]
     return out + [""]
 
 
+#: A list of strings with a string longer than this is a text block, whatever its length.
+_LONG_LINE = 80
+
+
 def _is_text_block(value: Any) -> bool:
-    return isinstance(value, list) and len(value) > 3 and all(isinstance(v, str) for v in value)
+    return (
+        isinstance(value, list)
+        and bool(value)
+        and all(isinstance(v, str) for v in value)
+        and (len(value) > 3 or any(len(v) > _LONG_LINE for v in value))
+    )
+
+
+def _flat_row(row: dict, prefix: str = "") -> dict:
+    """A row whose objects are spread over ``part: figure`` columns."""
+    out: dict = {}
+    for key, value in row.items():
+        if isinstance(value, dict):
+            out.update(_flat_row(value, f"{prefix}{key}: "))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 def _members_tables(name: str, members: dict[str, dict], level: int) -> list[str]:
@@ -53,9 +86,7 @@ def _members_tables(name: str, members: dict[str, dict], level: int) -> list[str
     stage read as one table each).
     """
     out: list[str] = []
-    columns: list[str] = []
-    for m in members.values():
-        columns += [k for k, v in m.items() if _is_flat(v) and not _is_text_block(v) and k not in columns]
+    columns = _columns({k: v for k, v in m.items() if _is_flat(v) and not _is_text_block(v)} for m in members.values())
     if columns:
         out += _table(["", *columns], [[n, *(m.get(c, "") for c in columns)] for n, m in members.items()])
     parts: list[str] = []
@@ -72,11 +103,12 @@ def _section(name: str, obj: Any, level: int) -> list[str]:
     if _is_text_block(obj):
         return [heading, "", "```", *obj, "```", ""]
     if isinstance(obj, list):
-        if obj and all(isinstance(v, dict) for v in obj):
-            columns: list[str] = []
-            for v in obj:
-                columns += [k for k in v if k not in columns]
-            return [heading, "", *_table(columns, [[v.get(c, "") for c in columns] for v in obj])]
+        if not obj:
+            return [heading, "", "none", ""]
+        if all(isinstance(v, dict) for v in obj):
+            rows = [_flat_row(v) for v in obj]
+            columns = _columns(rows)
+            return [heading, "", *_table(columns, [[v.get(c, "") for c in columns] for v in rows])]
         return [heading, "", _cell(obj), ""]
     if not isinstance(obj, dict):
         return [heading, "", _cell(obj), ""]
