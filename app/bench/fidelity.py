@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -81,7 +82,7 @@ TRAJECTORIES = {
     "with the origin patch at 20 deg; 1.25 x with the patches twisted -30 / +30 deg; rest",
 }
 
-#: The issue's targets: figure -> (limit, what it is compared with).
+#: The issue's targets.
 VOLUME_TARGET_PCT = 0.1
 REST_TARGET_PCT = 0.5
 LOOPS_MEAN_TARGET_MM = 0.05
@@ -228,13 +229,12 @@ def _tendon_ends(mesh, lat: int, long: int) -> list[np.ndarray]:
     return ends
 
 
-def tendon_rigid_mm(rest, mesh, ends: list[np.ndarray]) -> float:
-    """Largest distance (mm) of the pure tendon's points of ``mesh`` from
-    their rest positions after the best rigid fit, end by end."""
+def tendon_rigid_mm(rest_points: np.ndarray, points: np.ndarray, ends: list[np.ndarray]) -> float:
+    """Largest distance (mm) of the pure tendon's ``points`` (a written
+    surface's) from their ``rest_points`` after the best rigid fit, end by end."""
     worst = 0.0
     for index in ends:
-        a = np.asarray(mesh.points, float)[index]
-        b = np.asarray(rest.points, float)[index]
+        a, b = points[index], rest_points[index]
         a0, b0 = a - a.mean(axis=0), b - b.mean(axis=0)
         rotation, _ = Rotation.align_vectors(a0, b0)
         worst = max(worst, float(np.linalg.norm(a0 - rotation.apply(b0), axis=1).max()))
@@ -308,6 +308,7 @@ def muscle_fidelity(
         v0 = abs(float(rest.volume))
         model0 = measure_stack(rest_frame.poses)[0].muscle_volume_mm3
         ends = _tendon_ends(rest, resolution, resolution)
+        rest_points = np.asarray(rest.points, float)
         tendon = np.asarray(rest.point_data["tendon"])[: resolution * resolution : resolution]
         has_tendon = bool(np.any(tendon > 0.0))
         if has_tendon:
@@ -342,7 +343,7 @@ def muscle_fidelity(
                 if has_tendon:
                     muscle_only.append(100.0 * abs((volume - tendon_mm3) / (v0 - tendon_mm3) - 1.0))
                     model_only.append(100.0 * abs(measures.muscle_volume_mm3 / model0 - 1.0))
-                    rigid = max(rigid, tendon_rigid_mm(rest, mesh, ends))
+                    rigid = max(rigid, tendon_rigid_mm(rest_points, np.asarray(mesh.points, float), ends))
                 warned += len(frame.warnings)
                 if mode == "default":
                     warnings.extend(f"{key}: {w}" for w in frame.warnings)
@@ -374,36 +375,30 @@ def muscle_fidelity(
 # The summary
 
 
-def _limit(name: str, value: float) -> bool:
-    limits = {
-        "volume_change_pct": VOLUME_TARGET_PCT,
-        "muscle_only_change_pct": VOLUME_TARGET_PCT,
-        "model_muscle_only_change_pct": VOLUME_TARGET_PCT,
-        "self_intersecting_faces": 0,
-        "tendon_rigid_mm": TENDON_RIGID_TARGET_MM,
-        "rest_vs_source_pct": REST_TARGET_PCT,
-        "rest_self_intersecting_faces": 0,
-    }
-    if name == "loops_mean_mm":
-        return value < LOOPS_MEAN_TARGET_MM
-    if name == "loops_max_mm":
-        return value < LOOPS_MAX_TARGET_MM
-    return abs(value) <= limits[name]
+_VOLUME = f"<= {VOLUME_TARGET_PCT:g} % of rest, default mode"
 
-
-#: The targets: figure -> (where it is read, the target as text).
-TARGETS = {
-    "volume_change_pct": ("poses", f"<= {VOLUME_TARGET_PCT:g} % of rest, default mode"),
-    "muscle_only_change_pct": ("poses", f"<= {VOLUME_TARGET_PCT:g} % of rest, default mode"),
-    "model_muscle_only_change_pct": ("poses", f"<= {VOLUME_TARGET_PCT:g} % of rest, default mode"),
-    "tendon_rigid_mm": ("poses", f"<= {TENDON_RIGID_TARGET_MM:g} mm, default mode"),
-    "self_intersecting_faces": ("poses", "0, default mode"),
-    "rest_vs_source_pct": ("muscles", f"within {REST_TARGET_PCT:g} % of the source mesh"),
-    "loops_mean_mm": ("muscles", f"< {LOOPS_MEAN_TARGET_MM:g} mm"),
-    "loops_max_mm": ("muscles", f"< {LOOPS_MAX_TARGET_MM:g} mm"),
-    "rest_self_intersecting_faces": ("muscles", "0"),
+#: The targets: figure -> (rows it is read from, whether a value meets it, the target as text).
+TARGETS: dict[str, tuple[str, Callable[[float], bool], str]] = {
+    "volume_change_pct": ("poses", lambda v: abs(v) <= VOLUME_TARGET_PCT, _VOLUME),
+    "muscle_only_change_pct": ("poses", lambda v: abs(v) <= VOLUME_TARGET_PCT, _VOLUME),
+    "model_muscle_only_change_pct": ("poses", lambda v: abs(v) <= VOLUME_TARGET_PCT, _VOLUME),
+    "tendon_rigid_mm": (
+        "poses",
+        lambda v: v <= TENDON_RIGID_TARGET_MM,
+        f"<= {TENDON_RIGID_TARGET_MM:g} mm, default mode",
+    ),
+    "self_intersecting_faces": ("poses", lambda v: v == 0, "0, default mode"),
+    "rest_vs_source_pct": (
+        "muscles",
+        lambda v: abs(v) <= REST_TARGET_PCT,
+        f"within {REST_TARGET_PCT:g} % of the source",
+    ),
+    "loops_mean_mm": ("muscles", lambda v: v < LOOPS_MEAN_TARGET_MM, f"< {LOOPS_MEAN_TARGET_MM:g} mm"),
+    "loops_max_mm": ("muscles", lambda v: v < LOOPS_MAX_TARGET_MM, f"< {LOOPS_MAX_TARGET_MM:g} mm"),
+    "rest_self_intersecting_faces": ("muscles", lambda v: v == 0, "0"),
 }
 
+#: The figures whose worst frame and frames over the target a pose row holds.
 _FRAMES_OF = {
     "volume_change_pct": ("at_frame", "frames_over_0.1pct"),
     "self_intersecting_faces": ("faces_at_frame", "frames_with_faces"),
@@ -432,11 +427,11 @@ def fidelity_targets(muscles: list[dict], poses: list[dict]) -> tuple[dict, list
     """
     targets: dict = {}
     misses: list[dict] = []
-    for figure, (where, text) in TARGETS.items():
+    for figure, (where, meets, text) in TARGETS.items():
         rows = [r for r in (poses if where == "poses" else muscles) if r.get(figure) is not None]
         if not rows:
             continue
-        worst = max(rows, key=lambda r: abs(r[figure]) if figure != "loops_mean_mm" else r[figure])
+        worst = max(rows, key=lambda r: abs(r[figure]))
         at, over = _FRAMES_OF.get(figure, (None, None))
         targets[figure] = {
             "worst": worst[figure],
@@ -444,10 +439,10 @@ def fidelity_targets(muscles: list[dict], poses: list[dict]) -> tuple[dict, list
             "trajectory": worst.get("trajectory", "rest"),
             "frame": worst.get(at) if at else None,
             "target": text,
-            "met": all(_limit(figure, r[figure]) for r in rows),
+            "met": all(meets(r[figure]) for r in rows),
         }
         for r in rows:
-            if not _limit(figure, r[figure]):
+            if not meets(r[figure]):
                 misses.append(
                     {
                         "figure": figure,

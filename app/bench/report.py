@@ -28,7 +28,7 @@ def _cell(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:.4g}" if abs(value) < 1e5 else f"{value:.0f}"
     if isinstance(value, list) and all(isinstance(v, _SCALARS) for v in value):
-        return ", ".join(_cell(v) for v in value)
+        return ", ".join(_cell(v) for v in value) if value else "none"
     return str(value).replace("|", "\\|").replace("\n", " ")
 
 
@@ -103,9 +103,7 @@ def _section(name: str, obj: Any, level: int) -> list[str]:
     if _is_text_block(obj):
         return [heading, "", "```", *obj, "```", ""]
     if isinstance(obj, list):
-        if not obj:
-            return [heading, "", "none", ""]
-        if all(isinstance(v, dict) for v in obj):
+        if obj and all(isinstance(v, dict) for v in obj):
             rows = [_flat_row(v) for v in obj]
             columns = _columns(rows)
             return [heading, "", *_table(columns, [[v.get(c, "") for c in columns] for v in rows])]

@@ -35,3 +35,26 @@ def test_page_is_written_whole(tmp_path):
     expected = benchmarks_markdown(RESULTS).splitlines()
     assert written[2].startswith("Written by `make bench` on ")
     assert written[:2] + written[3:] == expected[:2] + expected[3:]
+
+
+def test_rows_spread_their_objects_over_columns_in_order():
+    results = {
+        "fidelity": {
+            "muscles": [
+                {"name": "a", "rest_pct": 0.2, "default": {"stretch": 1e-13, "flex": 2e-13}, "ms": 3.0},
+                {"name": "b", "rest_pct": -0.6, "tendon_mm3": 812.5, "default": {"stretch": 0.25}, "ms": 4.0},
+            ],
+            "misses": [],
+            "warnings": [
+                "a, flex: frame 12 (t = 0.37 s): a: slices 9 and 10 cross inside the muscle: the bend is tight"
+            ],
+        }
+    }
+    lines = benchmarks_markdown(results).splitlines()
+    assert "| name | rest_pct | tendon_mm3 | default: stretch | default: flex | ms |" in lines
+    assert "| a | 0.2 |  | 1e-13 | 2e-13 | 3 |" in lines
+    assert "| b | -0.6 | 812.5 | 0.25 |  | 4 |" in lines
+    assert not any("{" in line for line in lines)
+    assert "| misses | none |" in lines
+    block = lines.index("### fidelity: warnings")
+    assert lines[block + 2 : block + 5] == ["```", results["fidelity"]["warnings"][0], "```"]
