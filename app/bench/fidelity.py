@@ -29,8 +29,10 @@ not assumed, where the surface shows it: the vertices of the pure tendon
 (tendon value 1) at each end, with that end's cap apex, against their rest
 shape after the best rigid fit (``tendon_rigid_mm``). Slices that are partly
 tendon share one loop between tendon and muscle, so no geometry separates
-their parts. The model's own figure (``measure_stack(...).muscle_volume_mm3``)
-is reported beside it.
+their parts. With the tendon rigid, the muscle-only change is the total's
+change over the smaller muscle-only volume: the figure is independent of the
+model's slab bookkeeping, not of the total. The model's own figure
+(``measure_stack(...).muscle_volume_mm3``) is reported beside it.
 
 :func:`fidelity_targets` sums up the worst figure over all muscles against
 the issue's targets, and lists every (muscle, trajectory) that misses one.
@@ -87,8 +89,8 @@ VOLUME_TARGET_PCT = 0.1
 REST_TARGET_PCT = 0.5
 LOOPS_MEAN_TARGET_MM = 0.05
 LOOPS_MAX_TARGET_MM = 0.3
-#: Rounding of a rigid fit (mm): a tendon moved further than this from its
-#: rest shape is not rigid.
+#: A tendon further than this (mm) from its rest shape after the best rigid
+#: fit is not rigid (far above rounding, far below the grid's spacing).
 TENDON_RIGID_TARGET_MM = 1e-3
 
 
@@ -505,8 +507,9 @@ def fidelity(quick: bool = False) -> dict:
         ``trajectories`` (what each does), ``targets`` and ``misses``
         (:func:`fidelity_targets`), ``muscles`` (one flat row per muscle),
         ``poses`` (per mode, one row per muscle and trajectory) and the
-        default mode's ``warnings``. ``quick``: 5 frames per trajectory and
-        two real meshes, else 13 frames and all.
+        default mode's ``warnings``. ``quick``: 5 frames per trajectory, the
+        muscle with tendon at both ends and two real meshes; else 13 frames
+        and all.
     """
     import pyvista as pv
 
@@ -525,7 +528,7 @@ def fidelity(quick: bool = False) -> dict:
     )
     library = make_synthetic_library(31, seed=0)
     patterns = ("none", "origin", "insertion", "both")
-    for k in TENDON_MUSCLES:
+    for k in TENDON_MUSCLES[-1:] if quick else TENDON_MUSCLES:
         played.append(
             muscle_fidelity(library[k], source=f"synthetic library, tendon at {patterns[k % 4]}", frames=frames)
         )
