@@ -16,7 +16,9 @@ Each frame's surface (:func:`pipeline.model.measures.pose_mesh`, what the
 exports write) is measured with pyvista (closed-surface volume) and
 pymeshlab (self-intersecting faces). The rest surface is measured against
 its input: the source mesh's volume and the input loops' points' distance
-to it (``compute_implicit_distance``).
+to it (``compute_implicit_distance``), also on a rest surface with
+:data:`FINE_LAT` points around, which tells a miss of the sampling around a
+loop from one of the model.
 
 Muscle-only volume. A slice's tendon value is the part of its area that is
 tendon. With the tendon rigid, the tendon's volume is its rest volume
@@ -48,7 +50,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pipeline.model.measures import measure_stack, pose_mesh, self_intersecting_faces
-from pipeline.model.pose import pose_stack, stack_wireframes
+from pipeline.model.pose import pose, pose_stack, stack_wireframes
 from pipeline.model.slabs import slab_volumes
 from pipeline.model.synthetic_library import make_oblique_muscle, make_synthetic_library
 from pipeline.model.trajectory import Keyframe, Trajectory, flex_trajectory, keyframe_trajectory, stretch_trajectory
@@ -64,6 +66,9 @@ FLEX_DEGREES = 120.0
 PATCH_DEGREES = 60.0
 #: Resolution of the fidelity runs (the timeline's 40 x 40).
 FIDELITY_RES = 40
+#: Points around each loop of the finer rest surface the loops are also
+#: measured against: whether a miss at 40 x 40 is the sampling around.
+FINE_LAT = 200
 #: Synthetic library muscles with tendons (indices in
 #: ``make_synthetic_library(31, seed=0)``): at the origin, the insertion, both.
 TENDON_MUSCLES = (1, 2, 3)
@@ -323,6 +328,10 @@ def muscle_fidelity(
                 row["rest_vs_source_pct"] = 100.0 * (v0 / source_volume_mm3 - 1.0)
             row.update(rest_figures or {})
             row["loops_mean_mm"], row["loops_max_mm"] = loop_distances(muscle, rest)
+            fine = build_wireframe(muscle, lat=FINE_LAT, long=resolution)
+            row[f"loops_max_mm_{FINE_LAT}_around"] = loop_distances(
+                muscle, pose_mesh(pose(fine, fine.origin, fine.insertion))
+            )[1]
             row["rest_self_intersecting_faces"] = self_intersecting_faces(rest)
             if has_tendon:
                 row["tendon_volume_mm3"] = tendon_mm3

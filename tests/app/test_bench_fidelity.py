@@ -98,6 +98,8 @@ def test_one_tendon_muscle_keeps_its_volumes_in_default_mode_and_loses_them_in_t
     assert row["rest_volume_mm3"] == pytest.approx(rest.volume_mm3, rel=1e-9)
     assert row["tendon_volume_mm3"] == pytest.approx(rest.volume_mm3 - rest.muscle_volume_mm3, rel=1e-3)
     assert row["loops_mean_mm"] < row["loops_max_mm"] < 1.0
+    # 200 points around follow the input loops closer than 16
+    assert row["loops_max_mm_200_around"] < 0.5 * row["loops_max_mm"]
     default = {r["trajectory"]: r for r in result["poses"]["default"]}
     thesis = {r["trajectory"]: r for r in result["poses"]["thesis"]}
     assert set(default) == set(thesis) == {"flex_near_insertion", "twist"}
