@@ -517,7 +517,7 @@ def fidelity(quick: bool = False) -> dict:
         (:func:`fidelity_targets`), ``muscles`` (one flat row per muscle),
         ``poses`` (per mode, one row per muscle and trajectory) and the
         default mode's ``warnings``. ``quick``: 5 frames per trajectory, the
-        muscle with tendon at both ends and two real meshes; else 13 frames
+        muscle with tendon at both ends and one real mesh; else 13 frames
         and all.
     """
     import pyvista as pv
@@ -546,7 +546,7 @@ def fidelity(quick: bool = False) -> dict:
         real = f"skipped: no {REAL_MESHES} beside or above the checkout"
     else:
         real = str(folder)
-        for path in sorted(folder.glob("*.stl"))[: 2 if quick else None]:
+        for path in sorted(folder.glob("*.stl"))[: 1 if quick else None]:
             mesh = pv.read(path).triangulate().clean()
             muscle = auto_slice(mesh, 20, axis=(0.0, 0.0, 1.0)).to_muscle(path.stem)
             played.append(
