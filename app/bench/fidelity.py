@@ -388,7 +388,8 @@ def muscle_fidelity(
 
 _VOLUME = f"<= {VOLUME_TARGET_PCT:g} % of rest, default mode"
 
-#: The targets: figure -> (rows it is read from, whether a value meets it, the target as text).
+#: The targets: figure -> (rows it is read from: ``poses``, ``muscles`` or
+#: ``synthetic muscles``; whether a value meets it; the target as text).
 TARGETS: dict[str, tuple[str, Callable[[float], bool], str]] = {
     "volume_change_pct": ("poses", lambda v: abs(v) <= VOLUME_TARGET_PCT, _VOLUME),
     "muscle_only_change_pct": ("poses", lambda v: abs(v) <= VOLUME_TARGET_PCT, _VOLUME),
@@ -404,8 +405,23 @@ TARGETS: dict[str, tuple[str, Callable[[float], bool], str]] = {
         lambda v: abs(v) <= REST_TARGET_PCT,
         f"within {REST_TARGET_PCT:g} % of the source",
     ),
-    "loops_mean_mm": ("muscles", lambda v: v < LOOPS_MEAN_TARGET_MM, f"< {LOOPS_MEAN_TARGET_MM:g} mm"),
-    "loops_max_mm": ("muscles", lambda v: v < LOOPS_MAX_TARGET_MM, f"< {LOOPS_MAX_TARGET_MM:g} mm"),
+    # the issue sets the loops' bar on the thesis' oblique muscle at 40 x 40; real loops
+    # of hundreds of points are held to it with as many points around
+    "loops_mean_mm": (
+        "synthetic muscles",
+        lambda v: v < LOOPS_MEAN_TARGET_MM,
+        f"< {LOOPS_MEAN_TARGET_MM:g} mm, synthetic muscles",
+    ),
+    "loops_max_mm": (
+        "synthetic muscles",
+        lambda v: v < LOOPS_MAX_TARGET_MM,
+        f"< {LOOPS_MAX_TARGET_MM:g} mm, synthetic muscles",
+    ),
+    f"loops_max_mm_{FINE_LAT}_around": (
+        "muscles",
+        lambda v: v < LOOPS_MAX_TARGET_MM,
+        f"< {LOOPS_MAX_TARGET_MM:g} mm at {FINE_LAT} points around",
+    ),
     "rest_self_intersecting_faces": ("muscles", lambda v: v == 0, "0"),
 }
 
@@ -440,6 +456,8 @@ def fidelity_targets(muscles: list[dict], poses: list[dict]) -> tuple[dict, list
     misses: list[dict] = []
     for figure, (where, meets, text) in TARGETS.items():
         rows = [r for r in (poses if where == "poses" else muscles) if r.get(figure) is not None]
+        if where == "synthetic muscles":
+            rows = [r for r in rows if str(r.get("source", "")).startswith("synthetic")]
         if not rows:
             continue
         worst = max(rows, key=lambda r: abs(r[figure]))

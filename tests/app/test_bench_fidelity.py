@@ -117,9 +117,11 @@ def test_one_tendon_muscle_keeps_its_volumes_in_default_mode_and_loses_them_in_t
 
 def test_targets_give_the_worst_of_each_figure_and_list_every_miss():
     muscles = [
-        {"name": "a", "rest_vs_source_pct": -0.7, "loops_mean_mm": 0.01, "loops_max_mm": 0.1},
-        {"name": "b", "rest_vs_source_pct": 0.2, "loops_mean_mm": 0.06, "loops_max_mm": 0.2},
-        {"name": "c", "loops_mean_mm": 0.02, "loops_max_mm": 0.25},
+        {"name": "a", "source": "synthetic", "rest_vs_source_pct": -0.7, "loops_mean_mm": 0.01, "loops_max_mm": 0.1},
+        {"name": "b", "source": "synthetic", "rest_vs_source_pct": 0.2, "loops_mean_mm": 0.06, "loops_max_mm": 0.2},
+        {"name": "c", "source": "synthetic", "loops_mean_mm": 0.02, "loops_max_mm": 0.25},
+        # a real mesh's loops are held to the bar only at many points around
+        {"name": "d", "source": "real mesh", "loops_mean_mm": 0.2, "loops_max_mm": 2.0, "loops_max_mm_200_around": 0.1},
     ]
     poses = [
         {"muscle": "a", "trajectory": "stretch", "volume_change_pct": 0.05, "at_frame": 3, "frames_over_0.1pct": []}
@@ -139,6 +141,7 @@ def test_targets_give_the_worst_of_each_figure_and_list_every_miss():
     )
     assert targets["rest_vs_source_pct"]["worst"] == -0.7 and not targets["rest_vs_source_pct"]["met"]
     assert targets["loops_max_mm"]["met"] and not targets["loops_mean_mm"]["met"]
+    assert targets["loops_max_mm_200_around"]["met"]
     assert targets["self_intersecting_faces"]["frame"] == 9
     found = {(m["figure"], m["muscle"]): m for m in misses}
     assert set(found) == {
