@@ -13,10 +13,13 @@ in proportion to their lengths, so the rest surface passes through the
 input loops.
 
 The tips beyond the end planes are end caps: a cone over each end slice
-whose volume is half the end area times the tip length, the tip length
-being :data:`TIP_FRACTION` of the line of action (the slicer's end planes
-sit 5% of the tip-to-tip length inside the tips, and a tip's area falls
-about linearly to zero).
+holding :data:`TIP_SHAPE` times the end area times :data:`TIP_FRACTION` of
+the line of action through the planes. The planes alone cannot tell how far
+a tip reaches (the gap to the next plane is as long as the tip, and a blunt
+end's area hardly falls before it), so the rule is fixed and the slicer
+(:func:`pipeline.slicing.auto.auto_slice`) places each end plane where the
+cone holds the surface's volume beyond it; planes from elsewhere get the
+cone of a tip whose area falls linearly to zero over that fraction.
 
 Everything the posing needs that does not depend on the new origin and
 insertion is computed here once: slice centres and frames, the polar form of
@@ -46,7 +49,8 @@ TENDON_TOL = 1e-6
 #: Spline samples per segment for the arc-length inversion.
 DENSE_PER_SEGMENT = 64
 #: Length of each tip beyond its end plane, as a fraction of the line of
-#: action through the planes (end planes 5% of the tip-to-tip length inside).
+#: action through the planes (a linear tip 5% of the tip-to-tip length).
+#: The slicer's end planes keep to it: change both together.
 TIP_FRACTION = 0.05 / 0.9
 #: The end caps' volume is this times the end area times the tip length
 #: (linear fall of the area: a half).

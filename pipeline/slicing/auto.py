@@ -1,7 +1,11 @@
 """Automatic slicing: N planes at equal arc length along a muscle's smoothed centreline.
 
-The planes' centroids refit the centreline until they stop moving; the end
-planes sit where a cross-section still means something near each tip.
+The planes' centroids refit the centreline until they stop moving. The end
+planes sit near the tips, each where the end cap the model puts over it (a
+cone of a fixed share of its area times a fixed fraction of the line) holds
+the surface's volume beyond it, so the model built from the planes holds the
+whole surface's volume; a tip whose area falls linearly gets its plane about
+5% of the tip-to-tip length inside it.
 """
 
 from __future__ import annotations
@@ -28,6 +32,16 @@ from pipeline.slicing.planes import (
     unit_vector,
 )
 
+#: The model's end caps (:data:`pipeline.model.wireframe.TIP_FRACTION` and
+#: :data:`~pipeline.model.wireframe.TIP_SHAPE`; slicing may not import the
+#: model): the cone over an end plane holds ``TIP_SHAPE`` times its area
+#: times ``TIP_FRACTION`` of the line between the end planes.
+TIP_FRACTION = 0.05 / 0.9
+TIP_SHAPE = 0.5
+#: End planes are looked for up to this fraction of the tip-to-tip length
+#: from each tip (about four times a linear tip's depth).
+END_REACH = 0.2
+
 
 @dataclass(frozen=True)
 class AutoSliceParams:
@@ -49,22 +63,6 @@ class AutoSliceParams:
     degree : int
         Degree of the polynomial (in chord length) that smooths the first
         centreline, through slab centroids of the surface, 1 to 9.
-    end_inset : float
-        Distance of the end planes from the tips, as a fraction of the
-        tip-to-tip length, in (0, 0.25). The default keeps them just inside
-        the tips, where a cross-section still means something: a spindle's
-        area vanishes at its tip like a power of the distance, so closer in
-        the area of a slice changes greatly for a small tilt or shift, while
-        the volume left beyond the end planes stays small. A blunt end keeps
-        its plane nearer (see ``end_volume``).
-    end_volume : float
-        At most this fraction of the volume is left beyond each end plane,
-        in (0, 0.25): where ``end_inset`` would leave more (a blunt end,
-        whose section is still large near its tip), the end plane moves
-        towards the tip until it leaves this much (the volume beyond is the
-        integral of the surface's cross-sections between the plane and the
-        tip). The model built from the planes ends at the end planes, so this
-        bounds the volume it loses there; a spindle's planes stay put.
     smoothing : float
         Weight of the bending penalty of the refined centreline, >= 0
         (see :func:`auto_slice`); larger is straighter. Bending is penalised
@@ -101,8 +99,6 @@ class AutoSliceParams:
     max_iter: int = 20
     size: float = 1.0
     degree: int = 4
-    end_inset: float = 0.05
-    end_volume: float = 0.01
     smoothing: float = 3.0
     axis_weight: float = 1.0
 
@@ -114,8 +110,6 @@ class AutoSliceParams:
             (isinstance(self.max_iter, (int, np.integer)) and self.max_iter >= 1, "max_iter >= 1", self.max_iter),
             (math.isfinite(self.size) and self.size > 0, "size > 0", self.size),
             (isinstance(self.degree, (int, np.integer)) and 1 <= self.degree <= 9, "degree from 1 to 9", self.degree),
-            (math.isfinite(self.end_inset) and 0 < self.end_inset < 0.25, "end_inset in (0, 0.25)", self.end_inset),
-            (math.isfinite(self.end_volume) and 0 < self.end_volume < 0.25, "end_volume in (0, 0.25)", self.end_volume),
             (math.isfinite(self.smoothing) and self.smoothing >= 0, "smoothing >= 0", self.smoothing),
             (math.isfinite(self.axis_weight) and self.axis_weight >= 0, "axis_weight >= 0", self.axis_weight),
         ]
@@ -238,27 +232,81 @@ def _section_area(surface: Surface, origin: np.ndarray, normal: np.ndarray) -> f
     return float(sum(loop_moments(loop, normal)[0] for loop in plane_loops(surface, origin, normal) if len(loop) >= 3))
 
 
-def _end_planes(
-    surface: Surface, curve: Centreline, s0: float, s1: float, end_inset: float, end_volume: float
-) -> tuple[float, float]:
-    """Arc lengths of the first and last planes: ``end_inset`` of the tip-to-tip
-    length inside the tips, or nearer a blunt tip, where that would leave more
-    than ``end_volume`` of the surface's volume beyond the plane.
+def _tip_profile(surface: Surface, curve: Centreline, tip: float, sign: float, reach: float, steps: int):
+    """Depths from a tip inward (``sign`` +1 from the origin's tip, -1 from
+    the insertion's) up to ``reach``, the surface's whole cross-section at
+    each and the volume beyond it.
 
-    The volume beyond is the integral of the whole cross-sections of
-    ``END_STEPS`` planes between the tip and the default plane (trapezoids,
-    zero area at the tip).
+    Sections are cut half-way between the depths (the midpoint rule), which
+    integrates exactly both a tip whose area falls linearly and a flat end,
+    whose area jumps at the tip; a depth's area is the mean of the two
+    sections either side of it.
     """
-    inset = end_inset * (s1 - s0)
-    target = end_volume * surface.volume_mm3
-    depth = np.linspace(0.0, inset, END_STEPS + 1)
-    ends = []
-    for tip, sign in ((s0, 1.0), (s1, -1.0)):
-        positions, tangents = curve.at(tip + sign * depth[1:])
-        areas = np.r_[0.0, [_section_area(surface, p, t) for p, t in zip(positions, tangents)]]
-        beyond = np.r_[0.0, np.cumsum(0.5 * (areas[1:] + areas[:-1]) * np.diff(depth))]
-        ends.append(tip + sign * (float(np.interp(target, beyond, depth)) if beyond[-1] > target else inset))
-    return ends[0], ends[1]
+    depth = np.linspace(0.0, reach, steps + 1)
+    step = depth[1]
+    positions, tangents = curve.at(tip + sign * (depth[:-1] + 0.5 * step))
+    mids = np.array([_section_area(surface, p, t) for p, t in zip(positions, tangents)])
+    beyond = np.r_[0.0, np.cumsum(mids * step)]
+    areas = np.r_[0.0, 0.5 * (mids[1:] + mids[:-1]), mids[-1]]
+    return depth[:-1], areas[:-1], beyond[:-1]
+
+
+def _cap_depths(profiles, length: float) -> tuple[np.ndarray, np.ndarray]:
+    """Depths of the two end planes from their tips where the volume beyond
+    equals the cap's, and whether each was found within its profile."""
+    d = np.full(2, TIP_FRACTION / (1.0 + 2.0 * TIP_FRACTION) * length)
+    found = np.zeros(2, bool)
+    for _ in range(4):
+        target = TIP_SHAPE * TIP_FRACTION * (length - d.sum())
+        for k, (depth, areas, beyond) in enumerate(profiles):
+            gap = beyond - target * areas
+            over = np.flatnonzero(gap[1:] >= 0.0)
+            found[k] = len(over) > 0
+            if not found[k]:
+                d[k] = depth[-1]
+                continue
+            i = int(over[0]) + 1
+            d[k] = depth[i - 1] + (depth[i] - depth[i - 1]) * float(-gap[i - 1] / (gap[i] - gap[i - 1]))
+    return d, found
+
+
+def _end_planes(surface: Surface, curve: Centreline, s0: float, s1: float) -> tuple[float, float, tuple[str, ...]]:
+    """Arc lengths of the first and last planes, each where the model's end
+    cap over it holds the surface's volume beyond it.
+
+    The model caps each end plane with a cone holding :data:`TIP_SHAPE`
+    times the plane's area times :data:`TIP_FRACTION` of the line between
+    the end planes; a plane ``d`` from its tip leaves the integral of the
+    sections between it and the tip beyond it. The depth where the two
+    agree is looked for on ``2 * END_STEPS`` sections up to twice a linear
+    tip's depth, then, for an end not found there, on ``4 * END_STEPS`` up
+    to :data:`END_REACH` of the tip-to-tip length (the line's length, which
+    the target depends on, is refined by fixed point). A tip whose area
+    falls linearly gets its plane :data:`TIP_FRACTION` of the line inside
+    it, a blunt tip nearer, a tapering tail farther.
+
+    Returns
+    -------
+    first, last : float
+    notes : tuple of str
+        Ends where no depth up to the reach agrees (the reach is used).
+    """
+    length = s1 - s0
+    near = 2.0 * TIP_FRACTION / (1.0 + 2.0 * TIP_FRACTION) * length
+    ends = ((s0, 1.0), (s1, -1.0))
+    profiles = [_tip_profile(surface, curve, tip, sign, near, 2 * END_STEPS) for tip, sign in ends]
+    d, found = _cap_depths(profiles, length)
+    if not found.all():
+        for k in np.flatnonzero(~found):
+            profiles[k] = _tip_profile(surface, curve, *ends[k], END_REACH * length, 4 * END_STEPS)
+        d, found = _cap_depths(profiles, length)
+    notes = tuple(
+        f"the {end} end's cap cannot hold the volume beyond a plane within {END_REACH * length:.1f} mm "
+        "of its tip; the plane is put there"
+        for end, ok in zip(("origin", "insertion"), found)
+        if not ok
+    )
+    return s0 + float(d[0]), s1 - float(d[1]), notes
 
 
 def auto_slice(
@@ -270,8 +318,6 @@ def auto_slice(
     max_iter: int = 20,
     size: float = 1.0,
     degree: int = 4,
-    end_inset: float = 0.05,
-    end_volume: float = 0.01,
     smoothing: float = 3.0,
     axis=None,
     axis_weight: float = 1.0,
@@ -280,11 +326,12 @@ def auto_slice(
 
     The first centreline runs through the area-weighted centroids of slabs of
     the surface across its principal axis, smoothed by a polynomial. N planes
-    are placed perpendicular to it at equal arc length, the end ones
-    ``end_inset`` of the length inside the tips (the extreme points of the
-    surface along the centreline's end tangents), nearer a blunt tip (see
-    ``end_volume``). Then the centroids of the cross-sections define a new centreline and the
-    planes are placed again, until no plane moves more than ``tol_mm``.
+    are placed perpendicular to it at equal arc length, the end ones inside
+    the tips (the extreme points of the surface along the centreline's end
+    tangents) where the model's end caps hold the volume beyond them (see
+    :func:`_end_planes`). Then the centroids of the cross-sections define a
+    new centreline and the planes are placed again, until no plane moves
+    more than ``tol_mm``.
 
     The refit is what keeps the refinement stable. It is a penalised cubic
     spline (see ``smoothing``) through the centroids of ``max(N, 24)``
@@ -304,7 +351,7 @@ def auto_slice(
         A closed triangle surface in mm.
     n_planes : int
         Number of planes (>= 2).
-    origin, tol_mm, max_iter, size, degree, end_inset, end_volume, smoothing : keyword-only
+    origin, tol_mm, max_iter, size, degree, smoothing : keyword-only
         See :class:`AutoSliceParams`.
     axis : (3,) array_like, optional, keyword-only
         The direction the muscle runs in (either way), as the normal of a
@@ -336,8 +383,6 @@ def auto_slice(
         max_iter=max_iter,
         size=size,
         degree=degree,
-        end_inset=end_inset,
-        end_volume=end_volume,
         smoothing=smoothing,
         axis_weight=axis_weight,
     )
@@ -356,7 +401,7 @@ def auto_slice(
     previous: tuple[np.ndarray, np.ndarray] | None = None
     slices: list[MeshSlice] = []
     for iteration in range(params.max_iter + 1):
-        first, last = _end_planes(surface, curve, s0, s1, params.end_inset, params.end_volume)
+        first, last, end_notes = _end_planes(surface, curve, s0, s1)
         along = np.linspace(first, last, m)
         positions, tangents = curve.at(along)
         try:
@@ -366,7 +411,7 @@ def auto_slice(
                 raise MuscleBenchError(f"auto-slice: {exc}") from exc
             stopped = f"refinement {iteration} failed ({exc}); kept refinement {iteration - 1}"
             break
-        slices, kept = samples, (curve, s0, s1, first, last)
+        slices, kept = samples, (curve, s0, s1, first, last, end_notes)
         areas = np.array([c.area_mm2 for c in samples])
         planes = curve.at(np.linspace(first, last, n))
         if previous is not None:
@@ -395,7 +440,7 @@ def auto_slice(
             ),
             surface.points,
         )
-    curve, s0, s1, first, last = kept
+    curve, s0, s1, first, last, end_notes = kept
     if m != n:
         slices = _cut_along(surface, *curve.at(np.linspace(first, last, n)), params.size)
     line = curve.at(np.linspace(s0, s1, 101))[0]
@@ -410,6 +455,7 @@ def auto_slice(
             f"the muscle does not run along the axis {np.round(direction, 4).tolist()}: {split} of {m} planes "
             "across it cut it in two or more pieces; the axis only pulls the planes' tilt",
         )
+    warnings += end_notes
     if stopped:
         warnings += (stopped,)
     elif not converged:

@@ -9,7 +9,11 @@ from scipy.spatial import cKDTree
 
 from app.bench.slice import bent_capsule
 from pipeline.errors import MuscleBenchError
-from pipeline.slicing.auto import AutoSliceParams, auto_slice
+from pipeline.model import wireframe
+from pipeline.model.measures import pose_mesh
+from pipeline.model.pose import pose
+from pipeline.model.wireframe import build_wireframe
+from pipeline.slicing.auto import TIP_FRACTION, TIP_SHAPE, AutoSliceParams, auto_slice
 
 
 @pytest.fixture(scope="module")
@@ -120,18 +124,40 @@ def test_axis_pull_follows_a_tilted_wide_muscle_not_the_axis():
     assert not any("does not run along" in w for w in result.warnings)
 
 
+def _rest_model(muscle):
+    wf = build_wireframe(muscle, lat=40, long=40)
+    rel = wf.vertices[[0, -1]] - wf.centres[[0, -1], None]
+    end_areas = 0.5 * np.einsum("sli,si->s", np.cross(rel, np.roll(rel, -1, axis=1)), wf.frames[[0, -1], 2])
+    return abs(pose_mesh(pose(wf, wf.origin, wf.insertion)).volume), end_areas * wf.cap_heights / 3.0
+
+
 @pytest.mark.slow
-def test_end_planes_move_towards_a_blunt_tip():
-    """A flat-ended cylinder 100 mm long: 5% inside its tips the end planes
-    would leave 5% of its volume beyond each; they leave about 1%."""
+def test_end_planes_sit_where_the_model_caps_hold_the_tips():
+    """A flat-ended cylinder 100 mm long and a spindle (an ellipsoid): each
+    end plane sits where the model's cone over it holds the volume beyond
+    it, so the model built from the planes holds the whole surface's volume.
+    The flat end's plane is at ``d`` with ``pi r^2 d`` beyond it, the cone's
+    ``TIP_SHAPE pi r^2 TIP_FRACTION (100 - 2 d)``; the spindle's tips fall
+    about linearly, so its planes sit about ``TIP_FRACTION`` of the line
+    inside them, and its caps hold the ellipsoid's caps beyond them."""
+    assert (TIP_FRACTION, TIP_SHAPE) == (wireframe.TIP_FRACTION, wireframe.TIP_SHAPE)
     c = pv.Cylinder(radius=5, height=100, resolution=96, capping=True).triangulate().subdivide(3).clean()
     result = auto_slice(c, 8, axis=(1, 0, 0))
-    beyond = 50.0 - np.abs([result.slices[0].origin[0], result.slices[-1].origin[0]])  # mm of the 100 mm length
-    assert np.all((beyond > 0.9) & (beyond < 1.25))
-    wider = auto_slice(c, 8, axis=(1, 0, 0), end_volume=0.2)  # more than 5% allowed: the plain inset
-    np.testing.assert_allclose(np.abs([wider.slices[0].origin[0], wider.slices[-1].origin[0]]), 45.0, atol=1e-6)
-    with pytest.raises(MuscleBenchError, match="end_volume in"):
-        AutoSliceParams(n_planes=5, end_volume=0.0)
+    beyond = 50.0 - np.abs([result.slices[0].origin[0], result.slices[-1].origin[0]])
+    depth = TIP_SHAPE * TIP_FRACTION * 100.0 / (1.0 + 2.0 * TIP_SHAPE * TIP_FRACTION)
+    np.testing.assert_allclose(beyond, depth, atol=0.01)
+    volume, caps = _rest_model(result.to_muscle("cylinder"))
+    np.testing.assert_allclose(caps, np.pi * 25 * depth, rtol=0.002)
+    assert volume == pytest.approx(abs(c.volume), rel=0.002)
+    e = pv.ParametricEllipsoid(8, 6, 40, u_res=96, v_res=96, w_res=96).triangulate().clean()
+    spindle = auto_slice(e, 12, axis=(0, 0, 1))
+    muscle = spindle.to_muscle("spindle")
+    h = 40.0 - np.abs([muscle.planes[0].centroid[2], muscle.planes[-1].centroid[2]])
+    np.testing.assert_allclose(h, TIP_FRACTION * muscle.length_mm, rtol=0.05)
+    volume, caps = _rest_model(muscle)
+    np.testing.assert_allclose(caps, np.pi * 48 * h**2 * (120 - h) / (3 * 40**2), rtol=0.01)
+    assert volume == pytest.approx(abs(e.volume), rel=0.005)
+    assert not spindle.warnings
 
 
 @pytest.mark.slow
