@@ -10,7 +10,9 @@ slice keeps the measured polygon's area exactly. An open Cardinal spline through
 the planes, per strip, then gives LONG slices from origin (0) to insertion
 (1): every measured plane is one of them, the others spread over the gaps
 in proportion to their lengths, so the rest surface passes through the
-input loops.
+input loops. The slices inside each gap are then scaled in their planes so
+the gap holds the smooth loft's volume (:func:`match_loft_volume`), which the
+ruled surface between slices would cut.
 
 The tips beyond the end planes are end caps: a cone over each end slice
 holding :data:`TIP_SHAPE` times the end area times :data:`TIP_FRACTION` of
@@ -48,6 +50,11 @@ CLOSING_TOL_MM = 1e-6
 TENDON_TOL = 1e-6
 #: Spline samples per segment for the arc-length inversion.
 DENSE_PER_SEGMENT = 64
+#: Spline samples per slice gap that stand for the smooth loft through the
+#: planes (see :func:`match_loft_volume`).
+LOFT_SAMPLES = 8
+#: Secant steps at most for a gap's scale factor.
+LOFT_STEPS = 8
 #: Length of each tip beyond its end plane, as a fraction of the line of
 #: action through the planes (a linear tip 5% of the tip-to-tip length).
 #: The slicer's end planes keep to it: change both together.
@@ -450,6 +457,95 @@ def slice_depths(positions: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------
+# The loft's volume
+
+
+def _triple(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
+    """Sum of the triple products ``a . (b x c)`` over (..., 3) arrays."""
+    return float(
+        np.sum(
+            a[..., 0] * (b[..., 1] * c[..., 2] - b[..., 2] * c[..., 1])
+            + a[..., 1] * (b[..., 2] * c[..., 0] - b[..., 0] * c[..., 2])
+            + a[..., 2] * (b[..., 0] * c[..., 1] - b[..., 1] * c[..., 0])
+        )
+    )
+
+
+def gap_volume(grid: np.ndarray, centres: np.ndarray) -> float:
+    """Volume of the solid bounded by the ruled strips between the slices of
+    ``grid`` (S, L, 3) and the fans of its first and last slices about their
+    ``centres`` (S, 3): two triangles per quad as the posed surface has them,
+    ``det / 6`` each (divergence theorem), counted about the first centre,
+    where the first fan adds nothing."""
+    rel = grid - centres[0]
+    nxt = np.roll(rel, -1, axis=1)
+    a, b, c, d = rel[:-1], nxt[:-1], rel[1:], nxt[1:]
+    end = np.broadcast_to(centres[-1] - centres[0], rel[-1].shape)
+    return (_triple(a, b, d) + _triple(a, d, c) + _triple(end, rel[-1], nxt[-1])) / 6.0
+
+
+def match_loft_volume(
+    vertices: np.ndarray,
+    centres: np.ndarray,
+    normals: np.ndarray,
+    loft: np.ndarray,
+    loft_centres: np.ndarray,
+    kept: np.ndarray,
+) -> np.ndarray:
+    """Scale the slices between each two kept slices in their planes so the
+    gap holds the smooth loft's volume.
+
+    The surface between consecutive slices is ruled, so it cuts inside a
+    loft that bulges between the measured planes, by more the fewer slices
+    there are. Each gap's inner slices are scaled about their centres by one
+    factor (secant steps on the gap's volume, a cubic in it), so the rest
+    solid's volume does not depend on the longitudinal resolution; the kept
+    slices (the measured planes, or the end planes when there are fewer
+    slices than planes) do not move. A gap without inner slices stays ruled.
+
+    Parameters
+    ----------
+    vertices : (S, L, 3) ndarray
+    centres, normals : (S, 3) ndarray
+        Slice centres and unit normals.
+    loft, loft_centres : ((S - 1) * LOFT_SAMPLES + 1, L, 3) and (..., 3) ndarray
+        The same splines sampled :data:`LOFT_SAMPLES` times per gap between
+        slices, and their centres.
+    kept : (K,) ndarray
+        Increasing slice indices, first 0 and last S - 1.
+
+    Returns
+    -------
+    (S, L, 3) ndarray
+    """
+    out = vertices.copy()
+    rel = vertices - centres[:, None]
+    height = np.einsum("sli,si->sl", rel, normals)[..., None] * normals[:, None]
+    flat = rel - height
+    for a, b in zip(kept[:-1], kept[1:]):
+        if b - a < 2:
+            continue
+        dense = slice(a * LOFT_SAMPLES, b * LOFT_SAMPLES + 1)
+        target = gap_volume(loft[dense], loft_centres[dense])
+        inner = slice(a + 1, b)
+
+        def volume(f: float) -> float:
+            out[inner] = centres[inner, None] + f * flat[inner] + height[inner]
+            return gap_volume(out[a : b + 1], centres[a : b + 1])
+
+        f0, f1 = 1.0, 1.001
+        v0, v1 = volume(f0), volume(f1)
+        for _ in range(LOFT_STEPS):
+            if abs(v1 - target) <= 1e-12 * abs(target) or v1 == v0:
+                break
+            f0, f1, v0 = f1, f1 + (target - v1) * (f1 - f0) / (v1 - v0), v1
+            v1 = volume(f1)
+        if not (np.isfinite(f1) and f1 > 0):
+            volume(1.0)
+    return out
+
+
+# ---------------------------------------------------------------------------
 # The wireframe
 
 
@@ -584,6 +680,14 @@ def build_wireframe(muscle: PointsMuscle, *, lat: int = 20, long: int = 20, alph
     slice_refs = open_spline(references, knots, u, alpha=params.alpha)
     slice_refs = _unit(slice_refs - np.sum(slice_refs * slice_normals, axis=1, keepdims=True) * slice_normals)
     frames = np.stack([slice_refs, np.cross(slice_normals, slice_refs), slice_normals], axis=1)
+    steps = np.arange(LOFT_SAMPLES) / LOFT_SAMPLES
+    loft_u = np.append((u[:-1, None] + np.diff(u)[:, None] * steps).ravel(), u[-1])
+    loft = open_spline(rings, knots, loft_u, alpha=params.alpha)
+    loft_centres = open_spline(centroids, knots, loft_u, alpha=params.alpha)
+    loft[0], loft[-1] = rings[0], rings[-1]
+    loft_centres[0], loft_centres[-1] = origin, insertion
+    kept = plane_slices if len(plane_slices) else np.array([0, params.long - 1])
+    vertices = match_loft_volume(vertices, centres, slice_normals, loft, loft_centres, kept)
     tendon = np.interp(u, knots, [p.tendon for p in muscle.planes])
 
     direction = (insertion - origin) / rest_length

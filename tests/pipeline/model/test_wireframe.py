@@ -5,9 +5,12 @@ import pytest
 
 from pipeline.errors import MuscleBenchError
 from pipeline.io.points import Plane, PointsMuscle, polygon_area_mm2
+from pipeline.model.pose import pose
+from pipeline.model.slabs import slab_volumes
 from pipeline.model.synthetic_library import make_synthetic_library
 from pipeline.model.wireframe import (
     build_wireframe,
+    gap_volume,
     is_simple_loop,
     order_loop,
     placement_coefficients,
@@ -48,6 +51,25 @@ def test_resampled_end_planes_keep_measured_area_exactly(library):
             rel = wf.vertices[s] - wf.centres[s]
             area = 0.5 * np.cross(rel, np.roll(rel, -1, axis=0)).sum(0) @ wf.frames[s, 2]
             assert area == pytest.approx(polygon_area_mm2(plane.points), rel=1e-9)
+
+
+def test_rest_volume_does_not_depend_on_the_longitudinal_resolution(library):
+    """With one slice inside each gap between planes the rest solid holds
+    what it holds with sixty slices (the ruled surface alone
+    falls short by a few tenths of a percent there); the planes' slices do
+    not move, and the volume is the slabs' sum."""
+    for muscle in library[:2]:
+        p = len(muscle.planes)
+        coarse = build_wireframe(muscle, lat=24, long=2 * p - 1)
+        fine = build_wireframe(muscle, lat=24, long=60)
+        assert gap_volume(coarse.vertices, coarse.centres) == pytest.approx(
+            gap_volume(fine.vertices, fine.centres), rel=2e-4
+        )
+        np.testing.assert_allclose(coarse.vertices[coarse.plane_slices], fine.vertices[fine.plane_slices], atol=1e-9)
+        rest = pose(coarse, coarse.origin, coarse.insertion)
+        ext = np.moveaxis(rest.vertices - coarse.origin, -1, 0)[None]
+        slabs = slab_volumes(ext, (rest.centres - coarse.origin)[None], rest.slice_normals[None], np.zeros((1, 2)))
+        assert slabs.sum() == pytest.approx(gap_volume(coarse.vertices, coarse.centres), rel=1e-9)
 
 
 def test_strips_start_at_one_reference_angle_and_run_counter_clockwise(library):
