@@ -253,20 +253,32 @@ def _tip_profile(surface: Surface, curve: Centreline, tip: float, sign: float, r
 
 def _cap_depths(profiles, length: float) -> tuple[np.ndarray, np.ndarray]:
     """Depths of the two end planes from their tips where the volume beyond
-    equals the cap's, and whether each was found within its profile."""
+    equals the cap's, and whether each was found within its profile.
+
+    The volume beyond over the area (the cap's height over three) is
+    interpolated linearly between sections: exact for a tip whose area falls
+    linearly and for a flat end.
+    """
     d = np.full(2, TIP_FRACTION / (1.0 + 2.0 * TIP_FRACTION) * length)
     found = np.zeros(2, bool)
-    for _ in range(4):
+    for _ in range(20):
+        previous = d.copy()
         target = TIP_SHAPE * TIP_FRACTION * (length - d.sum())
         for k, (depth, areas, beyond) in enumerate(profiles):
-            gap = beyond - target * areas
-            over = np.flatnonzero(gap[1:] >= 0.0)
+            ratio = np.zeros_like(beyond)
+            np.divide(beyond, areas, out=ratio, where=areas > 0.0)
+            ratio[1:][areas[1:] <= 0.0] = np.inf
+            over = np.flatnonzero(ratio[1:] >= target)
             found[k] = len(over) > 0
             if not found[k]:
                 d[k] = depth[-1]
                 continue
             i = int(over[0]) + 1
-            d[k] = depth[i - 1] + (depth[i] - depth[i - 1]) * float(-gap[i - 1] / (gap[i] - gap[i - 1]))
+            d[k] = depth[i - 1] + (depth[i] - depth[i - 1]) * min(
+                1.0, float((target - ratio[i - 1]) / (ratio[i] - ratio[i - 1]))
+            )
+        if np.abs(d - previous).max() <= 1e-12 * length:
+            break
     return d, found
 
 

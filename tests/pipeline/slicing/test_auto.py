@@ -13,7 +13,7 @@ from pipeline.model import wireframe
 from pipeline.model.measures import pose_mesh
 from pipeline.model.pose import pose
 from pipeline.model.wireframe import build_wireframe
-from pipeline.slicing.auto import TIP_FRACTION, TIP_SHAPE, AutoSliceParams, auto_slice
+from pipeline.slicing.auto import TIP_FRACTION, TIP_SHAPE, AutoSliceParams, _cap_depths, auto_slice
 
 
 @pytest.fixture(scope="module")
@@ -129,6 +129,22 @@ def _rest_model(muscle):
     rel = wf.vertices[[0, -1]] - wf.centres[[0, -1], None]
     end_areas = 0.5 * np.einsum("sli,si->s", np.cross(rel, np.roll(rel, -1, axis=1)), wf.frames[[0, -1], 2])
     return abs(pose_mesh(pose(wf, wf.origin, wf.insertion)).volume), end_areas * wf.cap_heights / 3.0
+
+
+def test_cap_depths_solve_the_caps_rule_on_known_profiles():
+    """Linear tips land ``TIP_FRACTION`` of the line inside (the line being
+    the length less both depths), flat ends where ``pi r^2 d`` is the cone's,
+    and a profile whose volume beyond never catches up is reported."""
+    depth = np.linspace(0.0, 20.0, 201)
+    linear = (depth, 3.0 * depth, 1.5 * depth**2)
+    flat = (depth, np.full_like(depth, 50.0), 50.0 * depth)
+    d, found = _cap_depths([linear, flat], 200.0)
+    assert found.all()
+    assert d[0] == pytest.approx(TIP_FRACTION * (200.0 - d.sum()), rel=1e-9)
+    assert d[1] == pytest.approx(TIP_SHAPE * TIP_FRACTION * (200.0 - d.sum()), rel=1e-9)
+    steep = (depth, depth**6, depth**7 / 7.0)  # volume beyond / area = d / 7, always under the cone's
+    d, found = _cap_depths([linear, steep], 200.0)
+    assert found.tolist() == [True, False] and d[1] == 20.0
 
 
 @pytest.mark.slow
