@@ -28,8 +28,9 @@ insertion is computed here once: slice centres and frames, the polar form of
 every vertex, rest positions along the line and rest depths, and the
 coefficients of the slices' placement (which is affine in the new length).
 
-One module (a little over 500 lines) for one object: every step of the
-wireframe feeds the next, from the loops' order to the placement solved once.
+One module (a little over 700 lines) for one object: every step of the
+wireframe feeds the next, from the loops' order and the loft's volume to the
+placement solved once.
 """
 
 from __future__ import annotations
