@@ -17,8 +17,9 @@ exports write) is measured with pyvista (closed-surface volume) and
 pymeshlab (self-intersecting faces). The rest surface is measured against
 its input: the source mesh's volume and the input loops' points' distance
 to it (``compute_implicit_distance``), also on a rest surface with
-:data:`FINE_LAT` points around, which tells a miss of the sampling around a
-loop from one of the model.
+as many points around as the densest input loop (at least
+:data:`FINE_LAT`), which tells a miss of the sampling around a loop from one
+of the model.
 
 Muscle-only volume. A slice's tendon value is the part of its area that is
 tendon. With the tendon rigid, the tendon's volume is its rest volume
@@ -66,8 +67,9 @@ FLEX_DEGREES = 120.0
 PATCH_DEGREES = 60.0
 #: Resolution of the fidelity runs (the timeline's 40 x 40).
 FIDELITY_RES = 40
-#: Points around each loop of the finer rest surface the loops are also
-#: measured against: whether a miss at 40 x 40 is the sampling around.
+#: Fewest points around each loop of the finer rest surface the loops are
+#: also measured against (it has as many as the densest input loop): whether
+#: a miss at 40 x 40 is the sampling around.
 FINE_LAT = 200
 #: Synthetic library muscles with tendons (indices in
 #: ``make_synthetic_library(31, seed=0)``): at the origin, the insertion, both.
@@ -328,10 +330,9 @@ def muscle_fidelity(
                 row["rest_vs_source_pct"] = 100.0 * (v0 / source_volume_mm3 - 1.0)
             row.update(rest_figures or {})
             row["loops_mean_mm"], row["loops_max_mm"] = loop_distances(muscle, rest)
-            fine = build_wireframe(muscle, lat=FINE_LAT, long=resolution)
-            row[f"loops_max_mm_{FINE_LAT}_around"] = loop_distances(
-                muscle, pose_mesh(pose(fine, fine.origin, fine.insertion))
-            )[1]
+            row["fine_lat"] = max(FINE_LAT, max(len(p.points) for p in muscle.planes))
+            fine = build_wireframe(muscle, lat=row["fine_lat"], long=resolution)
+            row["loops_max_mm_fine"] = loop_distances(muscle, pose_mesh(pose(fine, fine.origin, fine.insertion)))[1]
             row["rest_self_intersecting_faces"] = self_intersecting_faces(rest)
             if has_tendon:
                 row["tendon_volume_mm3"] = tendon_mm3
@@ -417,10 +418,10 @@ TARGETS: dict[str, tuple[str, Callable[[float], bool], str]] = {
         lambda v: v < LOOPS_MAX_TARGET_MM,
         f"< {LOOPS_MAX_TARGET_MM:g} mm, synthetic muscles",
     ),
-    f"loops_max_mm_{FINE_LAT}_around": (
+    "loops_max_mm_fine": (
         "muscles",
         lambda v: v < LOOPS_MAX_TARGET_MM,
-        f"< {LOOPS_MAX_TARGET_MM:g} mm at {FINE_LAT} points around",
+        f"< {LOOPS_MAX_TARGET_MM:g} mm with as many points around as the densest loop",
     ),
     "rest_self_intersecting_faces": ("muscles", lambda v: v == 0, "0"),
 }

@@ -98,8 +98,9 @@ def test_one_tendon_muscle_keeps_its_volumes_in_default_mode_and_loses_them_in_t
     assert row["rest_volume_mm3"] == pytest.approx(rest.volume_mm3, rel=1e-9)
     assert row["tendon_volume_mm3"] == pytest.approx(rest.volume_mm3 - rest.muscle_volume_mm3, rel=1e-3)
     assert row["loops_mean_mm"] < row["loops_max_mm"] < 1.0
-    # 200 points around follow the input loops closer than 16
-    assert row["loops_max_mm_200_around"] < 0.5 * row["loops_max_mm"]
+    # as many points around as the loops have follow them closer than 16
+    assert row["fine_lat"] == max(200, max(len(p.points) for p in muscle.planes))
+    assert row["loops_max_mm_fine"] < 0.5 * row["loops_max_mm"]
     default = {r["trajectory"]: r for r in result["poses"]["default"]}
     thesis = {r["trajectory"]: r for r in result["poses"]["thesis"]}
     assert set(default) == set(thesis) == {"flex_near_insertion", "twist"}
@@ -121,7 +122,7 @@ def test_targets_give_the_worst_of_each_figure_and_list_every_miss():
         {"name": "b", "source": "synthetic", "rest_vs_source_pct": 0.2, "loops_mean_mm": 0.06, "loops_max_mm": 0.2},
         {"name": "c", "source": "synthetic", "loops_mean_mm": 0.02, "loops_max_mm": 0.25},
         # a real mesh's loops are held to the bar only at many points around
-        {"name": "d", "source": "real mesh", "loops_mean_mm": 0.2, "loops_max_mm": 2.0, "loops_max_mm_200_around": 0.1},
+        {"name": "d", "source": "real mesh", "loops_mean_mm": 0.2, "loops_max_mm": 2.0, "loops_max_mm_fine": 0.1},
     ]
     poses = [
         {"muscle": "a", "trajectory": "stretch", "volume_change_pct": 0.05, "at_frame": 3, "frames_over_0.1pct": []}
@@ -141,7 +142,7 @@ def test_targets_give_the_worst_of_each_figure_and_list_every_miss():
     )
     assert targets["rest_vs_source_pct"]["worst"] == -0.7 and not targets["rest_vs_source_pct"]["met"]
     assert targets["loops_max_mm"]["met"] and not targets["loops_mean_mm"]["met"]
-    assert targets["loops_max_mm_200_around"]["met"]
+    assert targets["loops_max_mm_fine"]["met"]
     assert targets["self_intersecting_faces"]["frame"] == 9
     found = {(m["figure"], m["muscle"]): m for m in misses}
     assert set(found) == {
