@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.model.rotations import _cross, _transposed_times
 from pipeline.model.stack import WireframeStack
 
 
@@ -33,18 +32,6 @@ def bulge_scales(depth_ratio: np.ndarray, tendon: np.ndarray, mode: str) -> np.n
     return np.sqrt(tendon + (1.0 - tendon) * depth_ratio)
 
 
-#: Which entries of a 3x3 matrix each of its along/across blocks sums: (00,
-#: 0r, r0, rr), as (9, 4) columns.
-_BLOCK_MASKS = np.zeros((4, 3, 3))
-_BLOCK_MASKS[0, 0, 0] = _BLOCK_MASKS[1, 0, 1:] = _BLOCK_MASKS[2, 1:, 0] = _BLOCK_MASKS[3, 1:, 1:] = 1.0
-_BLOCKS = _BLOCK_MASKS.reshape(4, 9).T.copy()
-
-
-def _blocks(w: np.ndarray) -> np.ndarray:
-    """A 3x3 matrix's sums over its along/across blocks, (..., 4): 00, 0r, r0, rr."""
-    return w.reshape(w.shape[:-2] + (9,)) @ _BLOCKS
-
-
 def slab_polynomials(frames: np.ndarray, centres: np.ndarray, stack: "WireframeStack") -> np.ndarray:
     """Six times each slab's volume as a polynomial in its two slices' radial
     factors, (M, S - 1, 8) coefficients of ``1, f0, f1, f0^2, f0 f1, f1^2,
@@ -57,33 +44,21 @@ def slab_polynomials(frames: np.ndarray, centres: np.ndarray, stack: "WireframeS
     sums of :func:`~pipeline.model.slabs.ring_moments` contracted with the relative frame ``Q =
     F_k^T F_(k+1)`` and the centres' step in frame ``k``: a few small
     products per slab however many vertices a slice has, so the bulge that
-    keeps the volume is solved exactly without touching the grid.
+    keeps the volume is solved exactly without touching the grid (one
+    compiled pass over the slabs, :func:`pipeline.model.kernels.slab_polynomials`).
     """
-    q = np.swapaxes(frames[:, :-1], 2, 3) @ frames[:, 1:]
-    e = _transposed_times(frames[:, :-1], np.diff(centres, axis=1))
-    qt = np.swapaxes(q, 2, 3)
-    g = stack.ring_g
-    a00, a0r, ar0, arr = np.moveaxis(_blocks(q * stack.ring_m1), -1, 0)
-    b00, b0r, br0, brr = np.moveaxis(_blocks(qt * stack.ring_m2), -1, 0)
-    # row a of Q^T [e] (the step's cross-product matrix, transposed) is e x (column a of Q)
-    n00, n0r, nr0, nrr = np.moveaxis(_blocks(_cross(e[:, :, None], qt) * stack.ring_n), -1, 0)
-    step = _transposed_times(q, e) * g[:, 1:]
-    own = e * g[:, :-1]
-    k = np.empty(q.shape[:2] + (8,))
-    k[..., 0] = -n00
-    k[..., 1] = own[..., 1] + own[..., 2] + ar0 - n0r
-    k[..., 2] = step[..., 1] + step[..., 2] - nr0 - br0
-    k[..., 3] = own[..., 0] + a00
-    k[..., 4] = arr - nrr - brr
-    k[..., 5] = step[..., 0] - b00
-    k[..., 6] = a0r
-    k[..., 7] = -b0r
-    h = stack.cap_heights
-    k[:, 0, 1] += h[:, 0] * stack.ring_area[:, 0, 1]
-    k[:, 0, 3] += h[:, 0] * stack.ring_area[:, 0, 0]
-    k[:, -1, 2] += h[:, 1] * stack.ring_area[:, -1, 1]
-    k[:, -1, 5] += h[:, 1] * stack.ring_area[:, -1, 0]
-    return k
+    from pipeline.model import kernels
+
+    return kernels.slab_polynomials(
+        np.ascontiguousarray(frames, dtype=float),
+        np.ascontiguousarray(centres, dtype=float),
+        stack.ring_g,
+        stack.ring_m1,
+        stack.ring_m2,
+        stack.ring_n,
+        stack.ring_area,
+        stack.cap_heights,
+    )
 
 
 #: Values of the bulge at which :func:`solve_bulge` samples the cubic, and
@@ -100,7 +75,8 @@ def solve_bulge(coefficients: np.ndarray, scales: np.ndarray, shape: np.ndarray,
     The total is a cubic in ``x`` (each slab's volume is a cubic in its two
     slices' factors, :func:`slab_polynomials`): its coefficients come from
     its values at four bulges, and Newton steps from 0 find the root to
-    rounding.
+    rounding, muscle by muscle (:func:`pipeline.model.kernels.cubic_roots`),
+    so each muscle's factor is the same whichever muscles share the stack.
 
     Returns
     -------
@@ -109,19 +85,13 @@ def solve_bulge(coefficients: np.ndarray, scales: np.ndarray, shape: np.ndarray,
         Relative volume error left (above rounding only when the cubic has
         no root near the bulge).
     """
-    factors = scales[None] + _NODES[:, None, None] * shape[None]
-    f0, f1 = factors[:, :, :-1], factors[:, :, 1:]
-    mono = np.stack([f0, f1, f0 * f0, f0 * f1, f1 * f1, f0 * f0 * f1, f0 * f1 * f1])
-    values = np.einsum("jnms,msj->nm", mono, coefficients[..., 1:]) + coefficients[..., 0].sum(axis=1)
+    from pipeline.model import kernels
+
+    values = kernels.cubic_values(
+        coefficients, np.ascontiguousarray(scales, dtype=float), np.ascontiguousarray(shape, dtype=float), _NODES
+    )
     cubic = _FIT @ (values - 6.0 * target)
-    x = np.zeros(len(target))
-    for _ in range(50):
-        value = cubic[0] + x * (cubic[1] + x * (cubic[2] + x * cubic[3]))
-        slope = cubic[1] + x * (2.0 * cubic[2] + 3.0 * x * cubic[3])
-        step = value / np.where(slope == 0.0, 1.0, slope)
-        x -= step
-        if np.all(np.abs(step) <= 1e-15 * (1.0 + np.abs(x))):
-            break
+    x = kernels.cubic_roots(np.ascontiguousarray(cubic), 50)
     value = cubic[0] + x * (cubic[1] + x * (cubic[2] + x * cubic[3]))
     return x, np.abs(value / (6.0 * target))
 
@@ -129,6 +99,8 @@ def solve_bulge(coefficients: np.ndarray, scales: np.ndarray, shape: np.ndarray,
 def slab_values(coefficients: np.ndarray, factors: np.ndarray) -> np.ndarray:
     """Slab volumes (M, S - 1) of :func:`slab_polynomials` at radial factors
     (M, S)."""
-    f0, f1 = factors[:, :-1], factors[:, 1:]
-    mono = np.stack([np.ones_like(f0), f0, f1, f0 * f0, f0 * f1, f1 * f1, f0 * f0 * f1, f0 * f1 * f1], axis=-1)
-    return np.einsum("msj,msj->ms", coefficients, mono) / 6.0
+    from pipeline.model import kernels
+
+    return kernels.slab_values(
+        np.ascontiguousarray(coefficients, dtype=float), np.ascontiguousarray(factors, dtype=float)
+    )

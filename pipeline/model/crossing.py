@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from pipeline.model.rotations import _angles_between, _rodrigues, _transposed_times
+from pipeline.model.rotations import _angles_between, _rodrigues
 from pipeline.model.stack import WireframeStack
 
 #: How much further than the slices reach two consecutive slice planes must
@@ -123,20 +123,13 @@ def _crossing(
     apart by the bound). Each coordinate's largest size per slice bounds how
     far a slice reaches towards its neighbour's plane; only muscles whose
     bound comes within a slice's plane are checked vertex by vertex."""
-    step = np.diff(centres, axis=1)
-    ahead = _transposed_times(frames[:, 1:], normals[:, :-1])
-    ahead[..., 1:] *= factors[:, 1:, None]
-    behind = _transposed_times(frames[:, :-1], normals[:, 1:])
-    behind[..., 1:] *= factors[:, :-1, None]
-    gap_ahead = np.sum(step * normals[:, :-1], axis=2)
-    gap_behind = np.sum(step * normals[:, 1:], axis=2)
-    extent = stack.local_extent
-    near = (gap_ahead - np.sum(np.abs(ahead) * extent[:, 1:], axis=2) <= 0.0) | (
-        gap_behind - np.sum(np.abs(behind) * extent[:, :-1], axis=2) <= 0.0
+    from pipeline.model import kernels
+
+    return kernels.crossing_depth(
+        np.ascontiguousarray(frames, dtype=float),
+        np.ascontiguousarray(centres, dtype=float),
+        np.ascontiguousarray(normals, dtype=float),
+        np.ascontiguousarray(factors, dtype=float),
+        stack.local_extent,
+        stack.local_placed,
     )
-    depth = np.full(step.shape[:2], -np.inf)
-    for k in np.flatnonzero(near.any(axis=1)):
-        low = (ahead[k, :, None] @ stack.local[k, 1:]).min(axis=(1, 2)) + gap_ahead[k]
-        high = (behind[k, :, None] @ stack.local[k, :-1]).max(axis=(1, 2)) - gap_behind[k]
-        depth[k] = np.maximum(-low, high)
-    return depth

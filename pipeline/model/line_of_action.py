@@ -37,8 +37,9 @@ def _dense(values: np.ndarray) -> np.ndarray:
 
 def _arc_table(curve: np.ndarray) -> np.ndarray:
     """(M, N) arc length from the first sample of polylines (M, N, 3)."""
-    steps = np.linalg.norm(np.diff(curve, axis=1), axis=2)
-    return np.concatenate([np.zeros((len(curve), 1)), np.cumsum(steps, axis=1)], axis=1)
+    from pipeline.model import kernels
+
+    return kernels.arc_table(np.ascontiguousarray(curve, dtype=float))
 
 
 def hermite_basis(sigma: np.ndarray) -> np.ndarray:
@@ -124,21 +125,28 @@ def fitted_end_tangents(centres: np.ndarray, sigma: np.ndarray) -> np.ndarray:
     return out
 
 
+def _hermite_offset(
+    origins: np.ndarray, insertions: np.ndarray, t0: np.ndarray, t1: np.ndarray, basis: np.ndarray, offsets: np.ndarray
+) -> np.ndarray:
+    """:func:`hermite_curve` with its basis given (``basis`` (M, N, 4)) plus
+    ``offsets`` (M, N, 3), in one compiled pass."""
+    from pipeline.model import kernels
+
+    controls = _hermite_controls(origins, insertions, t0, t1)
+    return kernels.hermite_points(basis, controls, np.ascontiguousarray(offsets, dtype=float))
+
+
 def _along(curve: np.ndarray, arc: np.ndarray, targets: np.ndarray) -> np.ndarray:
     """Points at arc lengths ``targets`` (M, K) along polylines ``curve``
     (M, N, C) whose arc tables are ``arc`` (M, N), linear between samples
     (any trailing components, such as a curve parameter, interpolate alike)."""
-    m, n = arc.shape
-    # one search over all muscles' tables, each shifted past the one before
-    shift = (np.arange(m) * (2.0 * max(float(arc[:, -1].max()), float(np.abs(targets).max())) + 1.0))[:, None]
-    found = np.searchsorted((arc + shift).ravel(), (targets + shift).ravel(), side="right").reshape(targets.shape)
-    base = np.arange(m)[:, None] * n
-    flat = np.clip(found - base - 1, 0, n - 2) + base
-    table, points = arc.ravel(), curve.reshape(m * n, -1)
-    a0, a1 = table[flat], table[flat + 1]
-    frac = np.clip((targets - a0) / np.maximum(a1 - a0, 1e-300), 0.0, 1.0)[..., None]
-    p0 = points[flat]
-    return p0 + frac * (points[flat + 1] - p0)
+    from pipeline.model import kernels
+
+    return kernels.along(
+        np.ascontiguousarray(curve, dtype=float),
+        np.ascontiguousarray(arc, dtype=float),
+        np.ascontiguousarray(targets, dtype=float),
+    )
 
 
 def _path_curves(paths, m: int, origins: np.ndarray, insertions: np.ndarray, n: int, names) -> dict[int, np.ndarray]:

@@ -22,7 +22,6 @@ from pipeline.model.normals import _extend
 from pipeline.model.pose import _single_stack
 from pipeline.model.posed import Pose, PoseStack
 from pipeline.model.rotations import _cross
-from pipeline.model.slabs import _fan_vectors
 
 #: Muscle density, g/cm^3.
 MUSCLE_DENSITY_G_CM3 = 1.06
@@ -146,7 +145,9 @@ def _areas(ext: np.ndarray, slice_normals: np.ndarray) -> np.ndarray:
     (``sum(p_i x p_(i+1)) / 2``, whatever the apex) on the slice normal.
     ``ext`` holds component-first grids padded as
     :func:`pipeline.model.normals._extend` does."""
-    fan = _fan_vectors(ext[:, :, 1:-1, 1:-1], ext[:, :, 1:-1, 2:])
+    from pipeline.model import kernels
+
+    fan = kernels.fan_vectors(np.ascontiguousarray(ext, dtype=float))
     return 0.5 * np.einsum("mcs,msc->ms", fan, slice_normals)
 
 

@@ -34,9 +34,9 @@ from pipeline.model.crossing import TURN_SHARES, _crossing, fan_limited
 from pipeline.model.line_of_action import (
     _along,
     _arc_table,
+    _hermite_offset,
     _path_curves,
     centre_tangents,
-    hermite_curve,
     hermite_tangents,
 )
 from pipeline.model.materials import load_materials
@@ -51,7 +51,7 @@ from pipeline.model.rotations import (
     _slice_rotations,
     rotation_between,
 )
-from pipeline.model.slabs import slab_volumes
+from pipeline.model.slabs import padded_slab_volumes
 from pipeline.model.stack import WireframeStack, stack_wireframes
 from pipeline.model.wireframe import Wireframe, slice_depths
 
@@ -148,6 +148,8 @@ def pose_stack(
         Bad mode, NaN or infinite positions, origin equal to insertion,
         wrong shapes or rotations.
     """
+    from pipeline.model import kernels
+
     if mode not in MODES:
         raise MuscleBenchError(f"pose: expected mode one of {MODES}, got {mode!r}")
     m = len(stack.wireframes)
@@ -162,6 +164,7 @@ def pose_stack(
             f"pose {stack.wireframes[k].name!r}: expected finite origin and insertion, got {o[k].tolist()} "
             f"and {i[k].tolist()}"
         )
+    o, i = np.ascontiguousarray(o), np.ascontiguousarray(i)
     line = i - o
     length = np.linalg.norm(line, axis=1)
     short = length < 1e-9
@@ -195,36 +198,28 @@ def pose_stack(
 
     line_rotation = rotation_between(stack.direction, direction)
     centres_rel = positions[..., None] * direction[:, None, :] + stack.offsets @ np.swapaxes(line_rotation, 1, 2)
-    # The in-plane layout is built in ``grid``'s buffer (overwritten with the
-    # posed grid at the end): the only full-size arrays written here are the
-    # three the result keeps (each first write of a fresh page costs a fault).
     n_long, n_lat = positions.shape[1], stack.in_plane.shape[-1]
-    if out is not None and out.stack is stack:
-        ext, grid, normal_grid = out.relative, out.grid, out.normal_grid
-    else:
-        ext = np.empty((m, 3, n_long + 2, n_lat + 2))
-        grid, normal_grid = np.empty(stack.in_plane.shape), np.empty(stack.in_plane.shape)
-    np.multiply(scales[:, None, :, None], stack.in_plane, out=grid)
-    grid += stack.off_plane
-    inner = ext[:, :, 1:-1, 1:-1]
+    ext, grid, normal_grid = _buffers(stack, out, m, n_long, n_lat)
     if all(r is None for r in r_o + r_i):
         rotations = np.broadcast_to(line_rotation[:, None], (m, n_long, 3, 3))
-        np.matmul(line_rotation[:, None], np.swapaxes(grid, 1, 2), out=np.swapaxes(inner, 1, 2))
     else:
         start = np.stack([line_rotation[k] if r is None else r for k, r in enumerate(r_o)])
         end = np.stack([line_rotation[k] if r is None else r for k, r in enumerate(r_i)])
         rotations = _slice_rotations(start, end, positions / length[:, None], mode)
-        np.matmul(rotations, np.swapaxes(grid, 1, 2), out=np.swapaxes(inner, 1, 2))
-    inner += np.swapaxes(centres_rel, 1, 2)[..., None]
-    ext[:, :, 0, 1:-1] = inner[:, :, 0]
-    ext[:, :, -1, 1:-1] = inner[:, :, -1]
-    ext[:, :, :, 0] = ext[:, :, :, -2]
-    ext[:, :, :, -1] = ext[:, :, :, 1]
-    np.add(inner, o[:, :, None, None], out=grid)
+    kernels.place_thesis(
+        np.ascontiguousarray(rotations),
+        scales,
+        stack.in_plane,
+        stack.off_plane,
+        np.ascontiguousarray(centres_rel),
+        o,
+        ext,
+        grid,
+        normal_grid,
+    )
     slice_normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
-    _normals_soa(ext, out=normal_grid)
     arc = np.linalg.norm(np.diff(centres_rel, axis=1), axis=2).sum(axis=1)
-    volumes = slab_volumes(inner, centres_rel, slice_normals, stack.cap_heights)
+    volumes = padded_slab_volumes(ext, centres_rel, slice_normals, stack.cap_heights)
     poses = PoseStack(
         stack=stack,
         mode=mode,
@@ -248,6 +243,8 @@ def pose_stack(
 
 def _pose_default(stack, o, i, r_o, r_i, paths, out):
     """Default-mode posing (see :func:`pose_stack`)."""
+    from pipeline.model import kernels
+
     m, n_long, n_lat = len(stack.wireframes), stack.axial.shape[2], stack.axial.shape[3]
     names = stack.names
     rot_o, rot_i = _end_matrices(r_o), _end_matrices(r_i)
@@ -264,8 +261,7 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     turned = np.any(twist != 0.0)
     if turned:
         offsets = _rotate(sigma[..., None] * twist[:, None], offsets)
-    curve = hermite_curve(o, i, t0, t1, sigma, basis=stack.dense_basis)
-    curve += offsets
+    curve = _hermite_offset(o, i, t0, t1, stack.dense_basis, offsets)
     given = _path_curves(paths, m, o, i, sigma.shape[1], names)
     for k, c in given.items():
         curve[k] = c
@@ -298,7 +294,8 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
         base = np.broadcast_to(rot_o[:, None], (m, n_long, 3, 3))
     carried = np.einsum("msij,msj->msi", base, rest_tangents)
     rotations = rotation_between(carried.reshape(-1, 3), tangents.reshape(-1, 3)).reshape(m, n_long, 3, 3) @ base
-    depth_ratio = slice_depths(stack.arc_positions) / slice_depths(targets)
+    depths = slice_depths(targets)
+    depth_ratio = stack.arc_depths / depths
     scales = bulge_scales(depth_ratio, stack.tendon, "default")
     rotations = fan_limited(
         rotations,
@@ -354,23 +351,8 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
             + (f" (and {len(pairs) - 1} more pairs)" if len(pairs) > 1 else "")
             + " cross inside the muscle: the bend is too tight for its width"
         )
-    if out is not None and out.stack is stack:
-        ext, grid, normal_grid = out.relative, out.grid, out.normal_grid
-    else:
-        ext = np.empty((m, 3, n_long + 2, n_lat + 2))
-        grid, normal_grid = np.empty(stack.axial.shape), np.empty(stack.axial.shape)
-    inner = ext[:, :, 1:-1, 1:-1]
-    placed = np.empty((m, n_long, 3, 4))
-    placed[..., 0] = frames[..., 0]
-    np.multiply(frames[..., 1:], scales[..., None, None], out=placed[..., 1:3])
-    placed[..., 3] = centres_rel
-    np.matmul(placed, stack.local_placed, out=np.swapaxes(inner, 1, 2))
-    ext[:, :, 0, 1:-1] = inner[:, :, 0]
-    ext[:, :, -1, 1:-1] = inner[:, :, -1]
-    ext[:, :, :, 0] = ext[:, :, :, -2]
-    ext[:, :, :, -1] = ext[:, :, :, 1]
-    np.add(inner, o[:, :, None, None], out=grid)
-    _normals_soa(ext, out=normal_grid)
+    ext, grid, normal_grid = _buffers(stack, out, m, n_long, n_lat)
+    kernels.place_default(frames, scales, centres_rel, stack.local_placed, o, ext, grid, normal_grid)
     return dict(
         relative=ext,
         grid=grid,
@@ -378,13 +360,21 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
         centres=centres,
         rotations=rotations,
         positions=targets,
-        depths=slice_depths(targets),
+        depths=depths,
         scales=scales,
         slice_normals=normals,
         warnings=tuple(tuple(w) for w in warnings),
         lengths=length,
         slab_volumes=volumes,
     )
+
+
+def _buffers(stack: WireframeStack, out: PoseStack | None, m: int, n_long: int, n_lat: int):
+    """The padded relative grid, the grid and the normals a pose writes:
+    ``out``'s when it is a pose of ``stack``, else fresh."""
+    if out is not None and out.stack is stack:
+        return out.relative, out.grid, out.normal_grid
+    return np.empty((m, 3, n_long + 2, n_lat + 2)), np.empty((m, 3, n_long, n_lat)), np.empty((m, 3, n_long, n_lat))
 
 
 @lru_cache(maxsize=64)
@@ -475,5 +465,5 @@ def with_surface(poses: PoseStack, grid: np.ndarray) -> PoseStack:
         raise MuscleBenchError(f"pose: expected a grid of shape {poses.grid.shape}, got {grid.shape}")
     ext = _extend(grid - poses.origins[:, :, None, None])
     centres_rel = poses.centres - poses.origins[:, None, :]
-    volumes = slab_volumes(ext[:, :, 1:-1, 1:-1], centres_rel, poses.slice_normals, poses.stack.cap_heights)
+    volumes = padded_slab_volumes(ext, centres_rel, poses.slice_normals, poses.stack.cap_heights)
     return dataclasses.replace(poses, relative=ext, grid=grid, normal_grid=_normals_soa(ext), slab_volumes=volumes)

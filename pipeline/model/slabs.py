@@ -10,18 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pipeline.model.normals import _extend
 from pipeline.model.rotations import _cross
-
-
-def _fan_vectors(ring: np.ndarray, ring_next: np.ndarray) -> np.ndarray:
-    """``sum over l of ring_l x ring_next_l`` per slice, (M, 3, S), by
-    reductions that never store the products."""
-    out = np.empty(ring.shape[:3])
-    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        out[:, i] = np.einsum("msl,msl->ms", ring[:, j], ring_next[:, k]) - np.einsum(
-            "msl,msl->ms", ring[:, k], ring_next[:, j]
-        )
-    return out
 
 
 def slab_volumes(
@@ -31,7 +21,6 @@ def slab_volumes(
     cap_heights: np.ndarray,
     *,
     areas: bool = False,
-    nxt: np.ndarray | None = None,
 ):
     """Volume of each slab of closed muscle surfaces, (M, S - 1).
 
@@ -54,18 +43,27 @@ def slab_volumes(
     areas : bool, keyword-only
         Also return the slices' areas (M, S), their fans projected on their
         normals.
-    nxt : (M, 3, S, L) ndarray, optional, keyword-only
-        ``rel`` with every slice's vertices shifted by one (vertex ``l + 1``
-        at ``l``), when the caller has it (a padded grid's view).
     """
-    if nxt is None:
-        nxt = np.roll(rel, -1, axis=3)
-    fan = _fan_vectors(rel, nxt)
-    p00, p01, p10, p11 = rel[:, :, :-1], nxt[:, :, :-1], rel[:, :, 1:], nxt[:, :, 1:]
-    d = p01 - p10
-    side = np.zeros(p00.shape[0:1] + p00.shape[2:3])
-    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        side += np.einsum("msl,msl->ms", p00[:, i], d[:, j] * p11[:, k] - d[:, k] * p11[:, j])
+    return padded_slab_volumes(_extend(np.asarray(rel, float)), centres_rel, normals, cap_heights, areas=areas)
+
+
+def padded_slab_volumes(
+    ext: np.ndarray,
+    centres_rel: np.ndarray,
+    normals: np.ndarray,
+    cap_heights: np.ndarray,
+    *,
+    areas: bool = False,
+):
+    """:func:`slab_volumes` of grids already padded as
+    :func:`~pipeline.model.normals._extend` pads them, (M, 3, S + 2, L + 2):
+    the ring sums are taken in compiled passes over the grid
+    (:mod:`pipeline.model.kernels`)."""
+    from pipeline.model import kernels
+
+    ext = np.ascontiguousarray(ext, dtype=float)
+    fan = kernels.fan_vectors(ext)
+    side = kernels.slab_sides(ext)
     caps = np.einsum("msc,mcs->ms", centres_rel, fan)
     volumes = (side + caps[:, 1:] - caps[:, :-1]) / 6.0
     volumes[:, 0] += cap_heights[:, 0] * np.einsum("mc,mc->m", normals[:, 0], fan[:, :, 0]) / 6.0

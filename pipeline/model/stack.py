@@ -23,7 +23,7 @@ from pipeline.model.line_of_action import (
 )
 from pipeline.model.rotations import _angles_between
 from pipeline.model.slabs import crossing_slices, ring_moments, slab_volumes
-from pipeline.model.wireframe import Wireframe, placement_coefficients
+from pipeline.model.wireframe import Wireframe, placement_coefficients, slice_depths
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,7 +48,7 @@ class WireframeStack:
     slices are carried), the slices' parameters on the
     rest line (``sigma``) and the line's bow off that curve at
     :data:`~pipeline.model.line_of_action.DENSE` samples per gap (``dense_offsets``), the slices' arc
-    positions and the line's arc length, the contraction solved in arc
+    positions, the depths they own (``arc_depths``) and the line's arc length, the contraction solved in arc
     length (``arc_placement``), the end caps' heights, every slab's rest
     volume and tendon share, which slice pairs already cross at rest, the
     rest angles between consecutive slices and each slice's largest radius.
@@ -76,6 +76,7 @@ class WireframeStack:
     dense_basis: np.ndarray
     dense_offsets: np.ndarray
     arc_positions: np.ndarray
+    arc_depths: np.ndarray
     arc_length: np.ndarray
     arc_placement: np.ndarray
     cap_heights: np.ndarray
@@ -182,6 +183,7 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         dense_basis=hermite_basis(dense_sigma),
         dense_offsets=dense_offsets,
         arc_positions=arc_positions,
+        arc_depths=slice_depths(arc_positions),
         arc_length=arc[:, -1].copy(),
         arc_placement=arc_placement,
         cap_heights=cap_heights,
