@@ -131,5 +131,5 @@ def _crossing(
         np.ascontiguousarray(normals, dtype=float),
         np.ascontiguousarray(factors, dtype=float),
         stack.local_extent,
-        stack.local_placed,
+        stack.local,
     )

@@ -78,8 +78,8 @@ def place_default(frames, scales, centres, local, origins, ext, grid, normal):
         In-plane factors ``f``.
     centres : (M, S, 3) ndarray
         Slice centres relative to the origins.
-    local : (M, S, 3 or more, L) ndarray
-        Rest coordinates ``p`` in the slices' frames (rows past 3 unread).
+    local : (M, S, 3, L) ndarray
+        Rest coordinates ``p`` in the slices' frames.
     origins : (M, 3) ndarray
     """
     m_count, s_count = scales.shape
@@ -412,4 +412,78 @@ def slab_values(coefficients, factors):
             total = c[0] + c[1] * f0 + c[2] * f1 + c[3] * f0 * f0 + c[4] * f0 * f1
             total += c[5] * f1 * f1 + c[6] * f0 * f0 * f1 + c[7] * f0 * f1 * f1
             out[m, s] = total / 6.0
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def turned_onto(base, rest_tangents, tangents):
+    """``R base`` (M, S, 3, 3) with ``R`` the smallest rotation taking each
+    slice's carried tangent ``base @ rest_tangent`` onto ``tangents`` (M, S,
+    3), by :func:`pipeline.model.rotations.rotation_between`'s entrywise
+    form; and (M, S) where the two are more than 120 degrees apart, which
+    that form does not serve (the caller redoes those)."""
+    m_count, s_count = tangents.shape[0], tangents.shape[1]
+    out = np.empty((m_count, s_count, 3, 3))
+    far = np.zeros((m_count, s_count), np.bool_)
+    r = np.empty((3, 3))
+    for m in range(m_count):
+        for s in range(s_count):
+            a0 = base[m, s, 0, 0] * rest_tangents[m, s, 0] + base[m, s, 0, 1] * rest_tangents[m, s, 1]
+            a0 += base[m, s, 0, 2] * rest_tangents[m, s, 2]
+            a1 = base[m, s, 1, 0] * rest_tangents[m, s, 0] + base[m, s, 1, 1] * rest_tangents[m, s, 1]
+            a1 += base[m, s, 1, 2] * rest_tangents[m, s, 2]
+            a2 = base[m, s, 2, 0] * rest_tangents[m, s, 0] + base[m, s, 2, 1] * rest_tangents[m, s, 1]
+            a2 += base[m, s, 2, 2] * rest_tangents[m, s, 2]
+            b0, b1, b2 = tangents[m, s, 0], tangents[m, s, 1], tangents[m, s, 2]
+            v0 = a1 * b2 - a2 * b1
+            v1 = a2 * b0 - a0 * b2
+            v2 = a0 * b1 - a1 * b0
+            c = a0 * b0 + a1 * b1 + a2 * b2
+            if c < -0.5:
+                far[m, s] = True
+                continue
+            w0, w1, w2 = v0 / (1.0 + c), v1 / (1.0 + c), v2 / (1.0 + c)
+            r[0, 0], r[0, 1], r[0, 2] = w0 * v0 + c, w0 * v1 - v2, w0 * v2 + v1
+            r[1, 0], r[1, 1], r[1, 2] = w1 * v0 + v2, w1 * v1 + c, w1 * v2 - v0
+            r[2, 0], r[2, 1], r[2, 2] = w2 * v0 - v1, w2 * v1 + v0, w2 * v2 + c
+            for i in range(3):
+                for j in range(3):
+                    value = r[i, 0] * base[m, s, 0, j] + r[i, 1] * base[m, s, 1, j]
+                    out[m, s, i, j] = value + r[i, 2] * base[m, s, 2, j]
+    return out, far
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def frames_and_normals(rotations, rest_frames, rest_normals):
+    """Posed slice frames ``R F0`` (M, S, 3, 3) and normals ``R n0`` (M, S, 3)."""
+    m_count, s_count = rotations.shape[0], rotations.shape[1]
+    frames = np.empty((m_count, s_count, 3, 3))
+    normals = np.empty((m_count, s_count, 3))
+    for m in range(m_count):
+        for s in range(s_count):
+            for i in range(3):
+                r0, r1, r2 = rotations[m, s, i, 0], rotations[m, s, i, 1], rotations[m, s, i, 2]
+                for j in range(3):
+                    frames[m, s, i, j] = (
+                        r0 * rest_frames[m, s, 0, j] + r1 * rest_frames[m, s, 1, j] + r2 * rest_frames[m, s, 2, j]
+                    )
+                normals[m, s, i] = r0 * rest_normals[m, s, 0] + r1 * rest_normals[m, s, 1] + r2 * rest_normals[m, s, 2]
+    return frames, normals
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def centre_tangents(centres):
+    """Unit tangents (M, S, 3) of polylines (M, S, 3): central differences
+    inside, one-sided at the ends."""
+    m_count, s_count = centres.shape[0], centres.shape[1]
+    out = np.empty((m_count, s_count, 3))
+    for m in range(m_count):
+        for s in range(s_count):
+            lo = max(s - 1, 0)
+            hi = min(s + 1, s_count - 1)
+            dx = centres[m, hi, 0] - centres[m, lo, 0]
+            dy = centres[m, hi, 1] - centres[m, lo, 1]
+            dz = centres[m, hi, 2] - centres[m, lo, 2]
+            length = np.sqrt(dx * dx + dy * dy + dz * dz)
+            out[m, s, 0], out[m, s, 1], out[m, s, 2] = dx / length, dy / length, dz / length
     return out

@@ -19,11 +19,9 @@ MAX_HANDLE = 3.0
 def centre_tangents(centres: np.ndarray) -> np.ndarray:
     """Unit tangents (M, S, 3) of slice-centre polylines (M, S, 3): central
     differences inside, one-sided at the ends."""
-    t = np.empty_like(centres)
-    t[:, 1:-1] = centres[:, 2:] - centres[:, :-2]
-    t[:, 0] = centres[:, 1] - centres[:, 0]
-    t[:, -1] = centres[:, -1] - centres[:, -2]
-    return t / np.linalg.norm(t, axis=2, keepdims=True)
+    from pipeline.model import kernels
+
+    return kernels.centre_tangents(np.ascontiguousarray(centres, dtype=float))
 
 
 def _dense(values: np.ndarray) -> np.ndarray:

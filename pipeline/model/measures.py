@@ -172,24 +172,38 @@ def measure_stack(poses: PoseStack, *, density_g_cm3: float = MUSCLE_DENSITY_G_C
     muscle = _muscle_volumes(poses.slab_volumes, stack.rest_slab_volumes, stack.slab_tendon, poses.mode)
     volume = poses.slab_volumes.sum(axis=1)
     chord = np.linalg.norm(poses.insertions - poses.origins, axis=1)
-    vertices, caps = poses.vertices, poses.cap_points
+    # one view per muscle from iterating each array (cheaper than indexing it per field)
+    columns = zip(
+        stack.names,
+        areas,
+        poses.depths,
+        poses.slab_volumes,
+        stack.tendon,
+        volume.tolist(),
+        muscle.tolist(),
+        poses.lengths.tolist(),
+        chord.tolist(),
+        poses.centres,
+        poses.vertices,
+        poses.cap_points,
+    )
     return [
         Measures(
-            name=w.name,
-            areas=areas[m],
-            depths=poses.depths[m],
-            slab_volumes=poses.slab_volumes[m],
-            tendon=stack.tendon[m],
-            volume_mm3=float(volume[m]),
-            muscle_volume_mm3=float(muscle[m]),
-            length_mm=float(poses.lengths[m]),
-            chord_mm=float(chord[m]),
-            line_of_action=poses.centres[m],
+            name=name,
+            areas=a,
+            depths=d,
+            slab_volumes=sv,
+            tendon=t,
+            volume_mm3=v,
+            muscle_volume_mm3=mv,
+            length_mm=length,
+            chord_mm=c,
+            line_of_action=line,
             density_g_cm3=density,
-            _surface=vertices[m],
-            _caps=caps[m],
+            _surface=surface,
+            _caps=caps,
         )
-        for m, w in enumerate(stack.wireframes)
+        for name, a, d, sv, t, v, mv, length, c, line, surface, caps in columns
     ]
 
 

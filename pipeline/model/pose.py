@@ -48,6 +48,7 @@ from pipeline.model.rotations import (
     _end_rotations,
     _rodrigues,
     _rotate,
+    _rotation_between_far,
     _slice_rotations,
     rotation_between,
 )
@@ -292,8 +293,11 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
         base = _rodrigues(fractions[..., None] * twist[:, None]) @ rot_o[:, None]
     else:
         base = np.broadcast_to(rot_o[:, None], (m, n_long, 3, 3))
-    carried = np.einsum("msij,msj->msi", base, rest_tangents)
-    rotations = rotation_between(carried.reshape(-1, 3), tangents.reshape(-1, 3)).reshape(m, n_long, 3, 3) @ base
+    base = np.ascontiguousarray(base)
+    rotations, far = kernels.turned_onto(base, rest_tangents, np.ascontiguousarray(tangents))
+    if np.any(far):
+        carried = np.einsum("nij,nj->ni", base[far], rest_tangents[far])
+        rotations[far] = _rotation_between_far(carried, tangents[far]) @ base[far]
     depths = slice_depths(targets)
     depth_ratio = stack.arc_depths / depths
     scales = bulge_scales(depth_ratio, stack.tendon, "default")
@@ -312,8 +316,9 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     counts = np.full((m, len(TURN_SHARES)), np.inf)
     settled = np.zeros(m, bool)
     while True:
-        frames = rotations @ stack.rest_frames
-        normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
+        frames, normals = kernels.frames_and_normals(
+            np.ascontiguousarray(rotations), stack.rest_frames, stack.rest_normals
+        )
         shape = bulged * (1.0 - stack.tendon)
         coefficients = slab_polynomials(frames, centres_rel, stack)
         x, error = solve_bulge(coefficients, bulged, shape, stack.rest_slab_volumes.sum(axis=1))
@@ -352,7 +357,7 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
             + " cross inside the muscle: the bend is too tight for its width"
         )
     ext, grid, normal_grid = _buffers(stack, out, m, n_long, n_lat)
-    kernels.place_default(frames, scales, centres_rel, stack.local_placed, o, ext, grid, normal_grid)
+    kernels.place_default(frames, scales, centres_rel, stack.local, o, ext, grid, normal_grid)
     return dict(
         relative=ext,
         grid=grid,

@@ -129,7 +129,7 @@ class PoseStack:
     lengths: np.ndarray
     slab_volumes: np.ndarray
 
-    @property
+    @cached_property
     def cap_points(self) -> np.ndarray:
         """(M, 2, 3) apexes of the origin and insertion end caps."""
         h = self.stack.cap_heights

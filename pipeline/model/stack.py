@@ -36,8 +36,7 @@ class WireframeStack:
     along the rest line's tangent (``axial``) and across it (``radial``,
     what the fan check reaches with), each slice's rest frame (``rest_frames``,
     columns: its plane's normal, then its two in-plane axes) with every
-    vertex's coordinates in it (``local``, (M, S, 3, L); ``local_placed``
-    with a row of ones, so one matmul places a slice, centre included;
+    vertex's coordinates in it (``local``, (M, S, 3, L);
     ``local_extent``, each coordinate's largest size), the ring sums its
     slabs' volumes are made of (``ring_g``, ``ring_m1``, ``ring_m2``,
     ``ring_n``, :func:`~pipeline.model.slabs.ring_moments`; ``ring_area``, twice a slice's area as
@@ -86,7 +85,7 @@ class WireframeStack:
     rest_fan: np.ndarray
     rest_radius: np.ndarray
     rest_frames: np.ndarray
-    local_placed: np.ndarray
+    local: np.ndarray
     local_extent: np.ndarray
     ring_g: np.ndarray
     ring_m1: np.ndarray
@@ -97,11 +96,6 @@ class WireframeStack:
     @property
     def names(self) -> list[str]:
         return [w.name for w in self.wireframes]
-
-    @property
-    def local(self) -> np.ndarray:
-        """(M, S, 3, L) view: every vertex's coordinates in its slice's rest frame."""
-        return self.local_placed[:, :, :3]
 
 
 def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
@@ -193,7 +187,7 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         rest_fan=_angles_between(normals[:, :-1], normals[:, 1:]),
         rest_radius=np.linalg.norm(rel, axis=-1).max(axis=-1),
         rest_frames=rest_frames,
-        local_placed=np.concatenate([local, np.ones(local[:, :, :1].shape)], axis=2),
+        local=local,
         local_extent=np.abs(local).max(axis=-1),
         ring_g=moments["g"],
         ring_m1=moments["m1"],
