@@ -17,7 +17,7 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _pad(ext, grid, origins):
+def pad(ext, grid, origins):
     """Clamp the end slices and wrap the vertices of ``ext``'s inner block,
     and write the inner block plus ``origins`` (M, 3) into ``grid``."""
     m_count, _, s_ext, l_ext = ext.shape
@@ -64,11 +64,10 @@ def normals(ext, normal):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def place_default(frames, scales, centres, local, origins, ext, grid, normal):
+def place_default(frames, scales, centres, local, ext):
     """Default mode's surfaces: slice ``s`` of muscle ``m`` placed as ``c +
-    F diag(1, f, f) p``, written into the padded relative grids ``ext`` (M,
-    3, S + 2, L + 2), the world grids ``grid`` and their unit normals
-    ``normal`` (M, 3, S, L).
+    F diag(1, f, f) p``, written into the inner block of the padded relative
+    grids ``ext`` (M, 3, S + 2, L + 2) (then :func:`pad` them).
 
     Parameters
     ----------
@@ -80,7 +79,6 @@ def place_default(frames, scales, centres, local, origins, ext, grid, normal):
         Slice centres relative to the origins.
     local : (M, S, 3, L) ndarray
         Rest coordinates ``p`` in the slices' frames.
-    origins : (M, 3) ndarray
     """
     m_count, s_count = scales.shape
     l_count = local.shape[3]
@@ -95,12 +93,10 @@ def place_default(frames, scales, centres, local, origins, ext, grid, normal):
                 row = ext[m, c, s + 1]
                 for j in range(l_count):
                     row[j + 1] = a * local[m, s, 0, j] + b * local[m, s, 1, j] + d * local[m, s, 2, j] + e
-    _pad(ext, grid, origins)
-    normals(ext, normal)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def place_thesis(rotations, scales, in_plane, off_plane, centres, origins, ext, grid, normal):
+def place_thesis(rotations, scales, in_plane, off_plane, centres, ext):
     """Thesis mode's surfaces: slice ``s`` placed as ``c + R (f q + h)`` with
     ``q`` the in-plane layout and ``h`` the off-plane offset (M, 3, S, L),
     written as :func:`place_default` writes them."""
@@ -118,8 +114,6 @@ def place_thesis(rotations, scales, in_plane, off_plane, centres, origins, ext, 
                     q1 = f * in_plane[m, 1, s, j] + off_plane[m, 1, s, j]
                     q2 = f * in_plane[m, 2, s, j] + off_plane[m, 2, s, j]
                     row[j + 1] = r0 * q0 + r1 * q1 + r2 * q2 + e
-    _pad(ext, grid, origins)
-    normals(ext, normal)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

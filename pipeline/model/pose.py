@@ -213,11 +213,10 @@ def pose_stack(
         stack.in_plane,
         stack.off_plane,
         np.ascontiguousarray(centres_rel),
-        o,
         ext,
-        grid,
-        normal_grid,
     )
+    kernels.pad(ext, grid, o)
+    kernels.normals(ext, normal_grid)
     slice_normals = np.einsum("msij,msj->msi", rotations, stack.rest_normals)
     arc = np.linalg.norm(np.diff(centres_rel, axis=1), axis=2).sum(axis=1)
     volumes = padded_slab_volumes(ext, centres_rel, slice_normals, stack.cap_heights)
@@ -357,7 +356,9 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
             + " cross inside the muscle: the bend is too tight for its width"
         )
     ext, grid, normal_grid = _buffers(stack, out, m, n_long, n_lat)
-    kernels.place_default(frames, scales, centres_rel, stack.local, o, ext, grid, normal_grid)
+    kernels.place_default(frames, scales, centres_rel, stack.local, ext)
+    kernels.pad(ext, grid, o)
+    kernels.normals(ext, normal_grid)
     return dict(
         relative=ext,
         grid=grid,

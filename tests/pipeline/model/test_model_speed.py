@@ -101,3 +101,81 @@ def test_the_wide_gluteus_maximus_does_not_fold_when_stretched_and_warns_when_it
         p = pose(wf, wf.origin, pivot + r @ (wf.insertion - pivot), insertion_rotation=r)
         folds = self_intersecting_faces(pose_mesh(p))
         assert folds == 0 or any("gluteus maximus" in w and "cross inside" in w for w in p.warnings)
+
+
+def _padded(grid):
+    """The grid padded by hand: end slices repeated, vertices wrapped."""
+    ext = np.concatenate([grid[:, :, :1], grid, grid[:, :, -1:]], axis=2)
+    return np.concatenate([ext[..., -1:], ext, ext[..., :1]], axis=3)
+
+
+def test_compiled_placement_and_normals_are_the_formulas(stack):
+    from pipeline.model import kernels
+
+    frames, centres, factors, grid, _ = _random_pose(stack, 3)
+    m, s, _, n_lat = stack.local.shape
+    ext, world, normal = np.empty((m, 3, s + 2, n_lat + 2)), np.empty((m, 3, s, n_lat)), np.empty((m, 3, s, n_lat))
+    origins = np.array([[1.0, -2.0, 3.0]] * m)
+    kernels.place_default(frames, factors, centres, stack.local, ext)
+    kernels.pad(ext, world, origins)
+    kernels.normals(ext, normal)
+    expected = _padded(grid)
+    np.testing.assert_allclose(ext, expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(world, grid + origins[:, :, None, None], rtol=0, atol=1e-12)
+    d1 = expected[:, :, 2:, 2:] - expected[:, :, :-2, :-2]
+    d2 = expected[:, :, :-2, 2:] - expected[:, :, 2:, :-2]
+    cross = np.cross(d2, d1, axis=1)
+    np.testing.assert_allclose(normal, cross / np.linalg.norm(cross, axis=1, keepdims=True), rtol=0, atol=1e-12)
+
+
+def test_compiled_line_of_action_is_linear_interpolation_along_the_arc():
+    from pipeline.model.line_of_action import _along, _arc_table
+
+    rng = np.random.default_rng(4)
+    curve = np.cumsum(rng.normal(size=(3, 25, 3)), axis=1)
+    arc = _arc_table(curve)
+    steps = np.linalg.norm(np.diff(curve, axis=1), axis=2)
+    np.testing.assert_allclose(arc[:, 1:], np.cumsum(steps, axis=1), rtol=1e-14)
+    targets = np.sort(rng.uniform(-1.0, arc[:, -1:] + 1.0, size=(3, 9)), axis=1)
+    points = _along(curve, arc, targets)
+    for k in range(3):
+        for c in range(3):
+            np.testing.assert_allclose(points[k, :, c], np.interp(targets[k], arc[k], curve[k, :, c]), atol=1e-12)
+
+
+def test_crossing_depth_is_how_far_slices_reach_past_their_neighbours_planes(stack):
+    from pipeline.model.crossing import _crossing
+
+    frames, centres, factors, grid, normals = _random_pose(stack, 5)
+    depth = _crossing(frames, centres, normals, factors, stack)
+    rel = np.moveaxis(grid, 1, -1)
+    ahead = np.einsum("msli,msi->msl", rel[:, 1:] - centres[:, :-1, None], normals[:, :-1]).min(axis=2)
+    behind = np.einsum("msli,msi->msl", rel[:, :-1] - centres[:, 1:, None], normals[:, 1:]).max(axis=2)
+    checked = np.isfinite(depth)
+    assert checked.any() and (np.maximum(-ahead, behind)[checked] >= 0).any()
+    np.testing.assert_allclose(depth[checked], np.maximum(-ahead, behind)[checked], atol=1e-9)
+    # pairs skipped by the bound are apart
+    assert np.all(np.maximum(-ahead, behind)[~checked] < 0)
+
+
+def test_a_muscle_poses_the_same_alone_as_in_a_stack():
+    """Stacking is only a speed-up: each muscle's pose, scales and slab
+    volumes do not depend on the muscles posed with it."""
+    from pipeline.model.pose import pose_stack
+
+    wfs = [build_wireframe(m, lat=16, long=14) for m in make_synthetic_library(5, seed=3)]
+    both = stack_wireframes(wfs)
+    rotation = Rotation.from_rotvec([0.0, 0.0, 0.6]).as_matrix()
+    origins = np.array([w.origin for w in wfs])
+    insertions = np.array([w.origin + rotation @ (0.8 * (w.insertion - w.origin)) for w in wfs])
+    turns = [rotation if k % 2 else None for k in range(5)]
+    together = pose_stack(both, origins, insertions, insertion_rotations=turns)
+    assert not any(together.warnings)
+    for k, wf in enumerate(wfs):
+        alone = pose_stack(
+            stack_wireframes([wf]), origins[k : k + 1], insertions[k : k + 1], insertion_rotations=[turns[k]]
+        )
+        np.testing.assert_allclose(alone.grid[0], together.grid[k], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(alone.normal_grid[0], together.normal_grid[k], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(alone.slab_volumes[0], together.slab_volumes[k], rtol=1e-12)
+        np.testing.assert_allclose(alone.scales[0], together.scales[k], rtol=1e-12)
