@@ -481,3 +481,104 @@ def centre_tangents(centres):
             length = np.sqrt(dx * dx + dy * dy + dz * dz)
             out[m, s, 0], out[m, s, 1], out[m, s, 2] = dx / length, dy / length, dz / length
     return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def rotate_shared(fractions, rotvecs, vectors):
+    """Vectors (M, N, 3) each turned by ``fractions`` (M, N) of its muscle's
+    rotation vector (M, 3), by Rodrigues' formula (as
+    :func:`pipeline.model.rotations._rotate` of ``fractions * rotvecs``)."""
+    m_count, n_count = fractions.shape
+    out = np.empty((m_count, n_count, 3))
+    for m in range(m_count):
+        for n in range(n_count):
+            f = fractions[m, n]
+            r0, r1, r2 = f * rotvecs[m, 0], f * rotvecs[m, 1], f * rotvecs[m, 2]
+            angle = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+            if angle > 1e-15:
+                k0, k1, k2 = r0 / angle, r1 / angle, r2 / angle
+            else:
+                k0 = k1 = k2 = 0.0
+            c, s = np.cos(angle), np.sin(angle)
+            v0, v1, v2 = vectors[m, n, 0], vectors[m, n, 1], vectors[m, n, 2]
+            along = (k0 * v0 + k1 * v1 + k2 * v2) * (1.0 - c)
+            out[m, n, 0] = v0 * c + (k1 * v2 - k2 * v1) * s + k0 * along
+            out[m, n, 1] = v1 * c + (k2 * v0 - k0 * v2) * s + k1 * along
+            out[m, n, 2] = v2 * c + (k0 * v1 - k1 * v0) * s + k2 * along
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def shared_rotations(fractions, rotvecs, after):
+    """``R(f w) A`` (M, S, 3, 3): the rotation of ``fractions`` (M, S) of each
+    muscle's rotation vector ``w`` (M, 3) (Rodrigues, as
+    :func:`pipeline.model.rotations._rodrigues`) times its matrix ``after``
+    (M, 3, 3)."""
+    m_count, s_count = fractions.shape
+    out = np.empty((m_count, s_count, 3, 3))
+    kx = np.zeros((3, 3))
+    r = np.empty((3, 3))
+    for m in range(m_count):
+        for s in range(s_count):
+            f = fractions[m, s]
+            r0, r1, r2 = f * rotvecs[m, 0], f * rotvecs[m, 1], f * rotvecs[m, 2]
+            angle = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+            if angle > 1e-15:
+                k0, k1, k2 = r0 / angle, r1 / angle, r2 / angle
+            else:
+                k0 = k1 = k2 = 0.0
+            kx[0, 1], kx[0, 2] = -k2, k1
+            kx[1, 0], kx[1, 2] = k2, -k0
+            kx[2, 0], kx[2, 1] = -k1, k0
+            sn, cs = np.sin(angle), 1.0 - np.cos(angle)
+            for i in range(3):
+                for j in range(3):
+                    square = kx[i, 0] * kx[0, j] + kx[i, 1] * kx[1, j] + kx[i, 2] * kx[2, j]
+                    r[i, j] = (1.0 if i == j else 0.0) + sn * kx[i, j] + cs * square
+            for i in range(3):
+                for j in range(3):
+                    value = r[i, 0] * after[m, 0, j] + r[i, 1] * after[m, 1, j]
+                    out[m, s, i, j] = value + r[i, 2] * after[m, 2, j]
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def rotation_vectors(matrices):
+    """Rotation vectors (N, 3) of rotation matrices (N, 3, 3), through the
+    unit quaternion taken from the largest of the trace and the diagonal (as
+    :meth:`scipy.spatial.transform.Rotation.from_matrix` and ``as_rotvec``)."""
+    n_count = matrices.shape[0]
+    out = np.empty((n_count, 3))
+    q = np.empty(4)
+    for n in range(n_count):
+        a = matrices[n]
+        trace = a[0, 0] + a[1, 1] + a[2, 2]
+        choice = 3
+        best = trace
+        for i in range(3):
+            if a[i, i] > best:
+                best, choice = a[i, i], i
+        if choice == 3:
+            q[0] = a[2, 1] - a[1, 2]
+            q[1] = a[0, 2] - a[2, 0]
+            q[2] = a[1, 0] - a[0, 1]
+            q[3] = 1.0 + trace
+        else:
+            i = choice
+            j = (i + 1) % 3
+            k = (j + 1) % 3
+            q[i] = 1.0 - trace + 2.0 * a[i, i]
+            q[j] = a[j, i] + a[i, j]
+            q[k] = a[k, i] + a[i, k]
+            q[3] = a[k, j] - a[j, k]
+        norm = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        sign = -1.0 if q[3] < 0.0 else 1.0
+        x, y, z, w = sign * q[0] / norm, sign * q[1] / norm, sign * q[2] / norm, sign * q[3] / norm
+        angle = 2.0 * np.arctan2(np.sqrt(x * x + y * y + z * z), w)
+        if angle <= 1e-3:
+            angle2 = angle * angle
+            scale = 2.0 + angle2 / 12.0 + 7.0 * angle2 * angle2 / 2880.0
+        else:
+            scale = angle / np.sin(angle / 2.0)
+        out[n, 0], out[n, 1], out[n, 2] = scale * x, scale * y, scale * z
+    return out

@@ -25,7 +25,6 @@ from functools import lru_cache
 from typing import Sequence
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from pipeline.errors import MuscleBenchError
 from pipeline.io.points import Plane, PointsMuscle
@@ -47,7 +46,6 @@ from pipeline.model.rotations import (
     _end_matrices,
     _end_rotations,
     _rodrigues,
-    _rotate,
     _rotation_between_far,
     _slice_rotations,
     rotation_between,
@@ -253,14 +251,14 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
     if all(r is None for r in r_o + r_i):
         twist = np.zeros((m, 3))
     else:
-        twist = Rotation.from_matrix(rot_i @ np.swapaxes(rot_o, 1, 2)).as_rotvec()
+        twist = kernels.rotation_vectors(np.ascontiguousarray(rot_i @ np.swapaxes(rot_o, 1, 2)))
     sigma = stack.dense_sigma
     offsets = stack.dense_offsets
     if any(r is not None for r in r_o):
         offsets = np.einsum("mij,mnj->mni", rot_o, offsets)
     turned = np.any(twist != 0.0)
     if turned:
-        offsets = _rotate(sigma[..., None] * twist[:, None], offsets)
+        offsets = kernels.rotate_shared(sigma, twist, np.ascontiguousarray(offsets))
     curve = _hermite_offset(o, i, t0, t1, stack.dense_basis, offsets)
     given = _path_curves(paths, m, o, i, sigma.shape[1], names)
     for k, c in given.items():
@@ -289,7 +287,7 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
         rest_tangents[k] = stack.rest_tangents[k]
     fractions = targets / length[:, None]
     if turned:
-        base = _rodrigues(fractions[..., None] * twist[:, None]) @ rot_o[:, None]
+        base = kernels.shared_rotations(fractions, twist, np.ascontiguousarray(rot_o))
     else:
         base = np.broadcast_to(rot_o[:, None], (m, n_long, 3, 3))
     base = np.ascontiguousarray(base)
@@ -341,7 +339,7 @@ def _pose_default(stack, o, i, r_o, r_i, paths, out):
         # rotations towards the line's tangent, as a wide muscle must
         if steer is None:
             rotations = np.array(rotations)
-            steer = Rotation.from_matrix((rotations @ np.swapaxes(base, 2, 3)).reshape(-1, 3, 3)).as_rotvec()
+            steer = kernels.rotation_vectors((rotations @ np.swapaxes(base, 2, 3)).reshape(-1, 3, 3))
             steer = steer.reshape(m, n_long, 3)
         share = np.array(TURN_SHARES)[level[change]]
         rotations[change] = _rodrigues(share[:, None, None] * steer[change]) @ base[change]

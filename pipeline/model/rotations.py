@@ -112,20 +112,20 @@ def _transposed_times(frames: np.ndarray, v: np.ndarray) -> np.ndarray:
     return (v[..., None, :] @ frames)[..., 0, :]
 
 
-def _as_matrix(rotation, what: str) -> np.ndarray | None:
+def _as_array(rotation, what: str) -> np.ndarray | None:
     if rotation is None:
         return None
     if isinstance(rotation, Rotation):
         return rotation.as_matrix()
     m = np.asarray(rotation, float)
-    if m.shape != (3, 3) or not np.all(np.isfinite(m)):
+    if m.shape != (3, 3):
         raise MuscleBenchError(f"pose: expected {what} a finite 3x3 rotation matrix, got shape {m.shape}")
-    if np.abs(m @ m.T - np.eye(3)).max() > 1e-6 or np.linalg.det(m) < 0:
-        raise MuscleBenchError(f"pose: expected {what} a rotation (orthonormal, det +1), got {m.tolist()}")
     return m
 
 
 def _end_rotations(values, m: int, what: str) -> list[np.ndarray | None]:
+    """``m`` end rotations as 3x3 matrices (or None), checked all at once:
+    finite, orthonormal, det +1."""
     if values is None:
         return [None] * m
     if (
@@ -137,7 +137,20 @@ def _end_rotations(values, m: int, what: str) -> list[np.ndarray | None]:
     values = list(values)
     if len(values) != m:
         raise MuscleBenchError(f"pose: expected {m} {what}s, got {len(values)}")
-    return [_as_matrix(v, what) for v in values]
+    matrices = [_as_array(v, what) for v in values]
+    given = [r for r in matrices if r is not None]
+    if given:
+        stacked = np.stack(given)
+        finite = np.isfinite(stacked).all(axis=(1, 2))
+        if not finite.all():
+            bad = stacked[int(np.argmin(finite))]
+            raise MuscleBenchError(f"pose: expected {what} a finite 3x3 rotation matrix, got {bad.tolist()}")
+        error = np.abs(stacked @ np.swapaxes(stacked, 1, 2) - np.eye(3)).max(axis=(1, 2))
+        wrong = (error > 1e-6) | (np.linalg.det(stacked) < 0)
+        if wrong.any():
+            bad = stacked[int(np.argmax(wrong))]
+            raise MuscleBenchError(f"pose: expected {what} a rotation (orthonormal, det +1), got {bad.tolist()}")
+    return matrices
 
 
 _IDENTITY = np.eye(3)

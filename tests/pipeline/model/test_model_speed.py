@@ -179,3 +179,28 @@ def test_a_muscle_poses_the_same_alone_as_in_a_stack():
         np.testing.assert_allclose(alone.normal_grid[0], together.normal_grid[k], rtol=0, atol=1e-9)
         np.testing.assert_allclose(alone.slab_volumes[0], together.slab_volumes[k], rtol=1e-12)
         np.testing.assert_allclose(alone.scales[0], together.scales[k], rtol=1e-12)
+
+
+def test_compiled_rotations_are_scipys_and_rodrigues():
+    from pipeline.model import kernels
+    from pipeline.model.rotations import _rodrigues, _rotate
+
+    turns = Rotation.from_rotvec([[np.pi - 1e-9, 0.0, 0.0], [1e-5, 2e-5, 0.0], [0.0, 0.0, 0.0], [0.3, -2.0, 1.0]])
+    matrices = np.concatenate([turns.as_matrix(), Rotation.random(50, random_state=1).as_matrix()])
+    np.testing.assert_allclose(
+        kernels.rotation_vectors(matrices), Rotation.from_matrix(matrices).as_rotvec(), rtol=0, atol=1e-12
+    )
+    rng = np.random.default_rng(2)
+    fractions, rotvecs = rng.uniform(0.0, 1.0, (4, 6)), rng.normal(size=(4, 3))
+    fractions[0] = 0.0
+    vectors, after = rng.normal(size=(4, 6, 3)), Rotation.random(4, random_state=3).as_matrix()
+    np.testing.assert_allclose(
+        kernels.rotate_shared(fractions, rotvecs, vectors),
+        _rotate(fractions[..., None] * rotvecs[:, None], vectors),
+        atol=1e-14,
+    )
+    np.testing.assert_allclose(
+        kernels.shared_rotations(fractions, rotvecs, after),
+        _rodrigues(fractions[..., None] * rotvecs[:, None]) @ after[:, None],
+        atol=1e-14,
+    )
