@@ -23,7 +23,7 @@ from pipeline.model.line_of_action import (
 )
 from pipeline.model.rotations import _angles_between
 from pipeline.model.slabs import crossing_slices, ring_moments, slab_volumes
-from pipeline.model.wireframe import Wireframe, placement_coefficients
+from pipeline.model.wireframe import Wireframe, placement_coefficients, slice_depths
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,8 +36,7 @@ class WireframeStack:
     along the rest line's tangent (``axial``) and across it (``radial``,
     what the fan check reaches with), each slice's rest frame (``rest_frames``,
     columns: its plane's normal, then its two in-plane axes) with every
-    vertex's coordinates in it (``local``, (M, S, 3, L); ``local_placed``
-    with a row of ones, so one matmul places a slice, centre included;
+    vertex's coordinates in it (``local``, (M, S, 3, L);
     ``local_extent``, each coordinate's largest size), the ring sums its
     slabs' volumes are made of (``ring_g``, ``ring_m1``, ``ring_m2``,
     ``ring_n``, :func:`~pipeline.model.slabs.ring_moments`; ``ring_area``, twice a slice's area as
@@ -48,7 +47,7 @@ class WireframeStack:
     slices are carried), the slices' parameters on the
     rest line (``sigma``) and the line's bow off that curve at
     :data:`~pipeline.model.line_of_action.DENSE` samples per gap (``dense_offsets``), the slices' arc
-    positions and the line's arc length, the contraction solved in arc
+    positions, the depths they own (``arc_depths``) and the line's arc length, the contraction solved in arc
     length (``arc_placement``), the end caps' heights, every slab's rest
     volume and tendon share, which slice pairs already cross at rest, the
     rest angles between consecutive slices and each slice's largest radius.
@@ -76,6 +75,7 @@ class WireframeStack:
     dense_basis: np.ndarray
     dense_offsets: np.ndarray
     arc_positions: np.ndarray
+    arc_depths: np.ndarray
     arc_length: np.ndarray
     arc_placement: np.ndarray
     cap_heights: np.ndarray
@@ -85,7 +85,7 @@ class WireframeStack:
     rest_fan: np.ndarray
     rest_radius: np.ndarray
     rest_frames: np.ndarray
-    local_placed: np.ndarray
+    local: np.ndarray
     local_extent: np.ndarray
     ring_g: np.ndarray
     ring_m1: np.ndarray
@@ -96,11 +96,6 @@ class WireframeStack:
     @property
     def names(self) -> list[str]:
         return [w.name for w in self.wireframes]
-
-    @property
-    def local(self) -> np.ndarray:
-        """(M, S, 3, L) view: every vertex's coordinates in its slice's rest frame."""
-        return self.local_placed[:, :, :3]
 
 
 def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
@@ -182,6 +177,7 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         dense_basis=hermite_basis(dense_sigma),
         dense_offsets=dense_offsets,
         arc_positions=arc_positions,
+        arc_depths=slice_depths(arc_positions),
         arc_length=arc[:, -1].copy(),
         arc_placement=arc_placement,
         cap_heights=cap_heights,
@@ -191,7 +187,7 @@ def stack_wireframes(wireframes: Sequence[Wireframe]) -> WireframeStack:
         rest_fan=_angles_between(normals[:, :-1], normals[:, 1:]),
         rest_radius=np.linalg.norm(rel, axis=-1).max(axis=-1),
         rest_frames=rest_frames,
-        local_placed=np.concatenate([local, np.ones(local[:, :, :1].shape)], axis=2),
+        local=local,
         local_extent=np.abs(local).max(axis=-1),
         ring_g=moments["g"],
         ring_m1=moments["m1"],
