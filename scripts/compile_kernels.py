@@ -1,9 +1,12 @@
 """Compile the muscle model's numba kernels once, into their on-disk cache.
 
 ``make`` runs this after installing, so the first pose in the workbench, the
-CLI or a test loads the compiled loops instead of compiling them. It poses a
-small synthetic muscle through each branch that calls a kernel: both modes,
-end rotations, a given path, a bend tight enough to cross, and measures it.
+CLI or a test loads the compiled loops instead of compiling them. It plays
+two small synthetic muscles through the timeline's scene over the fidelity
+benchmark's trajectories in both modes (stretch, flexes, patch rotations,
+twist, keyframes), and poses them directly with end rotations, a bend tight
+enough to cross and a given path: every branch that calls a kernel, with the
+arrays each call gets (numba compiles once per kind of array).
 """
 
 from __future__ import annotations
@@ -13,15 +16,24 @@ import time
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from pipeline.model.measures import measure
+from app.bench.fidelity import fidelity_trajectories
+from pipeline.model.measures import measure, measure_stack
 from pipeline.model.pose import pose
 from pipeline.model.synthetic_library import make_oblique_muscle, make_synthetic_library
 from pipeline.model.wireframe import build_wireframe
+from pipeline.playback.scene import PlaybackParams, Scene
 
 
 def main() -> None:
     start = time.perf_counter()
-    for muscle in (make_synthetic_library(1)[0], make_oblique_muscle()):
+    for muscle in (make_synthetic_library(2)[1], make_oblique_muscle()):
+        for mode in ("default", "thesis"):
+            scene = Scene([muscle], params=PlaybackParams(lat=12, long=10, mode=mode, frames=3))
+            wf = scene.wireframe(muscle.name)
+            for trajectory in fidelity_trajectories(wf.origin, wf.insertion).values():
+                scene.set_trajectory(trajectory)
+                for i in range(3):
+                    measure_stack(scene.frame(i).poses)
         wf = build_wireframe(muscle, lat=12, long=10)
         line = wf.insertion - wf.origin
         axis = np.cross(line, np.eye(3)[np.argmin(np.abs(line))])

@@ -484,6 +484,17 @@ def centre_tangents(centres):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _axis_angle(fraction, rotvec):
+    """Angle and unit axis of ``fraction`` times the rotation vector
+    ``rotvec`` (3,); a zero axis for no turn."""
+    r0, r1, r2 = fraction * rotvec[0], fraction * rotvec[1], fraction * rotvec[2]
+    angle = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+    if angle > 1e-15:
+        return angle, r0 / angle, r1 / angle, r2 / angle
+    return angle, 0.0, 0.0, 0.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def rotate_shared(fractions, rotvecs, vectors):
     """Vectors (M, N, 3) each turned by ``fractions`` (M, N) of its muscle's
     rotation vector (M, 3), by Rodrigues' formula (as
@@ -492,13 +503,7 @@ def rotate_shared(fractions, rotvecs, vectors):
     out = np.empty((m_count, n_count, 3))
     for m in range(m_count):
         for n in range(n_count):
-            f = fractions[m, n]
-            r0, r1, r2 = f * rotvecs[m, 0], f * rotvecs[m, 1], f * rotvecs[m, 2]
-            angle = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-            if angle > 1e-15:
-                k0, k1, k2 = r0 / angle, r1 / angle, r2 / angle
-            else:
-                k0 = k1 = k2 = 0.0
+            angle, k0, k1, k2 = _axis_angle(fractions[m, n], rotvecs[m])
             c, s = np.cos(angle), np.sin(angle)
             v0, v1, v2 = vectors[m, n, 0], vectors[m, n, 1], vectors[m, n, 2]
             along = (k0 * v0 + k1 * v1 + k2 * v2) * (1.0 - c)
@@ -520,13 +525,7 @@ def shared_rotations(fractions, rotvecs, after):
     r = np.empty((3, 3))
     for m in range(m_count):
         for s in range(s_count):
-            f = fractions[m, s]
-            r0, r1, r2 = f * rotvecs[m, 0], f * rotvecs[m, 1], f * rotvecs[m, 2]
-            angle = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-            if angle > 1e-15:
-                k0, k1, k2 = r0 / angle, r1 / angle, r2 / angle
-            else:
-                k0 = k1 = k2 = 0.0
+            angle, k0, k1, k2 = _axis_angle(fractions[m, s], rotvecs[m])
             kx[0, 1], kx[0, 2] = -k2, k1
             kx[1, 0], kx[1, 2] = k2, -k0
             kx[2, 0], kx[2, 1] = -k1, k0
