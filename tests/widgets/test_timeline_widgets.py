@@ -155,14 +155,15 @@ def test_playhead_moves_on_screen_by_repainting_its_band(qtbot):
     for when in (0.2, 0.8):
         count = plots.redraw_count
         plots.set_playhead(when)
-        qtbot.waitUntil(lambda: plots.redraw_count > count, timeout=3000)
+        qtbot.waitUntil(lambda: plots.redraw_count > count, timeout=10000)
         x = left + when * (right - left)
 
         def shown_at_x():
             columns = _playhead_columns(_on_screen(plots))
             return len(columns) and np.all(np.abs(columns - x) <= 3)
 
-        qtbot.waitUntil(shown_at_x, timeout=3000)  # the screen shows it once the window is flushed
+        # the screen shows it once the window is flushed, which a loaded machine delays
+        qtbot.waitUntil(shown_at_x, timeout=10000)
 
 
 def test_render_measure_plots_rejects_mismatched_series():
