@@ -9,7 +9,9 @@ sweeps one complete :func:`pipeline.slicing.auto.auto_slice` costs.
 ``python -m app.bench.slice phantom [--planes N] [--resolution MM] [--study DIR]
 [--principal] [--json]`` prints the accuracy table of :func:`phantom_table`:
 per phantom muscle, the slice areas against the true cross-sections, the posed
-rest model's volume against the true volume, the centroid-to-offset distances
+rest model's volume against the true volume (and against it with the holes
+through the slices filled: the phantom's vessels tunnel through some muscles,
+and a plane of a ``.points`` file holds one loop), the centroid-to-offset distances
 and the refinements. The muscles are sliced with ``axis=(0, 0, 1)`` (they run
 along the arm), or from their principal axis with ``--principal``. It takes
 about two minutes: the exact surfaces have 90,000 to 410,000 triangles.
@@ -158,6 +160,17 @@ def boundary_mean(points: np.ndarray) -> np.ndarray:
     return (0.5 * (points + nxt) * length[:, None]).sum(axis=0) / length.sum()
 
 
+def hole_area_mm2(loop_areas_mm2) -> float:
+    """Area of the loops a plane cuts that run against its largest loop:
+    holes through the section (a vessel's tunnel through a muscle), which a
+    slice of one loop (what a ``.points`` plane holds) fills."""
+    areas = np.asarray(loop_areas_mm2, float)
+    if len(areas) < 2:
+        return 0.0
+    outer = np.sign(areas[np.argmax(np.abs(areas))])
+    return float(np.abs(areas[np.sign(areas) == -outer]).sum())
+
+
 def slicing_accuracy(
     surface: pv.PolyData,
     centreline: np.ndarray,
@@ -182,8 +195,11 @@ def slicing_accuracy(
         ``max_area_error_pct`` (largest magnitude), ``volume_error_pct`` (the
         closed surface of the rest pose of the wireframe built from the
         slices, ``lat`` x ``long``, against ``volume_mm3``),
-        ``mesh_volume_error_pct`` (the surface itself against it), the
-        centroid-to-offset distances (mm) of the convex slices and of all,
+        ``mesh_volume_error_pct`` (the surface itself against it),
+        ``hole_volume_mm3`` (the holes through the slices,
+        :func:`hole_area_mm2`, by trapezoids between the slice centroids:
+        what the filled slices add) and ``filled_volume_error_pct`` (the rest
+        model against ``volume_mm3`` plus it), the centroid-to-offset distances (mm) of the convex slices and of all,
         ``iterations``, ``converged``, ``seconds`` (auto-slicing only).
     """
     from pipeline.model.measures import measure
@@ -202,6 +218,9 @@ def slicing_accuracy(
     convex = np.array([is_convex(s.points, s.normal, s.area_mm2, tol=convex_tol) for s in result.slices])
     wireframe = build_wireframe(result.to_muscle(name), lat=lat, long=long)
     model_volume = measure(pose(wireframe, wireframe.origin, wireframe.insertion)).volume_mm3
+    holes = np.array([hole_area_mm2(s.loop_areas_mm2) for s in result.slices])
+    gaps = np.linalg.norm(np.diff(centroids, axis=0), axis=1)
+    hole_mm3 = float(np.sum(0.5 * (holes[1:] + holes[:-1]) * gaps))
     return {
         "muscle": name,
         "triangles": int(surface.n_cells),
@@ -209,6 +228,8 @@ def slicing_accuracy(
         "area_errors_pct": [round(float(e), 2) for e in errors],
         "max_area_error_pct": round(float(np.abs(errors).max()), 2),
         "volume_error_pct": round(100.0 * (model_volume / volume_mm3 - 1.0), 2),
+        "hole_volume_mm3": round(hole_mm3, 1),
+        "filled_volume_error_pct": round(100.0 * (model_volume / (volume_mm3 + hole_mm3) - 1.0), 2),
         "mesh_volume_error_pct": round(
             100.0 * (float(pv.PolyData(surface.points, faces=surface.faces).volume) / volume_mm3 - 1.0), 2
         ),
@@ -250,7 +271,7 @@ def phantom_table(
 
 def _print_table(rows: list[dict]) -> None:
     print(
-        f"{'muscle':18s} {'tris':>7s} {'area err max %':>14s} {'volume err %':>12s} "
+        f"{'muscle':18s} {'tris':>7s} {'area err max %':>14s} {'volume err %':>12s} {'filled err %':>12s} "
         f"{'convex':>6s} {'offset convex mm':>16s} {'boundary convex mm':>18s} {'offset all mm':>13s} "
         f"{'iter':>4s} {'conv':>5s} {'s':>6s}"
     )
@@ -259,6 +280,7 @@ def _print_table(rows: list[dict]) -> None:
         boundary = "-" if r["max_boundary_offset_convex_mm"] is None else f"{r['max_boundary_offset_convex_mm']:.3f}"
         print(
             f"{r['muscle']:18s} {r['triangles']:7d} {r['max_area_error_pct']:14.2f} {r['volume_error_pct']:12.2f} "
+            f"{r['filled_volume_error_pct']:12.2f} "
             f"{r['convex_slices']:6d} {convex:>16s} {boundary:>18s} {r['max_offset_mm']:13.3f} {r['iterations']:4d} "
             f"{str(r['converged']):>5s} {r['seconds']:6.2f}"
         )

@@ -303,7 +303,10 @@ def cut_plane(
             if len(loop) >= 3 and points_in_poly(lp[None, :], (loop - origin) @ frame[:2].T)[0]
         ]
         if inside:
-            chosen = min(inside, key=lambda i: abs(signed[i]))
+            # a loop turning against the largest one is a hole through the
+            # section: a line passing through a hole lies in the loop around it
+            solid = [i for i in inside if np.sign(signed[i]) == np.sign(signed[chosen])] or inside
+            chosen = min(solid, key=lambda i: abs(signed[i]))
         else:
             warnings.append(f"the line of action passes through none of the {len(loops)} loops; kept the largest")
     if len(loops) > 1:
@@ -346,7 +349,10 @@ def slice_mesh(
         A point of the plane and its normal (any length but zero).
     line_point : (3,) array_like, optional, keyword-only
         A point of the line of action; the loop that contains its projection
-        on the plane is kept (the innermost if nested).
+        on the plane is kept (the innermost if nested; a hole through the
+        section, a loop turning against the largest, is never kept: a line
+        through a hole keeps the loop around it, and the slice is that loop
+        filled, as a ``.points`` plane holds one loop).
     size : float, keyword-only
         Scale of the matrix rows (the plane widget's size), default 1.
     in_plane_axis : (3,) array_like, optional, keyword-only

@@ -70,8 +70,17 @@ def test_torus_across_its_axis_gives_an_annulus(torus):
     assert outer == pytest.approx(np.pi * 16, rel=2e-3)
     assert hole == pytest.approx(-np.pi * 4, rel=2e-3)  # the hole runs the other way
     assert s.area_mm2 == pytest.approx(np.pi * 16, rel=2e-3)
+    # a line through the hole keeps the loop around it, not the hole
     ring = slice_mesh(torus, (0, 0, 0), (0, 0, 1), line_point=(0.0, 0.0, 0.0))
-    assert ring.area_mm2 == pytest.approx(np.pi * 4, rel=2e-3)  # the innermost loop around the point
+    assert ring.area_mm2 == pytest.approx(np.pi * 16, rel=2e-3)
+    assert any("2 loops" in w for w in ring.warnings)
+    # a ball in a hollow ball: the innermost loop that is not a hole
+    sphere = pv.Sphere(radius=1.0, theta_resolution=96, phi_resolution=96)
+    nested = (sphere.scale(10.0) + sphere.scale(6.0).flip_faces() + sphere.scale(3.0)).clean()
+    ball = slice_mesh(nested, (0, 0, 0), (0, 0, 1), line_point=(0.5, 0.0, 0.0))
+    assert ball.n_loops == 3 and ball.area_mm2 == pytest.approx(np.pi * 9, rel=2e-3)
+    shell = slice_mesh(nested, (0, 0, 0), (0, 0, 1), line_point=(4.5, 0.0, 0.0))
+    assert shell.area_mm2 == pytest.approx(np.pi * 100, rel=2e-3)
 
 
 def test_tessellated_centroid_is_the_area_centroid_not_the_mean():
