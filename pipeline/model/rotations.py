@@ -107,11 +107,6 @@ def _angles_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.arctan2(np.linalg.norm(_cross(a, b), axis=-1), np.sum(a * b, axis=-1))
 
 
-def _transposed_times(frames: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``F^T v`` for stacks of 3x3 matrices (..., 3, 3) and vectors (..., 3)."""
-    return (v[..., None, :] @ frames)[..., 0, :]
-
-
 def _as_array(rotation, what: str) -> np.ndarray | None:
     if rotation is None:
         return None
