@@ -19,9 +19,7 @@ def slab_volumes(
     centres_rel: np.ndarray,
     normals: np.ndarray,
     cap_heights: np.ndarray,
-    *,
-    areas: bool = False,
-):
+) -> np.ndarray:
     """Volume of each slab of closed muscle surfaces, (M, S - 1).
 
     Slab ``k`` is bounded by the strip of quads between slices ``k`` and
@@ -40,11 +38,8 @@ def slab_volumes(
     normals : (M, S, 3) ndarray
         Unit slice normals towards the insertion.
     cap_heights : (M, 2) ndarray
-    areas : bool, keyword-only
-        Also return the slices' areas (M, S), their fans projected on their
-        normals.
     """
-    return padded_slab_volumes(_extend(np.asarray(rel, float)), centres_rel, normals, cap_heights, areas=areas)
+    return padded_slab_volumes(_extend(np.asarray(rel, float)), centres_rel, normals, cap_heights)
 
 
 def padded_slab_volumes(
@@ -52,9 +47,7 @@ def padded_slab_volumes(
     centres_rel: np.ndarray,
     normals: np.ndarray,
     cap_heights: np.ndarray,
-    *,
-    areas: bool = False,
-):
+) -> np.ndarray:
     """:func:`slab_volumes` of grids already padded as
     :func:`~pipeline.model.normals._extend` pads them, (M, 3, S + 2, L + 2):
     the ring sums are taken in compiled passes over the grid
@@ -68,8 +61,6 @@ def padded_slab_volumes(
     volumes = (side + caps[:, 1:] - caps[:, :-1]) / 6.0
     volumes[:, 0] += cap_heights[:, 0] * np.einsum("mc,mc->m", normals[:, 0], fan[:, :, 0]) / 6.0
     volumes[:, -1] += cap_heights[:, 1] * np.einsum("mc,mc->m", normals[:, -1], fan[:, :, -1]) / 6.0
-    if areas:
-        return volumes, 0.5 * np.einsum("mcs,msc->ms", fan, normals)
     return volumes
 
 
