@@ -256,6 +256,22 @@ def slab_polynomials(frames, centres, ring_g, ring_m1, ring_m2, ring_n, ring_are
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _slab_cubic(c, f0, f1):
+    """Six times a slab's volume: its coefficients ``c`` (8,) of
+    :func:`slab_polynomials` at its two slices' factors."""
+    return (
+        c[0]
+        + c[1] * f0
+        + c[2] * f1
+        + c[3] * f0 * f0
+        + c[4] * f0 * f1
+        + c[5] * f1 * f1
+        + c[6] * f0 * f0 * f1
+        + c[7] * f0 * f1 * f1
+    )
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def cubic_values(coefficients, scales, shape, nodes):
     """Six times each muscle's volume (len(nodes), M) with the slices'
     factors ``scales + x shape`` at the bulges ``x`` of ``nodes``."""
@@ -268,17 +284,7 @@ def cubic_values(coefficients, scales, shape, nodes):
             for s in range(slabs):
                 f0 = scales[m, s] + x * shape[m, s]
                 f1 = scales[m, s + 1] + x * shape[m, s + 1]
-                c = coefficients[m, s]
-                total += (
-                    c[0]
-                    + c[1] * f0
-                    + c[2] * f1
-                    + c[3] * f0 * f0
-                    + c[4] * f0 * f1
-                    + c[5] * f1 * f1
-                    + c[6] * f0 * f0 * f1
-                    + c[7] * f0 * f1 * f1
-                )
+                total += _slab_cubic(coefficients[m, s], f0, f1)
             out[n, m] = total
     return out
 
@@ -401,11 +407,7 @@ def slab_values(coefficients, factors):
     out = np.empty((m_count, slabs))
     for m in range(m_count):
         for s in range(slabs):
-            f0, f1 = factors[m, s], factors[m, s + 1]
-            c = coefficients[m, s]
-            total = c[0] + c[1] * f0 + c[2] * f1 + c[3] * f0 * f0 + c[4] * f0 * f1
-            total += c[5] * f1 * f1 + c[6] * f0 * f0 * f1 + c[7] * f0 * f1 * f1
-            out[m, s] = total / 6.0
+            out[m, s] = _slab_cubic(coefficients[m, s], factors[m, s], factors[m, s + 1]) / 6.0
     return out
 
 
