@@ -296,3 +296,17 @@ def test_synthetic_library_button_writes_and_loads(qtbot, gradient_study, tmp_pa
         assert len(list((tmp_path / "lib").glob("*.points"))) == 31
     finally:
         ws.close_workspace()
+
+
+def test_a_long_trajectory_spec_wraps_inside_its_panel(workspace):
+    from PySide6.QtCore import QRect, Qt
+
+    ws = workspace
+    spec = "flex:12.500,-40.250,310.125:0.000,0.707,0.707:120:loop"
+    assert ws.apply_trajectory(spec, None)
+    label = ws.trajectory_label
+    assert label.toolTip() == f"all: {spec}"
+    assert label.text().replace("\u200b", "") == f"all: {spec}"
+    room = QRect(0, 0, label.width(), 10_000)
+    wrapped = label.fontMetrics().boundingRect(room, Qt.TextFlag.TextWordWrap, label.text())
+    assert wrapped.width() <= label.width() and wrapped.height() > label.fontMetrics().height()

@@ -134,8 +134,9 @@ def test_playhead_moves_on_screen_by_repainting_its_band(qtbot):
     plots = MeasurePlots()
     qtbot.addWidget(plots)
     plots.resize(320, 600)
-    plots.move(0, 0)
+    plots.move(1250, 380)  # clear of the origin, where a stray render window of another test would cover it
     plots.show()
+    plots.raise_()
     qtbot.waitExposed(plots)
     times = np.linspace(0.0, 1.0, 11)
     plots.set_series(
@@ -160,7 +161,7 @@ def test_playhead_moves_on_screen_by_repainting_its_band(qtbot):
 
         def shown_at_x():
             columns = _playhead_columns(_on_screen(plots))
-            return len(columns) and np.all(np.abs(columns - x) <= 3)
+            assert len(columns) and np.all(np.abs(columns - x) <= 3), f"playhead at {x:.0f}, blue columns {columns}"
 
         # the screen shows it once the window is flushed, which a loaded machine delays
         qtbot.waitUntil(shown_at_x, timeout=10000)

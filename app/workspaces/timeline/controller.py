@@ -47,7 +47,7 @@ class TimelineController:
             self.skeleton.set_library([m.name for m in muscles])
             if self.scene is not None:
                 self.trajectory_panel.set_targets(self.scene.muscles)
-                self.trajectory_label.setText(f"all: {DEFAULT_TRAJECTORY}")
+                self.trajectory_panel.show_trajectory(None, DEFAULT_TRAJECTORY)
                 self._prepare(self.bar.frame)
             loaded = self.scene is not None
         self._update_enabled()
@@ -157,7 +157,7 @@ class TimelineController:
                 raise MuscleBenchError("trajectory: expected a library loaded, got none")
             self.scene.set_trajectory(trajectory, muscle)
             text = trajectory if isinstance(trajectory, str) else getattr(trajectory, "spec", "keyframes")
-            self.trajectory_label.setText(f"{muscle or 'all'}: {text}")
+            self.trajectory_panel.show_trajectory(muscle, text)
             self.refresh_plots()
             if refill_editor:
                 self._show_keyframes_of_current()

@@ -9,6 +9,8 @@ from pipeline.model.trajectory import TrajectoryChoice
 from widgets.keyframe_editor import TrajectoryForm
 
 ALL_MUSCLES = "All muscles"
+#: Where a trajectory spec may wrap: after each separator (a spec has no spaces).
+_BREAK_AFTER = str.maketrans({sep: sep + "\u200b" for sep in ":,;"})
 
 
 class TrajectoryPanel(QGroupBox):
@@ -38,6 +40,13 @@ class TrajectoryPanel(QGroupBox):
         self.target_box.addItem(ALL_MUSCLES)
         self.target_box.addItems(list(names))
         self.target_box.blockSignals(False)
+
+    def show_trajectory(self, target: str | None, spec: str) -> None:
+        """Say which trajectory plays for ``target`` (None: all muscles); a
+        long spec wraps at its separators instead of running out of the panel."""
+        text = f"{target or 'all'}: {spec}"
+        self.trajectory_label.setText(text.translate(_BREAK_AFTER))
+        self.trajectory_label.setToolTip(text)
 
     def target(self) -> str | None:
         """The muscle the trajectory is for, None for all."""
