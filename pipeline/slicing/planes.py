@@ -307,7 +307,7 @@ def cut_plane(
             # section: a line passing through a hole lies in the loop around it
             solid = [i for i in inside if np.sign(signed[i]) == np.sign(signed[chosen])] or inside
             chosen = min(solid, key=lambda i: abs(signed[i]))
-        else:
+        elif len(loops) > 1:
             warnings.append(f"the line of action passes through none of the {len(loops)} loops; kept the largest")
     if len(loops) > 1:
         warnings.append(

@@ -62,6 +62,14 @@ def test_torus_through_its_hole_gives_two_loops(torus):
     right = slice_mesh(torus, (0, 0, 0), (0, 1, 0), line_point=(3.0, -0.5, 0.0))
     assert left.centroid[0] == pytest.approx(-3.0, abs=0.01)
     assert right.centroid[0] == pytest.approx(3.0, abs=0.01)
+    # a line missing both loops leaves a choice to name; a line missing the only loop does not
+    outside = slice_mesh(torus, (0, 0, 0), (0, 1, 0), line_point=(0.0, 0.0, 3.0))
+    assert any("passes through none of the 2 loops" in w for w in outside.warnings)
+
+
+def test_a_line_beside_the_only_loop_keeps_it_without_a_warning(cylinder):
+    s = slice_mesh(cylinder, (4.0, 0.0, 0.0), (1.0, 0.0, 0.0), line_point=(4.0, 5.0, 0.0))
+    assert s.warnings == () and s.area_mm2 == pytest.approx(_ngon_area(2.0, 128), rel=1e-6)
 
 
 def test_torus_across_its_axis_gives_an_annulus(torus):
