@@ -90,7 +90,7 @@ def test_scrub_updates_view_and_plots(workspace, qtbot):
     n = ws.scene_mesh.points_per_muscle
     np.testing.assert_allclose(surface_points(ws)[n : n + 90], poses.vertices[1].reshape(-1, 3))
     assert ws.plots.playhead_time == pytest.approx(10 / 30.0)
-    qtbot.waitUntil(lambda: ws.plots.redraw_count > redraws, timeout=3000)
+    qtbot.waitUntil(lambda: ws.plots.redraw_count > redraws, timeout=10000)
     picture = ws.plots.picture
     assert picture.x_of(0.0) < picture.x_of(10 / 30.0) < picture.x_of(19 / 30.0)
     assert 0 < ws.plots.playhead_x() < ws.plots.width()

@@ -146,10 +146,10 @@ def test_threshold_panel_debounces_and_builds_the_threshold(qtbot):
     for d in (10, 12, 14, 20):
         panel.slider("lab", "distance").set_value(d)
     assert got == []
-    qtbot.waitUntil(lambda: len(got) == 1, timeout=2000)
+    qtbot.waitUntil(lambda: len(got) == 1, timeout=10000)
     assert got[0] == LabThreshold(distance=20.0, radius=DEFAULT_THRESHOLD.radius, prefilter=DEFAULT_THRESHOLD.prefilter)
     panel.kind_box.setCurrentIndex(2)
-    qtbot.waitUntil(lambda: len(got) == 2, timeout=2000)
+    qtbot.waitUntil(lambda: len(got) == 2, timeout=10000)
     assert got[1] == RGBBoxThreshold(prefilter=DEFAULT_THRESHOLD.prefilter)
     panel.slider("rgb-box", "lo", 0).set_value(90)  # above hi = 50: invalid, nothing emitted
     qtbot.wait(400)

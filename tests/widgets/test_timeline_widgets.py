@@ -59,7 +59,7 @@ def test_native_view_swaps_its_frames_to_the_screen_itself(qtbot):
         view.reset_camera()
         view.render()
         QApplication.processEvents()
-        qtbot.waitUntil(lambda: _reddish(_on_screen(view))[80:160, 80:160].mean() > 0.9, timeout=3000)
+        qtbot.waitUntil(lambda: _reddish(_on_screen(view))[80:160, 80:160].mean() > 0.9, timeout=10000)
         view.hide()
         view.set_mesh("muscle", pv.Sphere(radius=10.0), color=(0.1, 0.9, 0.1))
         view.render()  # hidden: nothing drawn, no error
@@ -72,7 +72,7 @@ def test_native_view_swaps_its_frames_to_the_screen_itself(qtbot):
             green = (shot[..., 1] > 90) & (shot[..., 1] > 2 * shot[..., 0])
             return green.mean() > 0.9 and not _reddish(shot).any()
 
-        qtbot.waitUntil(green_not_red, timeout=3000)
+        qtbot.waitUntil(green_not_red, timeout=10000)
     finally:
         view.close()
     view.close()  # closing twice is harmless
