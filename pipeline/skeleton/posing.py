@@ -14,7 +14,8 @@ the slice's centre, so the slice flattens against the bone in its own
 plane and nothing folds), restores the solid's volume the
 push took by scaling the muscle part of every ring (tendon rigid, as the
 model bulges), measures how deep the surface still cuts into them
-(:func:`pipeline.skeleton.wrap.wrap_depth`) and warns above
+(:func:`pipeline.skeleton.wrap.wrap_depth`'s measure, in the compiled loops
+of :mod:`pipeline.skeleton.kernels`) and warns above
 :data:`pipeline.skeleton.wrap.MAX_WRAP_DEPTH_MM`.
 """
 
@@ -36,7 +37,7 @@ from pipeline.model.trajectory import parse_trajectory
 from pipeline.model.wireframe import build_wireframe
 from pipeline.skeleton.attach import Attachment
 from pipeline.skeleton.model import SkeletonModel, SkeletonPose
-from pipeline.skeleton.wrap import MAX_WRAP_DEPTH_MM, WrapObject, wrap_depth
+from pipeline.skeleton.wrap import MAX_WRAP_DEPTH_MM, WrapObject, kernel_dimensions, wrap_depth
 
 #: First-order moves of a pressed vertex towards its slice's centre.
 PUSH_PASSES = 12
@@ -169,47 +170,50 @@ def push_out_of_wraps(
     :data:`PUSH_REACH` of the way to the centre): a slice pressed on a bone
     flattens against it, keeps its plane and the order of its vertices
     around its centre, so neither the ring nor consecutive slices fold.
+    Towards the centres, each vertex moves on its own, in a compiled loop
+    (:func:`pipeline.skeleton.kernels.push_to_centres`).
 
     With ``centres``, a vertex whose path point is itself more than :data:`MAX_WRAP_DEPTH_MM`
     inside the object stays: OpenSim lets a path cross a wrap object outside
     its active quadrant (or start inside it), and a slice there cannot be
     pushed out around the path.
+
+    Raises
+    ------
+    MuscleBenchError
+        With ``centres``: vertices not (N, 3), or not one centre per vertex.
     """
     out = np.array(vertices, float)
     deepest = 0.0
+    if centres is not None:
+        from pipeline.skeleton import kernels
+
+        out = np.ascontiguousarray(out)
+        centres = np.ascontiguousarray(centres, dtype=float)
+        if out.ndim != 2 or out.shape[1] != 3 or centres.shape != out.shape:
+            raise MuscleBenchError(
+                f"push out of the wrap objects: expected (N, 3) vertices and as many centres, "
+                f"got {out.shape} and {centres.shape}"
+            )
+        for wrap, ground in wraps:
+            found = kernels.push_to_centres(
+                out,
+                centres,
+                *kernel_dimensions(wrap),
+                np.ascontiguousarray(ground, dtype=float),
+                MAX_WRAP_DEPTH_MM,
+                PUSH_PASSES,
+                PUSH_TOL_MM,
+                PUSH_REACH,
+                PUSH_FACING,
+            )
+            deepest = max(deepest, found)
+        return out, deepest
     for wrap, ground in wraps:
-        held = None if centres is None else wrap_depth(centres, wrap, ground)[0] > MAX_WRAP_DEPTH_MM
-        if centres is None:
-            depth, normal = wrap_depth(out, wrap, ground)
-            if held is not None:
-                depth[held] = 0.0
-            if depth.size and depth.max() > 0:
-                deepest = max(deepest, float(depth.max()))
-                out += depth[:, None] * normal
-            continue
-        depth = wrap_depth(out, wrap, ground)[0]
-        if held is not None:
-            depth[held] = 0.0
-        pressed = np.flatnonzero(depth > 0.0)
-        if not pressed.size:
-            continue
-        deepest = max(deepest, float(depth.max()))
-        points = out[pressed]
-        offset = points - centres[pressed]
-        room = PUSH_REACH * np.linalg.norm(offset, axis=1)
-        inward = -offset / np.maximum(room / PUSH_REACH, 1e-12)[:, None]
-        active = np.arange(len(points))
-        for _ in range(PUSH_PASSES):
-            depth, normal = wrap_depth(points[active], wrap, ground)
-            keep = (depth > PUSH_TOL_MM) & (room[active] > 1e-9)
-            active, depth, normal = active[keep], depth[keep], normal[keep]
-            if not active.size:
-                break
-            facing = np.maximum(np.sum(inward[active] * normal, axis=1), PUSH_FACING)
-            move = np.minimum(depth / facing, room[active])
-            room[active] -= move
-            points[active] += move[:, None] * inward[active]
-        out[pressed] = points
+        depth, normal = wrap_depth(out, wrap, ground)
+        if depth.size and depth.max() > 0:
+            deepest = max(deepest, float(depth.max()))
+            out += depth[:, None] * normal
     return out, deepest
 
 
@@ -450,10 +454,15 @@ class SkeletonRig:
 
     def _depths(self, grid: np.ndarray, skeleton: SkeletonPose) -> np.ndarray:
         """Each muscle's deepest vertex inside one of its wrap objects (mm)."""
+        from pipeline.skeleton import kernels
+
         depth = np.zeros(len(self.attachments))
         for m, ws in enumerate(self._wraps(skeleton)):
-            vertices = np.moveaxis(grid[m], 0, -1).reshape(-1, 3)
-            depth[m] = max((float(wrap_depth(vertices, w, g)[0].max()) for w, g in ws), default=0.0)
+            vertices = np.ascontiguousarray(np.moveaxis(grid[m], 0, -1).reshape(-1, 3), dtype=float)
+            depth[m] = max(
+                (kernels.deepest(vertices, *kernel_dimensions(w), np.ascontiguousarray(g, dtype=float)) for w, g in ws),
+                default=0.0,
+            )
         return depth
 
 

@@ -61,6 +61,29 @@ class WrapObject:
             raise MuscleBenchError(f"wrap object {self.name!r}: expected a kind among {KINDS}, got {self.kind!r}")
 
 
+def kernel_dimensions(wrap: WrapObject) -> tuple[int, float, float, float]:
+    """A wrap object as the loops of :mod:`pipeline.skeleton.kernels` take it.
+
+    Returns
+    -------
+    code : int
+        Its kind's index in :data:`KINDS`.
+    a, b, c : float
+        mm: radius and length (cylinder), radius (sphere), the three radii
+        (ellipsoid), inner and outer radius (torus); 0 where unused.
+    """
+    d = wrap.dimensions
+    if wrap.kind == "cylinder":
+        dims = (d["radius"], d["length"], 0.0)
+    elif wrap.kind == "sphere":
+        dims = (d["radius"], 0.0, 0.0)
+    elif wrap.kind == "ellipsoid":
+        dims = tuple(np.asarray(d["radii"], float).reshape(3))
+    else:
+        dims = (d["inner_radius"], d["outer_radius"], 0.0)
+    return KINDS.index(wrap.kind), float(dims[0]), float(dims[1]), float(dims[2])
+
+
 def _local(points: np.ndarray, ground_from_wrap: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     t = np.asarray(ground_from_wrap, float)
     return (np.asarray(points, float).reshape(-1, 3) - t[:3, 3]) @ t[:3, :3], t[:3, :3]
